@@ -1,10 +1,12 @@
-"""`xr1 learn-codes` (stage 1) and `xr1 codes encode`; `pretrain` / `finetune` live in ``policy_train``."""
+"""`xr1 learn-codes` (stage 1), `xr1 codes encode` and `xr1 codes analyse`; `pretrain` / `finetune` live in ``policy_train``."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import typer
+from rich.table import Table
 
 from xr1cli.cli.common import console, group
 from xr1cli.cli.training_options import data_spec, train_config
@@ -102,4 +104,72 @@ def register(app: typer.Typer) -> None:
         path, n = encode_dataset(checkpoint, data, out, batch_size)
         console.print(f"{n} windows -> {path}")
 
+    @codes.command(
+        "analyse",
+        help="Nearest-neighbour statistics of the codes on phase-labelled episodes (paper Table 12); JSON with --out.",
+    )
+    def analyse(
+        checkpoint: Path = typer.Option(..., "--checkpoint", help="A stage-1 checkpoint folder."),
+        data: list[Path] = typer.Option(..., "--data", help="Episode folder with /phase labels (repeatable)."),
+        out: Path = typer.Option(None, "--out", help="Write the full report as JSON here."),
+        camera_slot: int = typer.Option(0, "--camera-slot", min=0, help="Camera slot of the vision codes."),
+        batch_size: int = typer.Option(32, "--batch-size", min=1),
+        refresh: bool = typer.Option(False, "--refresh", help="Re-encode even where cached codes are current."),
+    ) -> None:
+        from xr1cli.train.codes import analyse_codes
+
+        for d in data:
+            if not d.exists():
+                raise DataError(f"data folder not found: {d}")
+        report = analyse_codes(checkpoint, data, camera_slot, batch_size, refresh)
+        console.print(_report_table(report))
+        for branch, u in report["codes"].items():
+            console.print(
+                f"{branch} codes: {u['usage']:.0%} of {report['codebook_entries']} entries used, perplexity "
+                f"{u['perplexity']:.1f}, {u['distinct_sequences']} distinct code sequences",
+                highlight=False,
+            )
+        for note in report["notes"]:
+            console.print(f"note: {note}", highlight=False)
+        if out is not None:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            out.write_text(json.dumps(report, indent=2) + "\n")
+            console.print(f"report -> {out}", highlight=False)
+
     app.add_typer(codes, name="codes")
+
+
+def _report_table(report: dict) -> Table:
+    """Per task and overall: nearest-neighbour hit rates (chance in brackets) and the Table-12 similarities."""
+    cams = ", ".join(sorted(set(report["cameras"].values()))) or "-"
+    table = Table(title=f"{report['windows']} windows of {report['episodes']} episodes, vision codes of {cams}")
+    for col in ("task", "windows", "MC->MC phase", "MC->VC phase", "VC->VC phase", "MC->MC task"):
+        table.add_column(col, justify="right" if col != "task" else "left", no_wrap=True)
+    t12 = report["table12"]
+    if t12 is not None:
+        for col in ("SE.ST. mode/mean", "SE.DT. mode/mean"):
+            table.add_column(col, justify="right", no_wrap=True)
+    rows = [*report["retrieval"]["per_task"].items(), ("overall", report["retrieval"]["overall"])]
+    for name, r in rows:
+        cells = [
+            name,
+            str(r["n"]),
+            _hit(r["motion_same_label"], r["chance"]),
+            _hit(r["vision_matches_motion"], r["chance"]),
+            _hit(r["vision_same_label"], r["chance"]),
+            _hit(r["motion_same_task"], r["task_chance"]),
+        ]
+        if t12 is not None:
+            s = t12["per_task"].get(name)
+            cells += [_pair(s, "se_st"), _pair(s, "se_dt")] if s else ["", ""]
+        table.add_row(*cells, end_section=name == rows[-2][0])
+    return table
+
+
+def _hit(value: float | None, chance: float | None) -> str:
+    return "-" if value is None else f"{value:.3f} ({chance:.3f})"
+
+
+def _pair(s: dict, key: str) -> str:
+    mode, mean = s[f"{key}_mode"], s[f"{key}_mean"]
+    return "-" if mode is None else f"{mode:.2f} / {mean:.2f}"

@@ -35,6 +35,11 @@ class EpisodeInfo:
     def action_dim(self) -> int:
         return len(self.meta.action_names)
 
+    @property
+    def has_phases(self) -> bool:
+        """Every frame has a ``/phase`` label (scripted recordings); older episodes have none."""
+        return self.n_frames > 0 and self.counts.get(schemas.PHASE_TOPIC, 0) == self.n_frames
+
 
 @dataclass
 class DatasetIndex:
@@ -56,6 +61,7 @@ class DatasetIndex:
             "frames": self.n_frames,
             "duration_s": round(sum(e.meta.duration for e in eps), 3),
             "successes": sum(1 for e in eps if e.meta.success),
+            "phase_labelled": sum(1 for e in eps if e.has_phases),
             "embodiments": dict(Counter(e.meta.embodiment for e in eps)),
             "tasks": dict(Counter(e.meta.task for e in eps)),
             "sources": dict(Counter(e.meta.source for e in eps)),

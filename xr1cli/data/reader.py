@@ -31,6 +31,7 @@ class Episode:
     actions: np.ndarray  # (T, D_action) float64; D_action = 0 for human video
     ee_poses: dict[str, np.ndarray] = field(default_factory=dict)  # arm -> (T, 7) world_T_ee xyz + wxyz
     jpeg: dict[str, list[bytes]] = field(default_factory=dict)  # camera -> T JPEG images
+    phases: list[str] = field(default_factory=list)  # T phase labels (/phase), or [] where the episode has none
 
     @property
     def n_frames(self) -> int:
@@ -131,7 +132,7 @@ def read_episode(path: str | Path, *, images: bool = True) -> Episode:
     path = Path(path)
     with _opened(path, validate_crcs=True) as (reader, _):
         meta = _read_meta(path, reader)
-        topics = [schemas.STATE_TOPIC, schemas.ACTION_TOPIC, schemas.TF_TOPIC]
+        topics = [schemas.STATE_TOPIC, schemas.ACTION_TOPIC, schemas.TF_TOPIC, schemas.PHASE_TOPIC]
         if images:
             topics += [schemas.camera_topic(c) for c in meta.cameras]
         raw: dict[str, list[tuple[int, bytes]]] = {topic: [] for topic in topics}
@@ -162,6 +163,7 @@ def read_episode(path: str | Path, *, images: bool = True) -> Episode:
             for arm, pose in schemas.decode_tf(data)[1].items():
                 poses.setdefault(arm, []).append(pose)
         n_tf = len(raw[schemas.TF_TOPIC])
+        phased = [schemas.decode_phase(data) for _, data in raw[schemas.PHASE_TOPIC]]
         jpeg = (
             {c: [schemas.decode_image(d)[1] for _, d in raw[schemas.camera_topic(c)]] for c in meta.cameras}
             if images
@@ -180,7 +182,10 @@ def read_episode(path: str | Path, *, images: bool = True) -> Episode:
     for arm, p in ee.items():
         if not np.all(np.isfinite(p)):
             raise DataError(f"{path}: /tf pose of '{arm}' contains NaN or inf")
-    return Episode(path, meta, np.arange(t) / meta.fps, states, actions, ee, jpeg)
+    if phased and [f for f, _ in phased] != list(range(t)):
+        raise DataError(f"{path}: /phase has {len(phased)} messages (frames 0..{t - 1} in order expected)")
+    phases = [p for _, p in phased]
+    return Episode(path, meta, np.arange(t) / meta.fps, states, actions, ee, jpeg, phases)
 
 
 def read_jpeg(path: str | Path, cameras: tuple[str, ...] | list[str]) -> dict[str, list[bytes]]:

@@ -1,7 +1,7 @@
 """Salvage a partial (``.mcap.part``) or truncated episode into a valid one.
 
 The file is read record by record, as far as it is intact; the frames complete at that point (every camera,
-and state/action/tf where the episode has them) are rewritten as a new episode whose outcome is
+and state/action/tf/phase where the episode has them) are rewritten as a new episode whose outcome is
 ``success = false`` with a note saying it was recovered. JPEG payloads are copied byte for byte.
 """
 
@@ -83,7 +83,8 @@ def recover_episode(path: str | Path, out: str | Path | None = None) -> Recovery
         for topic, by_time in messages.items()
     }
     cams = [schemas.camera_topic(c) for c in meta.cameras]
-    optional = [t for t in (schemas.STATE_TOPIC, schemas.ACTION_TOPIC, schemas.TF_TOPIC) if messages.get(t)]
+    streams = (schemas.STATE_TOPIC, schemas.ACTION_TOPIC, schemas.TF_TOPIC, schemas.PHASE_TOPIC)
+    optional = [t for t in streams if messages.get(t)]
     n = 0
     while all(n in messages.get(t, {}) for t in cams + optional):
         n += 1
@@ -100,7 +101,12 @@ def recover_episode(path: str | Path, out: str | Path | None = None) -> Recovery
                 state = _vector(messages, schemas.STATE_TOPIC, i)
                 action = _vector(messages, schemas.ACTION_TOPIC, i)
                 tf = schemas.decode_tf(messages[schemas.TF_TOPIC][i])[1] if schemas.TF_TOPIC in optional else None
-                w.add_step(images, state, action, tf)
+                phase = (
+                    schemas.decode_phase(messages[schemas.PHASE_TOPIC][i])[1]
+                    if schemas.PHASE_TOPIC in optional
+                    else None
+                )
+                w.add_step(images, state, action, tf, phase)
         except (*_READ_ERRORS, DataError) as e:
             w.discard()
             raise DataError(f"{path}: frame {i} cannot be salvaged ({e})") from None

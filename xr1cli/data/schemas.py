@@ -6,6 +6,8 @@ Everything another program needs to write episodes xr1 reads is here and in ``do
 - ``/state`` and ``/action``: JSON messages (``jsonschema`` schemas ``xr1.JointVector``)
   ``{"timestamp": {"sec": s, "nsec": ns}, "frame": i, "position": [...]}``.
 - ``/tf``: ``foxglove.FrameTransforms`` (protobuf), one transform per arm, ``world`` -> ``<arm>/ee``.
+- ``/phase`` (optional): JSON messages (``jsonschema`` schema ``xr1.Phase``)
+  ``{"timestamp": {...}, "frame": i, "phase": "grasp"}``: the scripted expert's segment at frame i.
 - metadata ``xr1.episode`` (written first) and ``xr1.episode.result`` (written at finish).
 """
 
@@ -30,6 +32,7 @@ RESULT_RECORD = "xr1.episode.result"
 STATE_TOPIC = "/state"
 ACTION_TOPIC = "/action"
 TF_TOPIC = "/tf"
+PHASE_TOPIC = "/phase"
 CAMERA_PREFIX = "/camera/"
 WORLD_FRAME = "world"
 EE_SUFFIX = "/ee"
@@ -53,8 +56,22 @@ JOINT_VECTOR_SCHEMA: dict[str, Any] = {
 }
 
 
-def json_schema_bytes() -> bytes:
-    return json.dumps(JOINT_VECTOR_SCHEMA).encode()
+_TIMESTAMP = JOINT_VECTOR_SCHEMA["properties"]["timestamp"]
+
+PHASE_SCHEMA_NAME = "xr1.Phase"
+PHASE_SCHEMA: dict[str, Any] = {
+    "$schema": "https://json-schema.org/draft/2020-12/schema",
+    "title": PHASE_SCHEMA_NAME,
+    "description": "The phase (scripted expert segment, e.g. 'grasp') frame `frame` belongs to.",
+    "type": "object",
+    "properties": {"timestamp": _TIMESTAMP, "frame": {"type": "integer", "minimum": 0}, "phase": {"type": "string"}},
+    "required": ["timestamp", "frame", "phase"],
+}
+
+
+def json_schema_bytes(schema: dict[str, Any] | None = None) -> bytes:
+    """The JSON schema (default ``xr1.JointVector``) as bytes for an MCAP schema record."""
+    return json.dumps(JOINT_VECTOR_SCHEMA if schema is None else schema).encode()
 
 
 def camera_topic(camera: str) -> str:
@@ -88,6 +105,20 @@ def decode_vector(data: bytes) -> tuple[int, list[float]]:
     """(frame, position) of one ``/state`` or ``/action`` message."""
     msg = json.loads(data)
     return int(msg["frame"]), [float(v) for v in msg["position"]]
+
+
+def encode_phase(frame: int, t_ns: int, phase: str) -> bytes:
+    msg = {"timestamp": {"sec": t_ns // 1_000_000_000, "nsec": t_ns % 1_000_000_000}, "frame": frame, "phase": phase}
+    return json.dumps(msg, separators=(",", ":")).encode()
+
+
+def decode_phase(data: bytes) -> tuple[int, str]:
+    """(frame, phase) of one ``/phase`` message."""
+    msg = json.loads(data)
+    phase = msg["phase"]
+    if not isinstance(phase, str):
+        raise ValueError(f"phase must be a string, got {type(phase).__name__}")
+    return int(msg["frame"]), phase
 
 
 def encode_image(t_ns: int, camera: str, jpeg: bytes) -> bytes:

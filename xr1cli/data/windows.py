@@ -10,6 +10,8 @@ Batch (from :func:`collate_windows`), with B samples, K = ``max_cameras`` slots,
 - ``state`` (B, max_dim) float32 normalized, zero-padded; ``actions`` (B, chunk, max_dim) a_t .. a_{t+chunk-1}
   normalized, zero past the episode end and past the embodiment's dimension; ``action_time_mask`` (B, chunk)
   bool; ``dim_mask`` (B, max_dim) bool; ``has_actions`` (B,) bool (False for human video: state/actions zero).
+- ``action_anchor`` (B, max_dim) float32: the state at t in normalized action units on joint dims, zero on
+  grippers and padding (``DatasetStats.action_anchor``); relative-action policies predict actions minus it.
 - ``instruction`` list[str]; ``embodiment`` list[str]; ``dataset`` (B,) int64: index of the mixed dataset.
 
 Images are decoded once per episode (every frame, every camera, resized to ``image_size``) and kept as uint8 in
@@ -81,8 +83,10 @@ class _Episode:
     wrist: np.ndarray  # (K,) bool
     state: np.ndarray  # (T, max_dim) float32, normalized, zero-padded
     actions: np.ndarray  # (T, max_dim) float32, normalized, zero-padded
+    anchor: np.ndarray  # (T, max_dim) float32: the state in normalized action units (joint dims only)
     dim: int  # action dimension (0: human video)
     gap: int
+    phases: tuple[str, ...] = ()  # (T,) /phase labels, or () where unknown
 
 
 def embodiment_slots(infos: list[EpisodeInfo], max_cameras: int) -> dict[str, tuple[tuple[str, bool], ...]]:
@@ -176,20 +180,32 @@ class WindowDataset(Dataset):
         t = info.n_frames
         state = np.zeros((t, cfg.max_dim), np.float32)
         actions = np.zeros((t, cfg.max_dim), np.float32)
+        anchor = np.zeros((t, cfg.max_dim), np.float32)
         dim = 0
+        phases: tuple[str, ...] = ()
         if not info.meta.is_human_video:
             ep = read_episode(info.path, images=False)
+            phases = tuple(ep.phases)
             dim = ep.actions.shape[1]
             if max(dim, ep.states.shape[1]) > cfg.max_dim:
                 raise UsageError(f"{info.path}: dimension {dim} exceeds max_dim {cfg.max_dim}")
             emb = info.meta.embodiment
             state[:, : ep.states.shape[1]] = self.stats.normalize(emb, "state", ep.states)
             actions[:, :dim] = self.stats.normalize(emb, "action", ep.actions)
+            meta = info.meta
+            anchor[:, :dim] = self.stats.action_anchor(emb, meta.state_names, meta.action_names, ep.states)
         gap = cfg.human_frame_gap if info.meta.is_human_video else cfg.frame_gap
-        return _Episode(info, slots, present, wrist, state, actions, dim, gap)
+        return _Episode(info, slots, present, wrist, state, actions, anchor, dim, gap, phases)
 
     def __len__(self) -> int:
         return int(self.samples.shape[0])
+
+    def labels(self) -> tuple[list[str], list[str]]:
+        """(task, phase) of every window, in sample order: the episode's task and the ``/phase`` label of the
+        window's first frame t ("" where the episode has no phase labels)."""
+        tasks = [self.episodes[int(e)].info.meta.task for e in self.samples[:, 0]]
+        phases = [self.episodes[int(e)].phases[int(t)] if self.episodes[int(e)].phases else "" for e, t in self.samples]
+        return tasks, phases
 
     def frames(self, e: int) -> np.ndarray:
         """(T, K, H, W, 3) uint8 frames of episode ``e``, from the cache."""
@@ -243,6 +259,7 @@ class WindowDataset(Dataset):
             "camera_is_wrist": ep.wrist,
             "state": ep.state[t],
             "actions": actions,
+            "action_anchor": ep.anchor[t],
             "action_time_mask": time_mask & has_actions,
             "dim_mask": np.arange(cfg.max_dim) < ep.dim,
             "has_actions": has_actions,
@@ -264,7 +281,7 @@ def collate_windows(samples: list[dict[str, Any]]) -> dict[str, Any]:
         img[~mask] = 0.0  # a missing camera is an all-zero image
         out[key] = img
     out["camera_mask"] = mask
-    for key in ("camera_is_wrist", "state", "actions", "action_time_mask", "dim_mask"):
+    for key in ("camera_is_wrist", "state", "actions", "action_anchor", "action_time_mask", "dim_mask"):
         out[key] = torch.from_numpy(np.stack([s[key] for s in samples]))
     out["has_actions"] = torch.tensor([s["has_actions"] for s in samples], dtype=torch.bool)
     out["instruction"] = [s["instruction"] for s in samples]

@@ -157,6 +157,7 @@ class EpisodeWriter:
         state: np.ndarray | None,
         action: np.ndarray | None,
         ee_poses: dict[str, np.ndarray] | None = None,
+        phase: str | None = None,
     ) -> None:
         """Append frame ``n_frames`` at t = n_frames / fps.
 
@@ -165,6 +166,8 @@ class EpisodeWriter:
             state: (len(state_names),) float, or None for human video.
             action: (len(action_names),) float, or None for human video.
             ee_poses: arm -> (7,) world_T_ee, xyz [m] + quaternion wxyz; optional.
+            phase: the phase label of this frame (a scripted expert's segment name) on ``/phase``; optional, but
+                given on every frame or on none.
         """
         self._require_open()
         assert self._mcap is not None
@@ -198,6 +201,13 @@ class EpisodeWriter:
             self._check_shape(cam, img.shape)
             jpeg = encode_jpeg(img, self.jpeg_quality)
             encoded.append((schemas.camera_topic(cam), schemas.encode_image(t_ns, cam, jpeg)))
+        self._check_shape(schemas.PHASE_TOPIC, None if phase is None else ())
+        if phase is not None:
+            if not isinstance(phase, str):
+                raise DataError(f"{self.partial_path}: phase at frame {i} must be a string, got {phase!r}")
+            encoded.append((schemas.PHASE_TOPIC, schemas.encode_phase(i, t_ns, phase)))
+            if schemas.PHASE_TOPIC not in self._channels:
+                self._channels[schemas.PHASE_TOPIC] = self._phase_channel()
         if ee_poses:
             poses = {arm: np.asarray(p, dtype=np.float64).reshape(7) for arm, p in ee_poses.items()}
             for arm, p in poses.items():
@@ -209,11 +219,22 @@ class EpisodeWriter:
         if self.n_frames % self.frames_per_chunk == 0:
             self._sync()
 
-    def add_observation(self, obs: object, state: np.ndarray | None, action: np.ndarray | None) -> None:
+    def add_observation(
+        self, obs: object, state: np.ndarray | None, action: np.ndarray | None, phase: str | None = None
+    ) -> None:
         """Append a step from an :class:`xr1cli.robots.interface.Observation` (images and ee poses)."""
-        self.add_step(obs.images, state, action, getattr(obs, "ee_poses", None) or None)  # type: ignore[attr-defined]
+        ee = getattr(obs, "ee_poses", None) or None
+        self.add_step(obs.images, state, action, ee, phase)  # type: ignore[attr-defined]
 
     # -- internals -------------------------------------------------------------------------------
+    def _phase_channel(self) -> int:
+        """Registered on the first labelled frame: episodes without phases have no ``/phase`` channel at all."""
+        assert self._mcap is not None
+        schema = self._mcap.register_schema(
+            name=schemas.PHASE_SCHEMA_NAME, encoding="jsonschema", data=schemas.json_schema_bytes(schemas.PHASE_SCHEMA)
+        )
+        return self._mcap.register_channel(schemas.PHASE_TOPIC, "json", schema)
+
     def _check_shape(self, key: str, shape: tuple[int, ...] | None) -> None:
         """Every frame of a stream has the shape of the first (None: the stream is absent)."""
         first = self._shapes.setdefault(key, shape)  # type: ignore[arg-type]

@@ -13,7 +13,7 @@ s_j = max_i cos(MC_i, VC_j), mapped to [0, 1] by (s + 1) / 2; its mode (histogra
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 import torch
@@ -32,12 +32,65 @@ def cosine_matrix(a: torch.Tensor | np.ndarray, b: torch.Tensor | np.ndarray) ->
     return x @ y.t()
 
 
+def _ids(labels: np.ndarray | list) -> np.ndarray:
+    """(N,) int ids of arbitrary hashable labels (strings, ints)."""
+    return np.unique(np.asarray(labels), return_inverse=True)[1].reshape(-1)
+
+
+def nearest_neighbours(
+    query: torch.Tensor | np.ndarray,
+    keys: torch.Tensor | np.ndarray,
+    exclude: torch.Tensor | None = None,
+    exclude_self: bool = False,
+    block: int = 2048,
+    seed: int = 0,
+) -> torch.Tensor:
+    """(N,) index of each query's most cosine-similar key, or -1 where every key is excluded.
+
+    Computed in blocks of ``block`` queries (never the whole (N, M) matrix). Exact ties (quantized codes often have
+    identical entries) are broken at random (seeded) rather than towards the lowest index.
+
+    Args:
+        query: (N, ...) codes; keys: (M, ...).
+        exclude: (N,) group ids of the queries and (M,) of the keys as one tensor when N == M: keys of a query's own
+            group (e.g. its episode) are skipped.
+        exclude_self: skip key i for query i (N == M).
+    """
+    q, k = _flat(query), _flat(keys)
+    q = q / q.norm(dim=1, keepdim=True).clamp_min(1e-12)
+    k = k / k.norm(dim=1, keepdim=True).clamp_min(1e-12)
+    g = torch.Generator().manual_seed(seed)
+    out = torch.empty(q.shape[0], dtype=torch.int64)
+    for s in range(0, q.shape[0], block):
+        sim = q[s : s + block] @ k.t()  # (b, M)
+        sim += 1e-6 * torch.rand(sim.shape, generator=g)  # below any real difference of distinct codes
+        if exclude is not None:
+            sim.masked_fill_(exclude[s : s + block, None] == exclude[None, :], -float("inf"))
+        if exclude_self:
+            rows = torch.arange(sim.shape[0])
+            sim[rows, rows + s] = -float("inf")
+        best, j = sim.max(dim=1)
+        out[s : s + block] = torch.where(torch.isinf(best), -1, j)
+    return out
+
+
+def _nan() -> float:
+    return float("nan")
+
+
 @dataclass(frozen=True)
 class RetrievalStats:
-    motion_same_label: float  # fraction whose nearest other motion code has the same (task, phase)
-    vision_matches_motion: float  # fraction whose motion code's nearest vision code has the same (task, phase)
-    chance: float  # fraction of window pairs with the same label: what random retrieval would score
+    """Nearest-neighbour agreement, as fractions of windows; NaN where a branch is missing."""
+
+    motion_same_label: float  # nearest other motion code has the same (task, phase)
+    vision_matches_motion: float  # the motion code's nearest vision code has the same (task, phase)
+    chance: float  # mean fraction of candidate neighbours with the same (task, phase): random retrieval
     n: int
+    motion_same_task: float = field(default_factory=_nan)  # nearest other motion code is of the same task
+    vision_matches_motion_task: float = field(default_factory=_nan)  # ... nearest vision code, same task
+    vision_same_label: float = field(default_factory=_nan)  # nearest other vision code, same (task, phase)
+    vision_same_task: float = field(default_factory=_nan)
+    task_chance: float = field(default_factory=_nan)  # the chance level of the same-task fractions
 
     def lines(self) -> list[str]:
         return [
@@ -46,37 +99,112 @@ class RetrievalStats:
             f"nearest vision code to the motion code, same task/phase: {self.vision_matches_motion:.3f}",
         ]
 
+    def to_dict(self) -> dict[str, float | int | None]:
+        """JSON-ready (NaN -> None)."""
+        return {k: (None if isinstance(v, float) and np.isnan(v) else v) for k, v in asdict(self).items()}
 
-def retrieval_stats(
-    motion: torch.Tensor | np.ndarray,
-    vision: torch.Tensor | np.ndarray,
-    task: np.ndarray | list[int],
-    phase: np.ndarray | list[int],
+
+@dataclass(frozen=True)
+class NeighbourHits:
+    """Per window (N,): whether each retrieval found a neighbour of the same label, and the chance of that.
+
+    ``mm`` motion -> motion, ``vv`` vision -> vision, ``mv`` motion -> vision; each None where a branch is missing.
+    ``valid`` False where a window had no candidate neighbour at all (e.g. a single episode).
+    """
+
+    label_id: np.ndarray  # (N,) int: (task, phase) combined
+    task_id: np.ndarray  # (N,) int
+    hits: dict[str, tuple[np.ndarray, np.ndarray] | None]  # kind -> ((N,) same label, (N,) same task) bool
+    chance: np.ndarray  # (N,) float: fraction of candidates with the same (task, phase)
+    task_chance: np.ndarray  # (N,) float: ... of the same task
+    valid: np.ndarray  # (N,) bool
+
+    def summary(self, subset: np.ndarray | None = None) -> RetrievalStats:
+        """Fractions over the windows in ``subset`` ((N,) bool; default all); neighbours came from all windows."""
+        m = self.valid if subset is None else self.valid & subset
+
+        def frac(kind: str, which: int) -> float:
+            h = self.hits.get(kind)
+            return float(h[which][m].mean()) if h is not None and m.any() else float("nan")
+
+        chance = float(self.chance[m].mean()) if m.any() else 0.0
+        return RetrievalStats(
+            motion_same_label=frac("mm", 0),
+            vision_matches_motion=frac("mv", 0),
+            chance=chance,
+            n=int(m.sum()),
+            motion_same_task=frac("mm", 1),
+            vision_matches_motion_task=frac("mv", 1),
+            vision_same_label=frac("vv", 0),
+            vision_same_task=frac("vv", 1),
+            task_chance=float(self.task_chance[m].mean()) if m.any() else 0.0,
+        )
+
+
+def _chance(ids: np.ndarray, episode: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """(N,) fraction of each window's candidates (other episodes, or other windows) sharing its id, and (N,) the
+    number of candidates."""
+    n = ids.shape[0]
+    same = np.bincount(ids)[ids].astype(np.float64)
+    if episode is None:
+        return (same - 1) / max(n - 1, 1), np.full(n, n - 1)
+    _, ep = np.unique(episode, return_inverse=True)
+    ep = ep.reshape(-1)
+    own = np.bincount(ep)[ep]  # windows of the own episode
+    pair = ep.astype(np.int64) * (ids.max() + 1) + ids
+    _, pair_id = np.unique(pair, return_inverse=True)
+    same_own = np.bincount(pair_id.reshape(-1))[pair_id.reshape(-1)]
+    candidates = n - own
+    return (same - same_own) / np.maximum(candidates, 1), candidates
+
+
+def neighbour_hits(
+    motion: torch.Tensor | np.ndarray | None,
+    vision: torch.Tensor | np.ndarray | None,
+    task: np.ndarray | list,
+    phase: np.ndarray | list,
     episode: np.ndarray | list[int] | None = None,
-) -> RetrievalStats:
-    """Nearest-neighbour agreement of motion codes (N, n, C) and vision codes (N, n, C) (one camera).
+) -> NeighbourHits:
+    """Nearest-neighbour retrieval of motion codes (N, n, C) and vision codes (N, n, C) (one camera) by cosine.
 
     Args:
-        task, phase: (N,) labels of each window.
-        episode: (N,) episode ids; when given, neighbours from the same episode are excluded (they would be
-            trivially similar neighbouring windows).
+        task, phase: (N,) labels of each window (strings or ints).
+        episode: (N,) episode ids; when given, every retrieval skips the window's own episode (neighbouring
+            windows of one episode are trivially similar). Without it, motion -> motion and vision -> vision skip
+            only the window itself, and motion -> vision may find the window's own vision code.
     """
-    label = np.stack([np.asarray(task), np.asarray(phase)], axis=1)
-    n = label.shape[0]
-    same = torch.from_numpy((label[:, None, :] == label[None, :, :]).all(-1))
-    exclude = torch.eye(n, dtype=torch.bool)
-    if episode is not None:
-        ep = torch.as_tensor(np.asarray(episode))
-        exclude = exclude | (ep[:, None] == ep[None, :])
-    sim_mm = cosine_matrix(motion, motion).masked_fill(exclude, -float("inf"))
-    j = sim_mm.argmax(dim=1)
-    valid = ~exclude.all(dim=1)
-    hit_mm = same[torch.arange(n), j][valid].float().mean().item() if valid.any() else 0.0
-    j_mv = cosine_matrix(motion, vision).argmax(dim=1)
-    hit_mv = same[torch.arange(n), j_mv].float().mean().item()
-    off = ~torch.eye(n, dtype=torch.bool)
-    chance = same[off].float().mean().item() if n > 1 else 0.0
-    return RetrievalStats(hit_mm, hit_mv, chance, n)
+    task_id = _ids(task)
+    phase_id = _ids(phase)
+    label_id = task_id * (phase_id.max() + 1) + phase_id
+    ep = torch.as_tensor(_ids(episode)) if episode is not None else None
+    ep_np = None if episode is None else np.asarray(episode)
+    chance, candidates = _chance(label_id, ep_np)
+    task_chance, _ = _chance(task_id, ep_np)
+
+    def hit(j: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:
+        jj = j.clamp_min(0).numpy()
+        ok = j.numpy() >= 0
+        return (label_id[jj] == label_id) & ok, (task_id[jj] == task_id) & ok
+
+    hits: dict[str, tuple[np.ndarray, np.ndarray] | None] = {"mm": None, "vv": None, "mv": None}
+    if motion is not None:
+        hits["mm"] = hit(nearest_neighbours(motion, motion, ep, exclude_self=True))
+    if vision is not None:
+        hits["vv"] = hit(nearest_neighbours(vision, vision, ep, exclude_self=True))
+    if motion is not None and vision is not None:
+        hits["mv"] = hit(nearest_neighbours(motion, vision, ep))
+    return NeighbourHits(label_id, task_id, hits, chance, task_chance, candidates > 0)
+
+
+def retrieval_stats(
+    motion: torch.Tensor | np.ndarray | None,
+    vision: torch.Tensor | np.ndarray | None,
+    task: np.ndarray | list,
+    phase: np.ndarray | list,
+    episode: np.ndarray | list[int] | None = None,
+) -> RetrievalStats:
+    """Aggregate :func:`neighbour_hits` over all windows (see there for the arguments)."""
+    return neighbour_hits(motion, vision, task, phase, episode).summary()
 
 
 def task_similarity(
@@ -87,3 +215,30 @@ def task_similarity(
     hist = torch.histc(s, bins=bins, min=0.0, max=1.0)
     k = int(hist.argmax())
     return (k + 0.5) / bins, float(s.mean())
+
+
+def task_pairs(
+    motion: torch.Tensor | np.ndarray,
+    vision: torch.Tensor | np.ndarray,
+    task: np.ndarray | list,
+    episode: np.ndarray | list[int],
+    bins: int = 20,
+) -> dict[tuple[str, str], tuple[float, float]]:
+    """Table 12 for every ordered task pair: (source task, target task) -> (mode, mean) of :func:`task_similarity`.
+
+    Each task's episodes are split in two (alternately, in id order): source motion codes come from the first half,
+    target vision codes from the second, so the same-task entry (SE.ST.) never compares a window with itself.
+    A task with a single episode uses it on both sides.
+    """
+    task, episode = np.asarray(task), np.asarray(episode)
+    halves: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for name in sorted(set(task.tolist())):
+        eps = np.unique(episode[task == name])
+        src, tgt = (eps[0::2], eps[1::2]) if len(eps) > 1 else (eps, eps)
+        halves[name] = (np.isin(episode, src) & (task == name), np.isin(episode, tgt) & (task == name))
+    m, v = torch.as_tensor(np.asarray(motion)).float(), torch.as_tensor(np.asarray(vision)).float()
+    out: dict[tuple[str, str], tuple[float, float]] = {}
+    for a, (src, _) in halves.items():
+        for b, (_, tgt) in halves.items():
+            out[(a, b)] = task_similarity(m[torch.from_numpy(src)], v[torch.from_numpy(tgt)], bins)
+    return out

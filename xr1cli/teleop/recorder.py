@@ -2,7 +2,8 @@
 
 A trial steps the simulation at the embodiment's control rate; frame i gets timestamp i / control_hz (the
 writer's fixed clock), whatever the wall clock did. A scripted trial runs the task's expert to the end of its plan
-(or the task's time limit); a keyboard trial runs until the operator saves, discards or quits.
+(or the task's time limit) and labels every frame with the expert's segment (``/phase``); a keyboard trial runs
+until the operator saves, discards or quits.
 
 Interrupting (Ctrl-C) never loses a completed episode: those are renamed into place as each one finishes. The
 episode in progress is kept or discarded as ``on_interrupt`` decides (asks on a TTY; keeps it otherwise).
@@ -176,13 +177,16 @@ def _close(writer: EpisodeWriter, summary: RecordSummary, outcome: Outcome) -> N
 
 
 def scripted_trial(sim: SimRobot, policy: ExpertPolicy, writer: EpisodeWriter, seed: int) -> bool:
-    """Run the expert from the current (reset) state; write every (observation, action) pair; return success."""
+    """Run the expert from the current (reset) state; write every (observation, action) pair; return success.
+
+    Each frame's ``/phase`` is the expert segment its action belongs to (``grasp``, ``lift``, ...).
+    """
     description = sim.description
     obs = sim.observe()
     policy.reset(obs, sim.keypoints(), seed)
     for _ in range(sim.max_steps):
         action = policy.act()
-        writer.add_step(obs.images, obs.state(description), action, obs.ee_poses)
+        writer.add_step(obs.images, obs.state(description), action, obs.ee_poses, phase=policy.segment_name)
         sim.act(action)
         obs = sim.observe()
         if policy.done:

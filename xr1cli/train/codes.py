@@ -15,6 +15,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 from safetensors.torch import load_file
 
@@ -36,19 +37,21 @@ def default_codes_path(checkpoint: str | Path, data_dir: str | Path) -> Path:
     return Path(checkpoint) / "codes" / f"{Path(data_dir).resolve().name}.safetensors"
 
 
-def encode_dataset(
-    checkpoint: str | Path, data_dir: str | Path, out: str | Path | None = None, batch_size: int = 32
-) -> tuple[Path, int]:
-    """Encode every window of ``data_dir``; returns (file written, number of windows)."""
+def window_dataset(ck: Any, data_dir: str | Path) -> Any:
+    """The :class:`WindowDataset` of ``data_dir`` with the checkpoint's window config and statistics."""
     from xr1cli.data.stats import DatasetStats
-    from xr1cli.data.windows import WindowConfig, WindowDataset, collate_windows
+    from xr1cli.data.windows import WindowConfig, WindowDataset
 
-    model, ck = load_stage1_model(checkpoint)
     w = dict(ck.config["data"]["window"])
     w["image_size"] = tuple(w["image_size"])
-    window = WindowConfig(**w)
     stats = DatasetStats.from_json(ck.stats) if ck.stats else None
-    ds = WindowDataset(data_dir, window, stats=stats)
+    return WindowDataset(data_dir, WindowConfig(**w), stats=stats)
+
+
+def encode_windows(model: UVMCModel, ds: Any, batch_size: int = 32) -> dict[str, torch.Tensor]:
+    """The tensors of a codes file (module docstring) for every window of ``ds``, in its order."""
+    from xr1cli.data.windows import collate_windows
+
     loader = torch.utils.data.DataLoader(ds, batch_size=batch_size, shuffle=False, collate_fn=collate_windows)
     parts: dict[str, list[torch.Tensor]] = {}
     for batch in loader:
@@ -57,20 +60,55 @@ def encode_dataset(
         for k, v in codes.items():
             parts.setdefault(k, []).append(v)
     tensors = {k: torch.cat(v) for k, v in parts.items()}
-    samples = torch.as_tensor(ds._samples, dtype=torch.int64)
+    samples = torch.as_tensor(ds.samples, dtype=torch.int64)
     tensors["episode"], tensors["t"] = samples[:, 0].contiguous(), samples[:, 1].contiguous()
-    meta = {
-        "checkpoint": str(Path(checkpoint).resolve()),
+    return tensors
+
+
+def _codes_meta(ck: Any, data_dir: str | Path, ds: Any) -> dict[str, Any]:
+    return {
+        "checkpoint": str(Path(ck.path).resolve()),
         "data": str(Path(data_dir).resolve()),
         "episodes": [str(e.info.path) for e in ds.episodes],
-        "window": asdict(window),
+        "window": asdict(ds.config),
         "windows": len(ds),
         "codebook": ck.config["model"]["quantizer"],
     }
+
+
+def encode_dataset(
+    checkpoint: str | Path, data_dir: str | Path, out: str | Path | None = None, batch_size: int = 32
+) -> tuple[Path, int]:
+    """Encode every window of ``data_dir``; returns (file written, number of windows)."""
+    model, ck = load_stage1_model(checkpoint)
+    ds = window_dataset(ck, data_dir)
+    tensors = encode_windows(model, ds, batch_size)
     path = Path(out) if out is not None else default_codes_path(checkpoint, data_dir)
     path.parent.mkdir(parents=True, exist_ok=True)
-    save_weights(path, tensors, {"xr1": json.dumps(meta)})
+    save_weights(path, tensors, {"xr1": json.dumps(_codes_meta(ck, data_dir, ds))})
     return path, len(ds)
+
+
+def cached_codes(
+    model: UVMCModel, ck: Any, data_dir: str | Path, ds: Any, batch_size: int = 32, refresh: bool = False
+) -> tuple[dict[str, torch.Tensor], bool]:
+    """(codes of every window of ``ds``, whether they came from the cache).
+
+    The default codes file of ``data_dir`` is used when it describes the same episodes and window config and is
+    newer than the weights; otherwise the windows are encoded and the file (re)written.
+    """
+    path = default_codes_path(ck.path, data_dir)
+    meta = _codes_meta(ck, data_dir, ds)
+    if not refresh and path.is_file() and path.stat().st_mtime_ns >= (ck.path / "model.safetensors").stat().st_mtime_ns:
+        tensors, old = load_codes(path)
+        window = {**old.get("window", {}), "image_size": tuple(old.get("window", {}).get("image_size", ()))}
+        same = old.get("episodes") == meta["episodes"] and old.get("windows") == len(ds)
+        if same and window == {**meta["window"], "image_size": tuple(meta["window"]["image_size"])}:
+            return tensors, True
+    tensors = encode_windows(model, ds, batch_size)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    save_weights(path, tensors, {"xr1": json.dumps(meta)})
+    return tensors, False
 
 
 def load_codes(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
@@ -80,3 +118,123 @@ def load_codes(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, Any
     with safe_open(str(path), "pt") as f:
         meta = json.loads((f.metadata() or {}).get("xr1", "{}"))
     return load_file(str(path)), meta
+
+
+def analyse_codes(
+    checkpoint: str | Path,
+    data_dirs: list[str | Path] | list[Path],
+    camera_slot: int = 0,
+    batch_size: int = 32,
+    refresh: bool = False,
+) -> dict[str, Any]:
+    """The nearest-neighbour statistics (paper Table 12) of a stage-1 checkpoint on phase-labelled episodes.
+
+    Windows are labelled (episode task, ``/phase`` at the window's first frame); episodes without phase labels and
+    human video are left out. Codes come from the cache where it is current (:func:`cached_codes`). Every
+    retrieval skips the window's own episode. Returns a JSON-ready report (see ``docs/stage1.md``).
+
+    Raises:
+        DataError: no phase-labelled episode in the data.
+        UsageError: ``camera_slot`` outside the window config's camera slots.
+    """
+    from xr1cli.errors import DataError, UsageError
+    from xr1cli.models.analysis import neighbour_hits, task_pairs
+    from xr1cli.models.quantizer import code_statistics
+
+    model, ck = load_stage1_model(checkpoint)
+    cfg = model.cfg
+    parts: dict[str, list] = {k: [] for k in ("motion", "vision", "motion_index", "vision_index", "episode")}
+    tasks: list[str] = []
+    phases: list[str] = []
+    cameras: dict[str, str] = {}
+    skipped, cached, n_eps = 0, [], 0
+    for data_dir in data_dirs:
+        ds = window_dataset(ck, data_dir)
+        if not 0 <= camera_slot < ds.config.max_cameras:
+            raise UsageError(f"--camera-slot {camera_slot} is outside 0..{ds.config.max_cameras - 1}")
+        labelled = np.array([bool(e.phases) for e in ds.episodes])
+        skipped += int((~labelled).sum())
+        if not labelled.any():
+            continue
+        codes, hit = cached_codes(model, ck, data_dir, ds, batch_size, refresh)
+        cached.append(hit)
+        task, phase = ds.labels()
+        keep = labelled[ds.samples[:, 0]] & codes["has_actions"].numpy()
+        if cfg.has_vision:
+            keep &= codes["camera_mask"][:, camera_slot].numpy()
+        for emb, slots in ds.slots.items():
+            if camera_slot < len(slots):
+                cameras[emb] = slots[camera_slot][0]
+        rows = torch.from_numpy(np.flatnonzero(keep))
+        if cfg.has_motion:
+            parts["motion"].append(codes["motion"][rows])
+            parts["motion_index"].append(codes["motion_index"][rows])
+        if cfg.has_vision:
+            parts["vision"].append(codes["vision"][rows, camera_slot])
+            parts["vision_index"].append(codes["vision_index"][rows, camera_slot])
+        parts["episode"].append(torch.as_tensor(ds.samples[keep, 0] + n_eps))
+        tasks += [task[i] for i in rows.tolist()]
+        phases += [phase[i] for i in rows.tolist()]
+        n_eps += len(ds.episodes)
+    if not tasks:
+        where = ", ".join(str(d) for d in data_dirs)
+        raise DataError(
+            f"{where}: no phase-labelled episodes (record them with `xr1 record --teleop scripted`; "
+            f"{skipped} episode(s) without /phase)"
+        )
+    t = {k: torch.cat(v) for k, v in parts.items() if v}
+    motion, vision = t.get("motion"), t.get("vision")
+    episode = t["episode"].numpy()
+    task_arr = np.asarray(tasks)
+    hits = neighbour_hits(motion, vision, tasks, phases, episode)
+    per_task = {name: hits.summary(task_arr == name).to_dict() for name in sorted(set(tasks))}
+    usage: dict[str, dict[str, float | int]] = {}
+    entries = cfg.quantizer.entries
+    for branch in ("motion", "vision"):
+        if f"{branch}_index" in t:
+            idx = t[f"{branch}_index"]
+            u, ppl = code_statistics(idx, torch.ones(idx.shape, dtype=torch.bool), entries)
+            usage[branch] = {"usage": u, "perplexity": ppl, "distinct_sequences": len(torch.unique(idx, dim=0))}
+    report: dict[str, Any] = {
+        "checkpoint": str(Path(checkpoint).resolve()),
+        "data": [str(Path(d).resolve()) for d in data_dirs],
+        "uvmc": cfg.uvmc,
+        "camera_slot": camera_slot,
+        "cameras": cameras,
+        "windows": len(tasks),
+        "episodes": len(np.unique(episode)),
+        "unlabelled_episodes": skipped,
+        "codes_cached": all(cached),
+        "codebook_entries": entries,
+        "codes": usage,
+        "phases": {name: sorted(set(np.asarray(phases)[task_arr == name].tolist())) for name in per_task},
+        "retrieval": {"overall": hits.summary().to_dict(), "per_task": per_task},
+        "notes": [],
+    }
+    if motion is not None and vision is not None:
+        pairs = task_pairs(motion, vision, tasks, episode)
+        report["table12"] = {
+            "pairs": [{"source": a, "target": b, "mode": m, "mean": mu} for (a, b), (m, mu) in pairs.items()],
+            "per_task": {a: _same_vs_other(pairs, a) for a in per_task},
+        }
+    else:
+        missing = "motion" if motion is None else "vision"
+        report["table12"] = None
+        report["notes"].append(
+            f"a {cfg.uvmc} checkpoint has no {missing} codes: motion -> vision retrieval and Table 12 (motion codes"
+            f" against vision codes) cannot be computed; same-branch retrieval only"
+        )
+    if len(per_task) == 1 and report["table12"] is not None:
+        report["notes"].append("one task only: Table 12 has no different-task (SE.DT.) entry")
+    return report
+
+
+def _same_vs_other(pairs: dict[tuple[str, str], tuple[float, float]], a: str) -> dict[str, float | None]:
+    """SE.ST. (a vs a) and SE.DT. (a vs every other task, averaged) of one source task."""
+    other = [v for (s, b), v in pairs.items() if s == a and b != a]
+    return {
+        "se_st_mode": pairs[(a, a)][0],
+        "se_st_mean": pairs[(a, a)][1],
+        "se_dt_mode": float(np.mean([m for m, _ in other])) if other else None,
+        "se_dt_mean": float(np.mean([mu for _, mu in other])) if other else None,
+    }
