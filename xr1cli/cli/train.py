@@ -122,7 +122,8 @@ def register(app: typer.Typer) -> None:
             if not d.exists():
                 raise DataError(f"data folder not found: {d}")
         report = analyse_codes(checkpoint, data, camera_slot, batch_size, refresh)
-        console.print(_report_table(report))
+        for table in _report_tables(report):
+            console.print(table)
         for branch, u in report["codes"].items():
             console.print(
                 f"{branch} codes: {u['usage']:.0%} of {report['codebook_entries']} entries used, perplexity "
@@ -139,35 +140,33 @@ def register(app: typer.Typer) -> None:
     app.add_typer(codes, name="codes")
 
 
-def _report_table(report: dict) -> Table:
-    """Per task and overall: nearest-neighbour hit rates (chance in brackets) and the Table-12 similarities."""
+def _report_tables(report: dict) -> list[Table]:
+    """Per task and overall: nearest-neighbour hit rates with their chance levels; then the Table-12 similarities."""
     cams = ", ".join(sorted(set(report["cameras"].values()))) or "-"
-    table = Table(title=f"{report['windows']} windows of {report['episodes']} episodes, vision codes of {cams}")
-    for col in ("task", "windows", "MC->MC phase", "MC->VC phase", "VC->VC phase", "MC->MC task"):
-        table.add_column(col, justify="right" if col != "task" else "left", no_wrap=True)
-    t12 = report["table12"]
-    if t12 is not None:
-        for col in ("SE.ST. mode/mean", "SE.DT. mode/mean"):
-            table.add_column(col, justify="right", no_wrap=True)
+    nn = Table(
+        title=f"nearest neighbour (other episodes) of the same task & phase: {report['windows']} windows, "
+        f"{report['episodes']} episodes, vision codes of {cams}"
+    )
+    for col in ("task", "windows", "chance", "MC->MC", "MC->VC", "VC->VC", "task chance", "MC->MC task"):
+        nn.add_column(col, justify="left" if col == "task" else "right")
     rows = [*report["retrieval"]["per_task"].items(), ("overall", report["retrieval"]["overall"])]
     for name, r in rows:
-        cells = [
-            name,
-            str(r["n"]),
-            _hit(r["motion_same_label"], r["chance"]),
-            _hit(r["vision_matches_motion"], r["chance"]),
-            _hit(r["vision_same_label"], r["chance"]),
-            _hit(r["motion_same_task"], r["task_chance"]),
-        ]
-        if t12 is not None:
-            s = t12["per_task"].get(name)
-            cells += [_pair(s, "se_st"), _pair(s, "se_dt")] if s else ["", ""]
-        table.add_row(*cells, end_section=name == rows[-2][0])
-    return table
+        keys = ("chance", "motion_same_label", "vision_matches_motion", "vision_same_label", "task_chance")
+        cells = [_num(r[k]) for k in (*keys, "motion_same_task")]
+        nn.add_row(name, str(r["n"]), *cells, end_section=name == rows[-2][0])
+    tables = [nn]
+    if report["table12"] is not None:
+        t12 = Table(title="Table 12: mode / mean of (max cos(MC_source, VC_target) + 1) / 2")
+        for col in ("source task", "SE.ST. (same task)", "SE.DT. (other tasks)"):
+            t12.add_column(col, justify="left" if col == "source task" else "right")
+        for name, s in report["table12"]["per_task"].items():
+            t12.add_row(name, _pair(s, "se_st"), _pair(s, "se_dt"))
+        tables.append(t12)
+    return tables
 
 
-def _hit(value: float | None, chance: float | None) -> str:
-    return "-" if value is None else f"{value:.3f} ({chance:.3f})"
+def _num(value: float | None) -> str:
+    return "-" if value is None else f"{value:.3f}"
 
 
 def _pair(s: dict, key: str) -> str:

@@ -37,18 +37,21 @@ def _ids(labels: np.ndarray | list) -> np.ndarray:
     return np.unique(np.asarray(labels), return_inverse=True)[1].reshape(-1)
 
 
+TIE = 1e-5  # cosine similarities closer than this count as equal: far below distinct quantized codes' differences
+
+
 def nearest_neighbours(
     query: torch.Tensor | np.ndarray,
     keys: torch.Tensor | np.ndarray,
     exclude: torch.Tensor | None = None,
     exclude_self: bool = False,
-    block: int = 2048,
+    block: int = 1024,
     seed: int = 0,
 ) -> torch.Tensor:
     """(N,) index of each query's most cosine-similar key, or -1 where every key is excluded.
 
     Computed in blocks of ``block`` queries (never the whole (N, M) matrix). Exact ties (quantized codes often have
-    identical entries) are broken at random (seeded) rather than towards the lowest index.
+    identical entries; within :data:`TIE`) are broken at random (seeded) rather than towards the lowest index.
 
     Args:
         query: (N, ...) codes; keys: (M, ...).
@@ -63,14 +66,16 @@ def nearest_neighbours(
     out = torch.empty(q.shape[0], dtype=torch.int64)
     for s in range(0, q.shape[0], block):
         sim = q[s : s + block] @ k.t()  # (b, M)
-        sim += 1e-6 * torch.rand(sim.shape, generator=g)  # below any real difference of distinct codes
         if exclude is not None:
             sim.masked_fill_(exclude[s : s + block, None] == exclude[None, :], -float("inf"))
         if exclude_self:
             rows = torch.arange(sim.shape[0])
             sim[rows, rows + s] = -float("inf")
-        best, j = sim.max(dim=1)
-        out[s : s + block] = torch.where(torch.isinf(best), -1, j)
+        best = sim.max(dim=1, keepdim=True).values
+        # a random one of the keys within TIE of the best (float32 rounding makes equal codes differ by ~1e-7)
+        tied = (sim >= best - TIE) & torch.isfinite(sim)
+        j = (torch.rand(sim.shape, generator=g) * tied).argmax(dim=1)
+        out[s : s + block] = torch.where(torch.isinf(best[:, 0]), -1, j)
     return out
 
 
