@@ -104,7 +104,11 @@ class Policy:
         state[0, : raw.shape[0]] = torch.from_numpy(self.stats.normalize(embodiment, "state", raw).astype(np.float32))
         dim_mask = torch.zeros(1, cfg.max_dim, dtype=torch.bool)
         dim_mask[0, :dim] = True
+        anchor = torch.zeros(1, cfg.max_dim)
+        names = (tuple(robot["state_names"]), tuple(robot["action_names"]))
+        anchor[0, :dim] = torch.from_numpy(self.stats.action_anchor(embodiment, *names, raw).astype(np.float32))
         return {
+            "action_anchor": anchor.to(self.device),
             "image_t": images.to(self.device),
             "camera_mask": mask.to(self.device),
             "instruction": [instruction],

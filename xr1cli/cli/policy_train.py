@@ -26,14 +26,30 @@ From stage 1 it is the paper's "DT" rows: a fresh --preset backbone, the expert 
 """
 
 
-def _preset(preset: str, uvmc: str, language_model: Path | None):
+def _preset(
+    preset: str,
+    uvmc: str,
+    language_model: Path | None,
+    actions: str | None,
+    state_noise: float | None,
+    image_shift: int | None,
+):
     from xr1cli.models.policy.config import get_policy_preset
 
     cfg = get_policy_preset(preset)
     lang = cfg.language
     if language_model is not None:
         lang = dataclasses.replace(lang, kind="hf", hf_path=str(language_model.resolve()))
-    return dataclasses.replace(cfg, uvmc=uvmc, language=lang).validate()
+    own = {"actions": actions, "state_noise": state_noise, "image_shift": image_shift}
+    own = {k: v for k, v in own.items() if v is not None}
+    return dataclasses.replace(cfg, uvmc=uvmc, language=lang, **own).validate()
+
+
+ACTIONS_HELP = (
+    "Chunk frame: absolute (joint targets) | relative (targets minus the current joints). Default: the preset's."
+)
+STATE_NOISE_HELP = "Training noise on the normalized proprio state (std). Default: the preset's."
+SHIFT_HELP = "Training augmentation: random image translation by up to N px. Default: the preset's."
 
 
 def _report(what: str, result) -> None:
@@ -68,6 +84,9 @@ def register(app: typer.Typer) -> None:
         out: Path = typer.Option(Path("checkpoints/pretrain"), "--out", help="Checkpoint folder to write."),
         preset: str = typer.Option("cpu", "--preset", help="Policy size: tiny | cpu | paper | xr1-light."),
         uvmc: str = typer.Option("both", "--uvmc", help="Latent tokens: both | none | motion-only | vision-only."),
+        actions: str = typer.Option(None, "--actions", help=ACTIONS_HELP),
+        state_noise: float = typer.Option(None, "--state-noise", min=0.0, help=STATE_NOISE_HELP),
+        image_shift: int = typer.Option(None, "--image-shift", min=0, help=SHIFT_HELP),
         run: RunOptions = RunOptions(),
     ) -> None:
         from xr1cli.train.stage2 import PRETRAIN, pretrain_spec
@@ -78,7 +97,7 @@ def register(app: typer.Typer) -> None:
         spec_data = data_spec(data, weight)
         if codes is not None and not codes.exists():
             raise DataError(f"stage-1 checkpoint not found: {codes}")
-        cfg = _preset(preset, uvmc, run.language_model)
+        cfg = _preset(preset, uvmc, run.language_model, actions, state_noise, image_shift)
         spec = pretrain_spec(cfg, spec_data, str(codes.resolve()) if codes else None)
         _report("stage 2", _train(spec, out, run))
 
@@ -92,6 +111,13 @@ def register(app: typer.Typer) -> None:
         keep_uvmc: bool = typer.Option(False, "--keep-uvmc", help="Keep L_uvmc (needs the stage-1 checkpoint)."),
         preset: str = typer.Option("cpu", "--preset", help="Policy size when --from is a stage-1 checkpoint."),
         uvmc: str = typer.Option("both", "--uvmc", help="Latent tokens when --from is a stage-1 checkpoint."),
+        actions: str = typer.Option(None, "--actions", help=ACTIONS_HELP + " With --from stage 1 only."),
+        state_noise: float = typer.Option(
+            None, "--state-noise", min=0.0, help=STATE_NOISE_HELP + " Also overrides a policy checkpoint's."
+        ),
+        image_shift: int = typer.Option(
+            None, "--image-shift", min=0, help=SHIFT_HELP + " Also overrides a policy checkpoint's."
+        ),
         run: RunOptions = RunOptions(),
     ) -> None:
         from xr1cli.train.stage2 import FINETUNE, finetune_spec
@@ -102,6 +128,10 @@ def register(app: typer.Typer) -> None:
         if source is None:
             raise UsageError("finetune needs --from CKPT (a stage-1, stage-2 or stage-3 checkpoint)")
         spec_data = data_spec(data, weight)
-        cfg = _preset(preset, uvmc, run.language_model)
-        spec = finetune_spec(str(source.resolve()), spec_data, keep_uvmc, cfg)
+        cfg = _preset(preset, uvmc, run.language_model, actions, state_noise, image_shift)
+        spec = finetune_spec(str(source.resolve()), spec_data, keep_uvmc, cfg, state_noise, image_shift)
+        if actions is not None and spec.model.actions != actions:
+            raise UsageError(
+                f"--actions {actions}: {source} predicts {spec.model.actions} actions (set it in pretrain)"
+            )
         _report("stage 3", _train(spec, out, run))

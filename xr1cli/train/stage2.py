@@ -51,7 +51,23 @@ class PolicyLoss:
                 ctx.device
             )
             batch = {**batch, "state": batch["state"] + jitter * batch["dim_mask"]}
+        if cfg.image_shift > 0:
+            batch = {**batch, "image_t": random_shift(batch["image_t"], cfg.image_shift, ctx)}
         return weighted_total(model(batch, noise, time, targets).terms, ctx)
+
+
+def random_shift(images: torch.Tensor, pad: int, ctx: StepContext) -> torch.Tensor:
+    """(B, K, 3, H, W) images, each translated by up to ``pad`` px (edge pixels repeat), DrQ-style.
+
+    The offsets are drawn for the global batch from the step's seed, like the flow noise (same under any split)."""
+    b, k, c, h, w = images.shape
+    gen = torch.Generator().manual_seed(ctx.step_seed + 2)
+    offsets = torch.randint(0, 2 * pad + 1, (ctx.global_batch, k, 2), generator=gen)[ctx.rows]
+    padded = torch.nn.functional.pad(images.reshape(b * k, c, h, w), (pad,) * 4, mode="replicate")
+    out = torch.empty_like(images).reshape(b * k, c, h, w)
+    for i, (dy, dx) in enumerate(offsets.reshape(-1, 2).tolist()):
+        out[i] = padded[i, :, dy : dy + h, dx : dx + w]
+    return out.reshape(b, k, c, h, w)
 
 
 def summary_lines(model: nn.Module, metrics: dict[str, float], config: dict[str, Any]) -> list[str]:
@@ -232,8 +248,17 @@ def pretrain_spec(cfg: PolicyConfig, data: DataSpec, codes: str | None) -> RunSp
     return RunSpec(PRETRAIN, cfg, vocab, data, cfg.uvmc != "none", codes, codes)
 
 
-def finetune_spec(source: str, data: DataSpec, keep_uvmc: bool, cfg: PolicyConfig | None) -> RunSpec:
-    """Stage 3 from a stage-2/3 checkpoint (all weights), or from a stage-1 one ("DT": fresh backbone, ``cfg``)."""
+def finetune_spec(
+    source: str,
+    data: DataSpec,
+    keep_uvmc: bool,
+    cfg: PolicyConfig | None,
+    state_noise: float | None = None,
+    image_shift: int | None = None,
+) -> RunSpec:
+    """Stage 3 from a stage-2/3 checkpoint (all weights), or from a stage-1 one ("DT": fresh backbone, ``cfg``).
+
+    ``state_noise`` and ``image_shift`` override a policy checkpoint's (training-only: no weight depends on them)."""
     ck = open_checkpoint(source)
     if ck.stage == STAGE1:
         assert cfg is not None
@@ -243,6 +268,8 @@ def finetune_spec(source: str, data: DataSpec, keep_uvmc: bool, cfg: PolicyConfi
     if ck.stage not in POLICY_STAGES:
         raise CheckpointError(f"{source} is a {ck.stage} checkpoint; finetune starts from stage1, stage2 or stage3")
     model = PolicyConfig.from_dict(ck.config["model"])
+    own = {k: v for k, v in (("state_noise", state_noise), ("image_shift", image_shift)) if v is not None}
+    model = dataclasses.replace(model, **own).validate()
     stage1 = ck.config.get("stage1")
     if keep_uvmc and stage1 is None:
         raise UsageError(f"--keep-uvmc: {source} names no stage-1 checkpoint to compute UVMC targets")

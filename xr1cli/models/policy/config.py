@@ -27,6 +27,7 @@ POLICY_UVMC_MODES = ("both", "none", "motion-only", "vision-only")
 LAYOUTS = ("decoder-only", "encoder-decoder")
 LANGUAGE_KINDS = ("scratch", "hf")
 IMAGE_POOLS = ("attention", "grid")
+ACTION_FRAMES = ("absolute", "relative")
 
 
 @dataclass(frozen=True)
@@ -76,6 +77,10 @@ class PolicyConfig:
     steps: int = 1000
     lr: float = 1e-4
     state_noise: float = 0.0  # training only: std of Gaussian noise on the normalized proprio state
+    # absolute: the chunk is joint targets; relative: joint targets minus the current joint state (grippers stay
+    # absolute), so "where to go" must come from the images, not from extrapolating the state (docs/policy.md)
+    actions: str = "absolute"
+    image_shift: int = 0  # training only: random translation of each camera image by up to this many [px]
 
     @property
     def has_motion(self) -> bool:
@@ -91,7 +96,9 @@ class PolicyConfig:
     @staticmethod
     def from_dict(d: dict[str, Any]) -> PolicyConfig:
         """Rebuild from :meth:`to_dict`; every field must be present (no reliance on today's defaults)."""
-        d = checked_fields(PolicyConfig, {"state_noise": 0.0, **d}, "model")  # state_noise came later
+        d = checked_fields(
+            PolicyConfig, {"state_noise": 0.0, "actions": "absolute", "image_shift": 0, **d}, "model"
+        )  # came later
         im = checked_fields(
             ImageConfig, {"stem": "linear", "pool": "attention", **d["image"]}, "model.image"
         )  # came later
@@ -110,6 +117,8 @@ class PolicyConfig:
     def validate(self) -> PolicyConfig:
         if self.uvmc not in POLICY_UVMC_MODES:
             raise unknown_choice("--uvmc mode", self.uvmc, POLICY_UVMC_MODES)
+        if self.actions not in ACTION_FRAMES:
+            raise unknown_choice("--actions frame", self.actions, ACTION_FRAMES)
         if self.layout not in LAYOUTS:
             raise unknown_choice("backbone layout", self.layout, LAYOUTS)
         if self.language.kind not in LANGUAGE_KINDS:
@@ -124,6 +133,8 @@ class PolicyConfig:
             raise UsageError(f"grid pooling needs a square number of image tokens, got {self.image.tokens}")
         if self.image.stem == "conv" and self.image.patch % 4:
             raise UsageError(f"a conv image stem needs a patch divisible by 4, got {self.image.patch}")
+        if not 0 <= self.image_shift < self.image.image_size // 4:
+            raise UsageError(f"image shift {self.image_shift} px must be in [0, {self.image.image_size // 4})")
         if self.image.image_size % self.image.patch:
             raise UsageError(f"image size {self.image.image_size} is not a multiple of the patch {self.image.patch}")
         for what, v in (("backbone", self.backbone), ("expert", self.expert.transformer)):

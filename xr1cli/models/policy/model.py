@@ -78,8 +78,9 @@ class XR1Policy(nn.Module):
             res.terms["uvmc_vision"] = (err.sum(), cam.sum() * cfg.n_codes * cfg.code_dim, cfg.weights.vision)
         valid = valid_action_mask(batch["action_time_mask"], batch["dim_mask"], has_actions)
         state = batch["state"]
+        actions = batch["actions"] - self._anchor(batch)
         err, count = flow_loss_terms(
-            lambda x, t: self.expert.velocity(x, t, state, kv, out.valid), batch["actions"], valid, noise, time
+            lambda x, t: self.expert.velocity(x, t, state, kv, out.valid), actions, valid, noise, time
         )
         res.terms["action"] = (err, count, cfg.weights.action)
         return res
@@ -88,7 +89,8 @@ class XR1Policy(nn.Module):
     def sample(self, batch: Batch, noise: torch.Tensor, steps: int | None = None) -> torch.Tensor:
         """Actions (B, T, D) from noise (B, T, D): the backbone runs once, then ``steps`` Euler steps t = 1 -> 0.
 
-        ``batch`` needs image_t, camera_mask, instruction, state (and dim_mask to zero padded dims).
+        ``batch`` needs image_t, camera_mask, instruction, state (and dim_mask to zero padded dims; action_anchor
+        for a relative-action policy). The result is in absolute normalized action units either way.
         """
         out, kv = self.prefix(batch)
         steps = steps or self.cfg.expert.flow_steps
@@ -99,7 +101,13 @@ class XR1Policy(nn.Module):
         for i in range(steps):
             t = torch.full((x.shape[0],), 1.0 + i * dt, dtype=x.dtype, device=x.device)
             x = x + dt * self.expert.velocity(x, t, batch["state"], kv, out.valid, mask)
-        return x * dims
+        return (x + self._anchor(batch)) * dims
+
+    def _anchor(self, batch: Batch) -> torch.Tensor | float:
+        """(B, 1, D) what the expert's output is relative to: the batch's action anchor, or 0 (absolute)."""
+        if self.cfg.actions == "absolute":
+            return 0.0
+        return batch["action_anchor"][:, None, :]  # type: ignore[index]
 
     @torch.no_grad()
     def predict_codes(self, batch: Batch) -> dict[str, torch.Tensor]:
