@@ -35,6 +35,7 @@ from xr1cli.hardware import damiao as dm
 from xr1cli.hardware.cameras import CameraSource, EmulatorCamera, OpenCVCamera
 from xr1cli.hardware.config import HardwareDescription, load_hardware
 from xr1cli.hardware.estop import EStop, triggered
+from xr1cli.hardware.feedforward import FeedForward, limit_torques
 from xr1cli.hardware.motorbus import MotorBus
 from xr1cli.hardware.transport import Transport
 from xr1cli.robots.description import RobotDescription
@@ -123,6 +124,8 @@ class CanRobot(Robot):
         self._thread: threading.Thread | None = None
         self._running = False
         self._cameras: dict[str, CameraSource] = {}
+        self._ff: FeedForward | None = None
+        self.feedforward = np.zeros(len(self.hardware.motors))  # (n_motors,) [N·m] motor side, last sent
 
     # -- lifecycle -------------------------------------------------------------------------------
     def _connect(self) -> None:
@@ -159,6 +162,8 @@ class CanRobot(Robot):
             self.bus = MotorBus(self._transport, self.hardware.motors, max_age)
             self._open_cameras()
             self._fk = _Kinematics(self.description)
+            mode = self.hardware.feedforward
+            self._ff = FeedForward(self.description, self.hardware.motors, mode) if mode != "none" else None
             self._bring_up()  # enables the motors: the servo thread must follow at once (their watchdogs run)
             self._t0 = time.monotonic()
             self._running = True
@@ -508,11 +513,17 @@ class CanRobot(Robot):
                 s.accept_jump = True
             bus.refresh_all(self.bus_config.reply_timeout)
         else:
+            try:
+                tau = self._feedforward_torques()
+            except SafetyError as e:
+                self.trip(str(e))
+                return
             commands = [
-                dm.MitCommand(m.to_motor(qi), m.velocity_to_motor(dqi), m.kp, m.kd, 0.0)
-                for m, qi, dqi in zip(self.hardware.motors, q, dq, strict=True)
+                dm.MitCommand(m.to_motor(qi), m.velocity_to_motor(dqi), m.kp, m.kd, float(ti))
+                for m, qi, dqi, ti in zip(self.hardware.motors, q, dq, tau, strict=True)
             ]
             bus.command(commands)
+            self.feedforward = tau
         now = time.monotonic()
         for s in bus.status:
             fb = s.feedback
@@ -523,6 +534,22 @@ class CanRobot(Robot):
             elif now - s.last_seen > self.hardware.feedback_timeout:
                 silent = (now - s.last_seen) * 1000
                 self.trip(f"no fresh feedback from motor '{s.config.joint}' for {silent:.0f} ms")
+
+    def _feedforward_torques(self) -> np.ndarray:
+        """Motor-side feed-forward torques (n_motors,) [N·m] at the last measured state, safety-limited.
+
+        Raises:
+            SafetyError: a torque is not finite (the model at that state is broken: nothing is sent).
+        """
+        assert self.bus is not None
+        status = self.bus.status
+        if self._ff is None:
+            return np.zeros(len(status))
+        q = np.array([s.config.from_motor(s.feedback.q) for s in status])  # type: ignore[union-attr]
+        dq = np.array([s.config.direction * s.feedback.dq for s in status])  # type: ignore[union-attr]
+        limits = [s.limits.tmax if s.config.torque_limit is None else min(s.config.torque_limit, s.limits.tmax)
+                  for s in status]  # fmt: skip
+        return limit_torques(self._ff.motor_torques(q, dq), limits, [s.config.joint for s in status])
 
 
 class _Kinematics:

@@ -16,6 +16,7 @@ from xr1cli.hardware.damiao import KD_MAX, KP_MAX, MOTOR_TYPES, TIMEOUT_UNIT, Mo
 from xr1cli.robots.description import RobotDescription
 from xr1cli.tomlfields import Fields, read_toml
 
+FEEDFORWARD = ("gravity", "bias", "none")  # [control] feedforward: xr1cli.hardware.feedforward
 INTERFACES = ("socketcan", "pcan", "slcan", "serial", "virtual", "kvaser", "vector", "ixxat", "gs_usb", "udp_multicast")
 
 
@@ -94,6 +95,7 @@ class HardwareDescription:
     max_step: float = 0.2  # [rad] per-step joint change cap (gripper rows: normalized units)
     feedback_timeout: float = 0.05  # [s] a motor silent this long puts the robot in its fault state
     command_timeout: float = 0.25  # [s] no act() for this long: the backend's watchdog holds position
+    feedforward: str = "gravity"  # a FEEDFORWARD mode: the torque added to every MIT command (feedforward.py)
 
     def motor(self, joint: str) -> MotorConfig:
         for m in self.motors:
@@ -167,6 +169,9 @@ def parse_hardware(raw: dict[str, Any], description: RobotDescription, path: Pat
         cameras.append(CameraConfig(name, _get(c, "source", (int, str), f"{where} cameras[{i}]")))
     s = _get(raw, "control", dict, where, {})
     sw = f"{where} [control]"
+    feedforward = _get(s, "feedforward", str, sw, "gravity")
+    if feedforward not in FEEDFORWARD:
+        raise HardwareError(f"{sw}: feedforward '{feedforward}' is not one of {', '.join(FEEDFORWARD)}")
     return HardwareDescription(
         robot=description.name,
         path=path,
@@ -177,6 +182,7 @@ def parse_hardware(raw: dict[str, Any], description: RobotDescription, path: Pat
         max_step=_get(s, "max_step", float, sw, 0.2),
         feedback_timeout=_get(s, "feedback_timeout", float, sw, 0.05),
         command_timeout=_get(s, "command_timeout", float, sw, 0.25),
+        feedforward=feedforward,
     )
 
 
@@ -252,6 +258,7 @@ def hardware_template(description: RobotDescription) -> str:
         "max_step = 0.2            # [rad] per action (gripper: normalized)",
         "feedback_timeout = 0.05   # [s] a silent motor disables the robot",
         "command_timeout = 0.25    # [s] no action: hold position",
+        'feedforward = "gravity"   # gravity | bias | none: tau_ff from the MJCF at the measured state',
         "",
         "[defaults]",
         "can_timeout = 2000        # motor watchdog [50 us units] = 0.1 s",
@@ -261,7 +268,8 @@ def hardware_template(description: RobotDescription) -> str:
     for arm in description.arms:
         for k, joint in enumerate(arm.joints):
             big = k < (arm.dof + 1) // 2
-            kind, kp, kd = ("DM8009", 80.0, 2.0) if big else ("DM4340", 30.0, 1.0)
+            # gravity rides on the feed-forward: kp is tracking stiffness; kd 5 is the protocol's maximum
+            kind, kp, kd = ("DM8009", 200.0, 5.0) if big else ("DM4340", 100.0, 3.0)
             lines += [
                 "[[motors]]",
                 f'joint = "{joint}"',

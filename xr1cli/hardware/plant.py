@@ -57,6 +57,7 @@ class MujocoPlant:
         self._step = step or (lambda: mujoco.mj_step(self.model, self.data))
         self.lock = threading.RLock()
         model.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        self._joints: list[str] = []
         self.drives = [self._drive(description, m) for m in hardware.motors]
         for drive, motor in zip(self.drives, hardware.motors, strict=True):
             a = drive.actuator
@@ -70,7 +71,21 @@ class MujocoPlant:
             limit = motor.expected_limits.tmax / abs(drive.scale)
             model.actuator_forcerange[a] = (-limit, limit)
             data.ctrl[a] = 0.0
+        self._raw_motors(hardware)
         mujoco.mj_forward(model, data)
+
+    def _raw_motors(self, hardware: HardwareDescription) -> None:
+        """Turn the MJCF's ``gravcomp`` off on every body a motor moves: it models the simulation's ideal servo;
+        Damiao motors carry the whole weight (the host's feed-forward, :mod:`xr1cli.hardware.feedforward`, or
+        their PD term does). ``hardware.toml`` ``[control] feedforward = "none"`` shows the difference."""
+        m = self.model
+        driven = {int(m.jnt_bodyid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)]) for j in self._joints}
+        for body in range(1, m.nbody):
+            b = body
+            while b > 0 and b not in driven:
+                b = int(m.body_parentid[b])
+            if b > 0:
+                m.body_gravcomp[body] = 0.0
 
     @classmethod
     def from_sim(cls, sim: Any, description: RobotDescription, hardware: HardwareDescription) -> MujocoPlant:
@@ -95,6 +110,7 @@ class MujocoPlant:
         aid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, actuator or "")
         if jid < 0 or aid < 0:
             raise RobotDescriptionError(f"MJCF of robot '{description.name}' lacks joint/actuator for '{motor.joint}'")
+        self._joints.append(str(joint))
         return _Drive(int(m.jnt_qposadr[jid]), int(m.jnt_dofadr[jid]), aid, offset, scale)
 
     # -- motor side --------------------------------------------------------------------------------
