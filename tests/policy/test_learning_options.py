@@ -93,3 +93,45 @@ def test_state_noise_perturbs_the_training_state_reproducibly() -> None:
     assert torch.equal(clean, batch["state"])
     assert torch.equal(noisy, again)  # drawn from (seed, step): a resumed run sees the same noise
     assert 0.1 < noisy[:, :7].std() < 0.6 and torch.equal(noisy[:, 7:], clean[:, 7:])  # padded dims stay zero
+
+
+def test_keypoints_are_the_expected_coordinates_of_each_map() -> None:
+    from xr1cli.models.policy.keypoints import KeypointToken
+
+    kp = KeypointToken(2, 16)
+    peak = torch.full((1, 2, 24, 24), -50.0)
+    peak[0, 0, 6, 18] = 50.0  # map 0: one sharp cell (row 6, column 18); map 1: flat
+    peak[0, 1] = 0.0
+
+    class Fixed(torch.nn.Module):
+        def forward(self, images: torch.Tensor) -> torch.Tensor:
+            return peak
+
+    kp.trunk = Fixed()
+    xy, sharpness = kp.coordinates(torch.zeros(1, 3, 96, 96))
+    cell = torch.linspace(-1.0, 1.0, 24)
+    assert torch.allclose(xy[0, 0], torch.stack([cell[18], cell[6]]), atol=1e-5)
+    assert torch.allclose(xy[0, 1], torch.zeros(2), atol=1e-6)  # uniform: the centre
+    assert sharpness[0, 0] > 0.99 and abs(float(sharpness[0, 1])) < 1e-5
+
+
+def test_keypoint_token_follows_an_object_and_old_configs_have_none() -> None:
+    from xr1cli.models.policy.backbone import ObservationBackbone
+
+    cfg = get_policy_preset("tiny")
+    cfg = dataclasses.replace(cfg, image=dataclasses.replace(cfg.image, keypoints=4)).validate()
+    torch.manual_seed(0)
+    bb = ObservationBackbone(cfg, ["press"])
+    s = cfg.image.image_size
+    images = -torch.ones(1, 1, 3, s, s)
+    images[0, 0, 0, 2:6, 2:6] = 1.0  # a red square, top left
+    moved = images.roll(shifts=(20, 20), dims=(3, 4))  # bottom right
+    tok = [bb.keypoints(x[:, 0]) for x in (images, moved)]
+    assert tok[0].shape == (1, 1, cfg.backbone.width)
+    assert not torch.allclose(tok[0], tok[1], atol=1e-4)
+    plain = ObservationBackbone(get_policy_preset("tiny"), ["press"])
+    args = (torch.ones(1, 1, dtype=torch.bool), ["press"], torch.zeros(1, cfg.max_dim))
+    assert bb(images, *args).valid.shape[1] == plain(images, *args).valid.shape[1] + 1  # one token per camera
+    old = get_policy_preset("tiny").to_dict()
+    del old["image"]["keypoints"]
+    assert PolicyConfig.from_dict(old).image.keypoints == 0

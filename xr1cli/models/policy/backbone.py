@@ -17,6 +17,7 @@ from torch import nn
 
 from xr1cli.models.layers import Transformer
 from xr1cli.models.policy.config import PolicyConfig
+from xr1cli.models.policy.keypoints import KeypointToken
 from xr1cli.models.policy.language import build_language_encoder
 from xr1cli.models.vision import ImageEncoder
 
@@ -91,6 +92,7 @@ class ObservationBackbone(nn.Module):
             self.resampler: nn.Module = GridPool(im.encoder.width, w, im.tokens)
         else:
             self.resampler = Resampler(im.encoder.width, w, im.tokens, cfg.backbone.heads)
+        self.keypoints = KeypointToken(im.keypoints, w) if im.keypoints > 0 else None
         self.camera = nn.Parameter(torch.randn(1, k, 1, w) * 0.02)  # slot embedding
         self.language = build_language_encoder(cfg.language, vocabulary, w, cfg.backbone.heads, pretrained)
         self.state_in = nn.Linear(cfg.max_dim, w)
@@ -108,8 +110,11 @@ class ObservationBackbone(nn.Module):
         """Args: images (B, K, 3, H, W) in [-1, 1], K <= max_cameras slots; camera_mask (B, K); state (B, D)."""
         b, k = camera_mask.shape
         dev = images.device
-        feats = self.image(images.flatten(0, 1))  # (B K, P, C)
-        img = self.resampler(feats).unflatten(0, (b, k)) + self.camera[:, :k]  # (B, K, tokens, W)
+        flat = images.flatten(0, 1)
+        img = self.resampler(self.image(flat))  # (B K, tokens, W)
+        if self.keypoints is not None:
+            img = torch.cat([img, self.keypoints(flat)], dim=1)  # (B K, tokens + 1, W)
+        img = img.unflatten(0, (b, k)) + self.camera[:, :k]  # (B, K, tokens (+ 1), W)
         n_img = img.shape[2]
         lang, lang_mask = self.language(instructions, dev)
         parts = [img.flatten(1, 2), lang, self.state_in(state)[:, None]]

@@ -38,6 +38,7 @@ class ImageConfig:
     tokens: int = 9  # resampled tokens per camera
     pool: str = "attention"  # image tokens: attention (learned queries, Resampler) | grid (region averages, GridPool)
     stem: str = "linear"  # patch embedding: linear (ViT) | conv (three strided convolutions, see ConvStem)
+    keypoints: int = 0  # > 0: one more token per camera from this many spatial-softmax keypoints (KeypointToken)
 
 
 @dataclass(frozen=True)
@@ -100,7 +101,7 @@ class PolicyConfig:
             PolicyConfig, {"state_noise": 0.0, "actions": "absolute", "image_shift": 0, **d}, "model"
         )  # came later
         im = checked_fields(
-            ImageConfig, {"stem": "linear", "pool": "attention", **d["image"]}, "model.image"
+            ImageConfig, {"stem": "linear", "pool": "attention", "keypoints": 0, **d["image"]}, "model.image"
         )  # came later
         im["encoder"] = ViTConfig(**checked_fields(ViTConfig, im["encoder"], "model.image.encoder"))
         e = checked_fields(ExpertConfig, d["expert"], "model.expert")

@@ -41,6 +41,9 @@ class XR1Policy(nn.Module):
         self.expert = PolicyExpert(cfg.expert, cfg.max_dim, cfg.chunk, 0, cfg.code_dim, prefix_dim=w)
         for m in (self.backbone.image, self.backbone.resampler, self.backbone.state_in, self.expert):
             init_weights(m)
+        # the keypoint trunk keeps torch's (Kaiming) init: at std 0.02 its four layers start with near-zero maps
+        if self.backbone.keypoints is not None:
+            init_weights(self.backbone.keypoints.mlp)
         for m in (self.motion_head, self.vision_head):
             if m is not None:
                 init_weights(m)
