@@ -97,3 +97,11 @@ def test_task_pairs_same_task_scores_above_other_tasks() -> None:
         for b in ("task0", "task1", "task2"):
             if b != a:
                 assert pairs[(a, b)][1] < same_mean - 0.2
+
+
+def test_a_skill_shared_by_tasks_counts_as_the_same_phase_not_the_same_task() -> None:
+    task, phase, episode = _labelled(episodes_per_task=8)
+    motion = _protos(phase, 0.1, 7)  # the codes know the phase only, not the task
+    s = neighbour_hits(motion, None, task, phase, episode).summary()
+    assert s.motion_same_phase == 1.0 and abs(s.phase_chance - 1 / 3) < 0.02
+    assert abs(s.motion_same_task - s.task_chance) < 0.06 and s.motion_same_label < 0.5

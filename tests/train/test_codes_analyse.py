@@ -67,6 +67,9 @@ def test_analyse_writes_a_sane_report_and_reuses_cached_codes(trained, tmp_path:
         for key in ("motion_same_label", "vision_matches_motion", "vision_same_label", "motion_same_task"):
             assert 0.0 <= row[key] <= 1.0
     assert sum(r["n"] for r in rep["retrieval"]["per_task"].values()) == overall["n"] == rep["windows"]
+    raw = rep["raw_actions"]["overall"]
+    assert raw["n"] == overall["n"] and raw["chance"] == overall["chance"] and raw["vision_same_label"] is None
+    assert raw["motion_same_phase"] > raw["phase_chance"]  # "go" and "back" chunks differ in sign
     pairs = rep["table12"]["pairs"]
     assert len(pairs) == 4 and all(0.0 <= p["mode"] <= 1.0 and 0.0 <= p["mean"] <= 1.0 for p in pairs)
     assert set(rep["table12"]["per_task"]["stack"]) == {"se_st_mode", "se_st_mean", "se_dt_mode", "se_dt_mean"}

@@ -143,20 +143,31 @@ def register(app: typer.Typer) -> None:
 def _report_tables(report: dict) -> list[Table]:
     """Per task and overall: nearest-neighbour hit rates with their chance levels; then the Table-12 similarities."""
     cams = ", ".join(sorted(set(report["cameras"].values()))) or "-"
-    nn = Table(
+    ret, raw = report["retrieval"], report["raw_actions"]
+    rows = [(name, r, raw["per_task"][name]) for name, r in ret["per_task"].items()]
+    rows.append(("overall", ret["overall"], raw["overall"]))
+    kinds = ("motion_same_{}", "vision_matches_motion_{}", "vision_same_{}")
+    same = Table(
         title=f"nearest neighbour (other episodes) of the same task & phase: {report['windows']} windows, "
         f"{report['episodes']} episodes, vision codes of {cams}"
     )
-    for col in ("task", "windows", "chance", "MC->MC", "MC->VC", "VC->VC", "task chance", "MC->MC task"):
-        nn.add_column(col, justify="left" if col == "task" else "right")
-    rows = [*report["retrieval"]["per_task"].items(), ("overall", report["retrieval"]["overall"])]
-    for name, r in rows:
-        keys = ("chance", "motion_same_label", "vision_matches_motion", "vision_same_label", "task_chance")
-        cells = [_num(r[k]) for k in (*keys, "motion_same_task")]
-        nn.add_row(name, str(r["n"]), *cells, end_section=name == rows[-2][0])
-    tables = [nn]
+    loose = Table(title="... of the same phase name (any task), and of the same task")
+    for col in ("task", "windows", "chance", "MC->MC", "MC->VC", "VC->VC", "raw actions"):
+        same.add_column(col, justify="left" if col == "task" else "right")
+    for col in ("task", "phase chance", "MC->MC", "MC->VC", "VC->VC", "raw actions", "task chance", "MC->MC task"):
+        loose.add_column(col, justify="left" if col == "task" else "right")
+    for name, r, a in rows:
+        last = name == rows[-2][0]
+        labels = [_num(r[k]) for k in ("motion_same_label", "vision_matches_motion", "vision_same_label")]
+        same.add_row(name, str(r["n"]), _num(r["chance"]), *labels, _num(a["motion_same_label"]), end_section=last)
+        phases = [_num(r[k.format("phase")]) for k in kinds]
+        task_cells = [_num(r["task_chance"]), _num(r["motion_same_task"])]
+        loose.add_row(
+            name, _num(r["phase_chance"]), *phases, _num(a["motion_same_phase"]), *task_cells, end_section=last
+        )
+    tables = [same, loose]
     if report["table12"] is not None:
-        t12 = Table(title="Table 12: mode / mean of (max cos(MC_source, VC_target) + 1) / 2")
+        t12 = Table(title="Table 12, episode to episode: mode / mean of (max_i cos(MC_i, VC_j) + 1) / 2")
         for col in ("source task", "SE.ST. (same task)", "SE.DT. (other tasks)"):
             t12.add_column(col, justify="left" if col == "source task" else "right")
         for name, s in report["table12"]["per_task"].items():

@@ -96,6 +96,10 @@ class RetrievalStats:
     vision_same_label: float = field(default_factory=_nan)  # nearest other vision code, same (task, phase)
     vision_same_task: float = field(default_factory=_nan)
     task_chance: float = field(default_factory=_nan)  # the chance level of the same-task fractions
+    motion_same_phase: float = field(default_factory=_nan)  # nearest other motion code has the same phase name,
+    vision_matches_motion_phase: float = field(default_factory=_nan)  # whatever its task (a skill shared by tasks)
+    vision_same_phase: float = field(default_factory=_nan)
+    phase_chance: float = field(default_factory=_nan)  # the chance level of the same-phase fractions
 
     def lines(self) -> list[str]:
         return [
@@ -119,9 +123,10 @@ class NeighbourHits:
 
     label_id: np.ndarray  # (N,) int: (task, phase) combined
     task_id: np.ndarray  # (N,) int
-    hits: dict[str, tuple[np.ndarray, np.ndarray] | None]  # kind -> ((N,) same label, (N,) same task) bool
+    hits: dict[str, tuple[np.ndarray, ...] | None]  # kind -> (N,) bool: same (task, phase), same task, same phase
     chance: np.ndarray  # (N,) float: fraction of candidates with the same (task, phase)
     task_chance: np.ndarray  # (N,) float: ... of the same task
+    phase_chance: np.ndarray  # (N,) float: ... of the same phase name
     valid: np.ndarray  # (N,) bool
 
     def summary(self, subset: np.ndarray | None = None) -> RetrievalStats:
@@ -132,7 +137,10 @@ class NeighbourHits:
             h = self.hits.get(kind)
             return float(h[which][m].mean()) if h is not None and m.any() else float("nan")
 
-        chance = float(self.chance[m].mean()) if m.any() else 0.0
+        def mean(x: np.ndarray) -> float:
+            return float(x[m].mean()) if m.any() else 0.0
+
+        chance = mean(self.chance)
         return RetrievalStats(
             motion_same_label=frac("mm", 0),
             vision_matches_motion=frac("mv", 0),
@@ -142,7 +150,11 @@ class NeighbourHits:
             vision_matches_motion_task=frac("mv", 1),
             vision_same_label=frac("vv", 0),
             vision_same_task=frac("vv", 1),
-            task_chance=float(self.task_chance[m].mean()) if m.any() else 0.0,
+            task_chance=mean(self.task_chance),
+            motion_same_phase=frac("mm", 2),
+            vision_matches_motion_phase=frac("mv", 2),
+            vision_same_phase=frac("vv", 2),
+            phase_chance=mean(self.phase_chance),
         )
 
 
@@ -185,20 +197,21 @@ def neighbour_hits(
     ep_np = None if episode is None else np.asarray(episode)
     chance, candidates = _chance(label_id, ep_np)
     task_chance, _ = _chance(task_id, ep_np)
+    phase_chance, _ = _chance(phase_id, ep_np)
 
-    def hit(j: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:
+    def hit(j: torch.Tensor) -> tuple[np.ndarray, ...]:
         jj = j.clamp_min(0).numpy()
         ok = j.numpy() >= 0
-        return (label_id[jj] == label_id) & ok, (task_id[jj] == task_id) & ok
+        return tuple((ids[jj] == ids) & ok for ids in (label_id, task_id, phase_id))
 
-    hits: dict[str, tuple[np.ndarray, np.ndarray] | None] = {"mm": None, "vv": None, "mv": None}
+    hits: dict[str, tuple[np.ndarray, ...] | None] = {"mm": None, "vv": None, "mv": None}
     if motion is not None:
         hits["mm"] = hit(nearest_neighbours(motion, motion, ep, exclude_self=True))
     if vision is not None:
         hits["vv"] = hit(nearest_neighbours(vision, vision, ep, exclude_self=True))
     if motion is not None and vision is not None:
         hits["mv"] = hit(nearest_neighbours(motion, vision, ep))
-    return NeighbourHits(label_id, task_id, hits, chance, task_chance, candidates > 0)
+    return NeighbourHits(label_id, task_id, hits, chance, task_chance, phase_chance, candidates > 0)
 
 
 def retrieval_stats(
@@ -212,14 +225,22 @@ def retrieval_stats(
     return neighbour_hits(motion, vision, task, phase, episode).summary()
 
 
+def _mode_mean(s: torch.Tensor, bins: int) -> tuple[float, float]:
+    hist = torch.histc(s, bins=bins, min=0.0, max=1.0)
+    return (int(hist.argmax()) + 0.5) / bins, float(s.mean())
+
+
+def nn_similarity(source_motion: torch.Tensor | np.ndarray, target_vision: torch.Tensor | np.ndarray) -> torch.Tensor:
+    """(T_t,) s_j = (max_i cos(MC_i, VC_j) + 1) / 2: each target frame's nearest-neighbour similarity in [0, 1]."""
+    return (cosine_matrix(source_motion, target_vision).max(dim=0).values + 1) / 2
+
+
 def task_similarity(
     source_motion: torch.Tensor | np.ndarray, target_vision: torch.Tensor | np.ndarray, bins: int = 20
 ) -> tuple[float, float]:
-    """(mode, mean) of s_j = (max_i cos(MC_i, VC_j) + 1) / 2 over target frames j (paper Table 12)."""
-    s = (cosine_matrix(source_motion, target_vision).max(dim=0).values + 1) / 2
-    hist = torch.histc(s, bins=bins, min=0.0, max=1.0)
-    k = int(hist.argmax())
-    return (k + 0.5) / bins, float(s.mean())
+    """(mode, mean) of :func:`nn_similarity` over target frames j (paper Table 12); the mode is the centre of the
+    fullest of ``bins`` equal bins on [0, 1]."""
+    return _mode_mean(nn_similarity(source_motion, target_vision), bins)
 
 
 def task_pairs(
@@ -228,22 +249,26 @@ def task_pairs(
     task: np.ndarray | list,
     episode: np.ndarray | list[int],
     bins: int = 20,
+    max_pairs: int = 100,
+    seed: int = 0,
 ) -> dict[tuple[str, str], tuple[float, float]]:
-    """Table 12 for every ordered task pair: (source task, target task) -> (mode, mean) of :func:`task_similarity`.
+    """Table 12, episode to episode, for every ordered task pair: (source task, target task) -> (mode, mean).
 
-    Each task's episodes are split in two (alternately, in id order): source motion codes come from the first half,
-    target vision codes from the second, so the same-task entry (SE.ST.) never compares a window with itself.
-    A task with a single episode uses it on both sides.
+    As in the paper's appendix, a source *episode*'s motion codes are compared with a target episode's vision codes
+    (:func:`nn_similarity`); the s_j of up to ``max_pairs`` random (source, target) episode pairs are pooled into one
+    distribution per task pair. Source and target episodes always differ (the same-task entry, SE.ST., compares
+    two episodes of the task); a task with a single episode compares it with itself.
     """
     task, episode = np.asarray(task), np.asarray(episode)
-    halves: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-    for name in sorted(set(task.tolist())):
-        eps = np.unique(episode[task == name])
-        src, tgt = (eps[0::2], eps[1::2]) if len(eps) > 1 else (eps, eps)
-        halves[name] = (np.isin(episode, src) & (task == name), np.isin(episode, tgt) & (task == name))
+    rng = np.random.default_rng(seed)
+    eps = {name: np.unique(episode[task == name]) for name in sorted(set(task.tolist()))}
     m, v = torch.as_tensor(np.asarray(motion)).float(), torch.as_tensor(np.asarray(vision)).float()
+    rows = {int(e): torch.from_numpy(np.flatnonzero(episode == e)) for e in np.unique(episode)}
     out: dict[tuple[str, str], tuple[float, float]] = {}
-    for a, (src, _) in halves.items():
-        for b, (_, tgt) in halves.items():
-            out[(a, b)] = task_similarity(m[torch.from_numpy(src)], v[torch.from_numpy(tgt)], bins)
+    for a, src in eps.items():
+        for b, tgt in eps.items():
+            pairs = [(i, j) for i in src for j in tgt if i != j] or [(src[0], src[0])]
+            pick = rng.permutation(len(pairs))[:max_pairs]
+            s = [nn_similarity(m[rows[int(pairs[k][0])]], v[rows[int(pairs[k][1])]]) for k in pick]
+            out[(a, b)] = _mode_mean(torch.cat(s), bins)
     return out

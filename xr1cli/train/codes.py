@@ -143,7 +143,8 @@ def analyse_codes(
 
     model, ck = load_stage1_model(checkpoint)
     cfg = model.cfg
-    parts: dict[str, list] = {k: [] for k in ("motion", "vision", "motion_index", "vision_index", "episode")}
+    keys = ("motion", "vision", "motion_index", "vision_index", "episode", "actions")
+    parts: dict[str, list] = {k: [] for k in keys}
     tasks: list[str] = []
     phases: list[str] = []
     cameras: dict[str, str] = {}
@@ -173,6 +174,7 @@ def analyse_codes(
             parts["vision"].append(codes["vision"][rows, camera_slot])
             parts["vision_index"].append(codes["vision_index"][rows, camera_slot])
         parts["episode"].append(torch.as_tensor(ds.samples[keep, 0] + n_eps))
+        parts["actions"].append(_action_chunks(ds, ds.samples[keep]))
         tasks += [task[i] for i in rows.tolist()]
         phases += [phase[i] for i in rows.tolist()]
         n_eps += len(ds.episodes)
@@ -182,12 +184,16 @@ def analyse_codes(
             f"{where}: no phase-labelled episodes (record them with `xr1 record --teleop scripted`; "
             f"{skipped} episode(s) without /phase)"
         )
-    t = {k: torch.cat(v) for k, v in parts.items() if v}
+    t = {k: torch.cat(v) for k, v in parts.items() if v and k != "actions"}
     motion, vision = t.get("motion"), t.get("vision")
     episode = t["episode"].numpy()
     task_arr = np.asarray(tasks)
     hits = neighbour_hits(motion, vision, tasks, phases, episode)
     per_task = {name: hits.summary(task_arr == name).to_dict() for name in sorted(set(tasks))}
+    # The same retrieval on the normalized action chunks themselves: what the codes are to be compared with.
+    width = max(a.shape[-1] for a in parts["actions"])
+    chunks = torch.cat([torch.nn.functional.pad(a, (0, width - a.shape[-1])) for a in parts["actions"]])
+    raw = neighbour_hits(chunks, None, tasks, phases, episode)
     usage: dict[str, dict[str, float | int]] = {}
     entries = cfg.quantizer.entries
     for branch in ("motion", "vision"):
@@ -209,6 +215,10 @@ def analyse_codes(
         "codes": usage,
         "phases": {name: sorted(set(np.asarray(phases)[task_arr == name].tolist())) for name in per_task},
         "retrieval": {"overall": hits.summary().to_dict(), "per_task": per_task},
+        "raw_actions": {
+            "overall": raw.summary().to_dict(),
+            "per_task": {name: raw.summary(task_arr == name).to_dict() for name in per_task},
+        },
         "notes": [],
     }
     if motion is not None and vision is not None:
@@ -227,6 +237,19 @@ def analyse_codes(
     if len(per_task) == 1 and report["table12"] is not None:
         report["notes"].append("one task only: Table 12 has no different-task (SE.DT.) entry")
     return report
+
+
+def _action_chunks(ds: Any, samples: np.ndarray) -> torch.Tensor:
+    """(n, chunk, D) normalized actions a_t .. a_{t+chunk-1} of the windows ``samples`` (n, 2) of ``ds``, zero past
+    the episode end; D the widest action dimension among its episodes."""
+    chunk = ds.config.chunk
+    dim = max(e.dim for e in ds.episodes)
+    out = np.zeros((len(samples), chunk, dim), np.float32)
+    for i, (e, t) in enumerate(samples):
+        ep = ds.episodes[int(e)]
+        steps = np.arange(int(t), min(int(t) + chunk, ep.info.n_frames))
+        out[i, : len(steps), : ep.dim] = ep.actions[steps, : ep.dim]
+    return torch.from_numpy(out)
 
 
 def _same_vs_other(pairs: dict[tuple[str, str], tuple[float, float]], a: str) -> dict[str, float | None]:
