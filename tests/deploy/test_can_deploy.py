@@ -21,10 +21,6 @@ from xr1cli.hardware import damiao as dm
 from xr1cli.hardware.backend import SafeState
 from xr1cli.hardware.deploying import JudgedRobot, deploy_robot, unmeasured
 
-# Real threads against wall-clock timeouts (motor watchdogs, feedback timeouts): a shared 2-core machine can stall
-# a thread past them. A failure that repeats on three runs is real; one that does not is the machine.
-pytestmark = pytest.mark.flaky(reruns=2)
-
 ROOT = Path(__file__).resolve().parents[2]
 SEEDS = ("--episodes", "2", "--seed", "100000")
 EXPERT = ("--expert", "--robot", "ur5e", "--task", "pick_place", "--videos", "0")

@@ -21,10 +21,6 @@ from xr1cli.robots.backends import make_robot
 
 from .conftest import TINY
 
-# Real threads against wall-clock timeouts (motor watchdogs, feedback timeouts): a shared 2-core machine can stall
-# a thread past them. A failure that repeats on three runs is real; one that does not is the machine.
-pytestmark = pytest.mark.flaky(reruns=2)
-
 
 def _targets(q0: np.ndarray, n: int, period: float) -> list[np.ndarray]:
     """A 0.5 Hz sinusoid on both joints while the gripper closes."""
@@ -170,7 +166,8 @@ def test_every_robot_runs_on_emulated_motors(name: str) -> None:
         pytest.skip(f"robot '{name}' is not in this checkout")
     description = load_robot(name)
     hw = load_hardware(description)
-    hw = replace(hw, feedback_timeout=1.0, bus=replace(hw.bus, reply_timeout=0.02, send_timeout=0.02))
+    motors = tuple(replace(m, can_timeout=20_000) for m in hw.motors)  # motor watchdogs 1 s: not the subject here
+    hw = replace(hw, feedback_timeout=1.0, motors=motors, bus=replace(hw.bus, reply_timeout=0.02, send_timeout=0.02))
     with CanRobot(description, hw, emulate=True) as robot:
         q0 = robot.observe().state(description)
         target = np.clip(q0 + 0.2, robot.action_space.low, robot.action_space.high)

@@ -13,9 +13,9 @@ from xr1cli.hardware.motorbus import MotorBus
 from xr1cli.hardware.slcan import SlcanServer, decode_frame, encode_frame
 from xr1cli.hardware.transport import Transport
 
-# These tests run real threads against wall-clock timeouts (50-100 ms): a shared 2-core machine can stall a
-# thread that long. A failure that repeats on three runs is real; one that does not is the machine.
-pytestmark = pytest.mark.flaky(reruns=2)
+# An exchange returns as soon as every motor answered: its timeout only bounds a wait for an answer that never
+# comes, so it is generous (a loaded 2-core machine leaves a process unscheduled for 100+ ms at times).
+ANSWER = 0.5  # [s]
 
 
 @pytest.fixture
@@ -36,7 +36,7 @@ def test_registers_read_write(motors, tiny_hw) -> None:
 
 def test_pd_law_moves_the_simulated_joint(motors, emulator) -> None:
     motors.read_limits()
-    assert motors.special_all(dm.Special.ENABLE, 0.05) == {0, 1, 2}
+    assert motors.special_all(dm.Special.ENABLE, ANSWER) == {0, 1, 2}
     shoulder = emulator.hardware.motor("shoulder")
     target = shoulder.to_motor(0.9)
     hold = [s.feedback.q for s in motors.status]
@@ -51,7 +51,7 @@ def test_pd_law_moves_the_simulated_joint(motors, emulator) -> None:
     fb = motors.status[0].feedback
     assert fb.state is dm.MotorState.ENABLED and shoulder.from_motor(fb.q) == pytest.approx(0.9, abs=0.05)
     # a disabled motor applies no torque and is not moved by commands
-    motors.special_all(dm.Special.DISABLE, 0.05)
+    motors.special_all(dm.Special.DISABLE, ANSWER)
     assert motors.status[0].feedback.state is dm.MotorState.DISABLED
     assert emulator.motors[0].law() == (0.0, 0.0, 0.0, 0.0, 0.0)
 
@@ -59,24 +59,24 @@ def test_pd_law_moves_the_simulated_joint(motors, emulator) -> None:
 def test_host_that_stops_commanding_trips_the_motor_watchdog(motors, emulator) -> None:
     motors.read_limits()
     motors.write_param(0, dm.Register.TIMEOUT, 1000)  # 50 ms
-    motors.special_all(dm.Special.ENABLE, 0.05)
+    motors.special_all(dm.Special.ENABLE, ANSWER)
     q = motors.status[0].feedback.q
     motors.command([dm.MitCommand(q, 0, 10, 0.3, 0)] * 3)
     time.sleep(0.15)  # > the 50 ms CAN timeout of motor 0 (and the 100 ms of the others)
-    motors.refresh_all(0.05)
+    motors.refresh_all(ANSWER)
     assert motors.status[0].feedback.state is dm.MotorState.COMMUNICATION_LOST
     assert emulator.motors[0].law() == (0.0, 0.0, 0.0, 0.0, 0.0)  # torque off
-    motors.special_all(dm.Special.CLEAR_FAULT, 0.05)
+    motors.special_all(dm.Special.CLEAR_FAULT, ANSWER)
     assert motors.status[0].feedback.state is dm.MotorState.DISABLED
 
 
 def test_set_zero_makes_the_present_position_zero(motors) -> None:
     motors.read_limits()
-    motors.refresh_all(0.05)
+    motors.refresh_all(ANSWER)
     assert abs(motors.status[0].feedback.q) > 0.1  # the home keyframe has the shoulder at 0.2 rad
     fresh = MotorBus(motors.transport, motors.status and tuple(s.config for s in motors.status))
-    fresh.special_all(dm.Special.SET_ZERO, 0.05)
-    fresh.refresh_all(0.05)
+    fresh.special_all(dm.Special.SET_ZERO, ANSWER)
+    fresh.refresh_all(ANSWER)
     assert fresh.status[0].feedback.q == pytest.approx(0.0, abs=1e-3)
 
 
@@ -124,5 +124,5 @@ def test_malformed_frames_do_not_stop_the_emulator(motors, emulator) -> None:
     t.bus.send(can.Message(arbitration_id=0x01, is_extended_id=True, data=bytes(8)))
     t.bus.send(can.Message(arbitration_id=0x01, is_remote_frame=True, is_extended_id=False, dlc=8))
     time.sleep(0.05)
-    assert motors.refresh_all(0.05) == {0, 1, 2} and emulator.errors == 0
+    assert motors.refresh_all(ANSWER) == {0, 1, 2} and emulator.errors == 0
     assert not any(m.enabled for m in emulator.motors)  # none of it enabled or moved a motor

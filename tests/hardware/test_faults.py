@@ -1,6 +1,13 @@
-"""Fault injection: every fault ends in its documented safe state (docs/hardware.md), within ~100 ms.
+"""Fault injection: every fault ends in its documented safe state (docs/hardware.md) within 100 ms.
 
-The bound asserted is generous (this machine is shared and noisy); the measured time is in the assertion message.
+"Within 100 ms" is asserted in the robot's own servo cycles (10 ms each at 100 Hz): from the cycle the fault was
+injected in to the cycle the robot disabled itself, at most ``0.1 * servo_hz`` cycles. That is what the backend
+controls; how long the operating system leaves this process unscheduled (measured here: stalls of 100+ ms on a
+loaded 2-core machine) is not, so the wall-clock time is only checked against a hang bound, and printed.
+
+The host-side timeouts are the defaults (feedback 50 ms, reply 10 ms); the motors' own CAN watchdog is widened to
+1 s except where it is the subject (test_dead_bus_disables, test_emulator.py), so that a stall of the whole process
+(which a real motor would also punish) does not end a test about something else.
 """
 
 from __future__ import annotations
@@ -18,11 +25,8 @@ from xr1cli.hardware import damiao as dm
 from xr1cli.hardware.backend import CanRobot, SafeState
 from xr1cli.hardware.emulator import Emulator
 
-# These tests run real threads against wall-clock timeouts (50-100 ms): a shared 2-core machine can stall a
-# thread that long. A failure that repeats on three runs is real; one that does not is the machine.
-pytestmark = pytest.mark.flaky(reruns=2)
-
-BOUND = 0.5  # [s] generous; the design target is feedback_timeout (50 ms) + one cycle
+HANG = 2.0  # [s] wall clock: only a hang takes this long
+SAFE_WITHIN = 0.1  # [s] of servo time: the documented bound
 
 
 def wait_for(predicate: Callable[[], bool], timeout: float = 2.0) -> float:
@@ -37,8 +41,9 @@ def wait_for(predicate: Callable[[], bool], timeout: float = 2.0) -> float:
 
 @pytest.fixture
 def robot(tiny, tiny_hw, emulator):
-    """Default timeouts: what the safe states are measured against."""
-    with CanRobot(tiny, tiny_hw, emulator=emulator) as r:
+    """Default host timeouts: what the safe states are measured against (motor watchdogs 1 s, see above)."""
+    hw = replace(tiny_hw, motors=tuple(replace(m, can_timeout=20_000) for m in tiny_hw.motors))
+    with CanRobot(tiny, hw, emulator=emulator) as r:
         yield r
 
 
@@ -62,17 +67,29 @@ def _all_disabled(emulator: Emulator, skip: set[int] = frozenset()) -> bool:
     return all(not m.enabled for m in emulator.motors if m.config.can_id not in skip)
 
 
+def _cycles_to_safe(robot: CanRobot, inject: Callable[[], None]) -> tuple[int, float]:
+    """Inject a fault; wait until the robot disabled itself. Returns (servo cycles, wall seconds) it took."""
+    first = robot.bus.stats.cycles
+    inject()
+    elapsed = wait_for(lambda: robot.state is SafeState.DISABLED, timeout=HANG)
+    return robot.tripped_cycle - first, elapsed
+
+
+def _assert_in_time(robot: CanRobot, cycles: int, elapsed: float) -> None:
+    bound = round(SAFE_WITHIN * robot.hardware.servo_hz)
+    assert cycles <= bound, f"{cycles} servo cycles (> {bound} = 100 ms); {elapsed * 1000:.0f} ms wall clock"
+
+
 def _expect_disabled(robot: CanRobot, emulator: Emulator, inject: Callable[[], None], reason: str, skip=frozenset()):
     _drive(robot, 0.1)
-    assert robot.state is SafeState.RUNNING
-    inject()
-    elapsed = wait_for(lambda: robot.state is SafeState.DISABLED)
+    assert robot.state is SafeState.RUNNING, robot.reason
+    cycles, elapsed = _cycles_to_safe(robot, inject)
     assert reason in robot.reason
-    assert elapsed < BOUND, f"took {elapsed * 1000:.0f} ms"
-    wait_for(lambda: _all_disabled(emulator, skip), timeout=1.0)  # disable frames reached the motors
+    _assert_in_time(robot, cycles, elapsed)
+    wait_for(lambda: _all_disabled(emulator, skip), timeout=HANG)  # disable frames reached the motors
     with pytest.raises(SafetyError, match="is stopped"):
         robot.act(np.zeros(3))
-    return elapsed
+    return cycles
 
 
 @pytest.mark.parametrize(
@@ -138,13 +155,12 @@ def test_send_failures_disable_without_blocking(tiny, tolerant_hw) -> None:
     try:
         with CanRobot(tiny, tiny_hw, emulator=emulator) as robot:
             _drive(robot, 0.1)
-            emulator.faults.stop_reading = True  # its queue fills; the host's sends time out (5 ms), not block
-            start = time.monotonic()
-            wait_for(lambda: robot.state is SafeState.DISABLED)
-            assert time.monotonic() - start < BOUND
-            wait_for(lambda: robot._transport.health.send_failures > 0, timeout=1.0)
+            # its queue fills (8 frames: under 3 cycles); the host's sends time out (5 ms) instead of blocking
+            cycles, elapsed = _cycles_to_safe(robot, lambda: setattr(emulator.faults, "stop_reading", True))
+            _assert_in_time(robot, cycles, elapsed)
+            assert robot._transport.health.send_failures > 0
             emulator.faults.stop_reading = False
-            wait_for(lambda: _all_disabled(emulator), timeout=1.0)
+            wait_for(lambda: _all_disabled(emulator), timeout=HANG)
     finally:
         emulator.stop()
 
@@ -156,11 +172,11 @@ def test_dead_bus_disables(tolerant_robot, emulator) -> None:
         robot._transport.bus.shutdown()  # every send and read now raises
 
     _drive(robot, 0.1)
-    kill()
-    elapsed = wait_for(lambda: robot.state is SafeState.DISABLED)
-    assert elapsed < BOUND and ("dead" in robot.reason or "fresh feedback" in robot.reason)
+    cycles, elapsed = _cycles_to_safe(robot, kill)
+    assert "dead" in robot.reason or "fresh feedback" in robot.reason
+    _assert_in_time(robot, cycles, elapsed)
     # nothing can reach the motors now; their own watchdogs (can_timeout) end in COMMUNICATION_LOST, torque off
-    wait_for(lambda: all(m.fault is dm.MotorState.COMMUNICATION_LOST for m in emulator.motors), timeout=3.0)
+    wait_for(lambda: all(m.fault is dm.MotorState.COMMUNICATION_LOST for m in emulator.motors), timeout=3 * HANG)
 
 
 def test_emulator_gone_disables(robot, emulator) -> None:
@@ -177,7 +193,7 @@ def test_estop_event_and_broken_callable(tiny, tolerant_hw, emulator) -> None:
         raise RuntimeError("e-stop wiring")
 
     with CanRobot(tiny, tiny_hw, emulator=emulator, estop=broken) as robot:
-        wait_for(lambda: robot.state is SafeState.DISABLED)
+        wait_for(lambda: robot.state is SafeState.DISABLED, timeout=HANG)
         assert robot.reason == "e-stop"
 
 
@@ -198,8 +214,8 @@ def test_non_finite_action_holds(tolerant_robot, emulator) -> None:
 def test_command_watchdog_holds(tolerant_robot) -> None:
     robot = tolerant_robot
     _drive(robot, 0.1)
-    elapsed = wait_for(lambda: robot.state is SafeState.HOLD)
-    assert "no command for 250 ms" in robot.reason and elapsed < 0.25 + BOUND
+    wait_for(lambda: robot.state is SafeState.HOLD, timeout=robot.hardware.command_timeout + HANG)
+    assert "no command for 250 ms" in robot.reason
 
 
 @pytest.mark.parametrize("error", [RuntimeError, KeyboardInterrupt])

@@ -10,13 +10,7 @@ from __future__ import annotations
 
 import time
 
-import pytest
-
 from xr1cli.hardware.backend import CanRobot, SafeState
-
-# These tests run real threads against wall-clock timeouts (50-100 ms): a shared 2-core machine can stall a
-# thread that long. A failure that repeats on three runs is real; one that does not is the machine.
-pytestmark = pytest.mark.flaky(reruns=2)
 
 
 def test_an_isolated_lost_reply_is_recovered_from(tiny, tolerant_hw, emulator) -> None:

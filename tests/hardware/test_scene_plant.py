@@ -13,10 +13,6 @@ from xr1cli.hardware.backend import CanRobot, SafeState
 from xr1cli.hardware.emulator import emulate_scene
 from xr1cli.hardware.plant import MujocoPlant
 
-# Real threads against wall-clock timeouts (motor watchdogs, feedback timeouts): a shared 2-core machine can stall
-# a thread past them. A failure that repeats on three runs is real; one that does not is the machine.
-pytestmark = pytest.mark.flaky(reruns=2)
-
 sim_backend = pytest.importorskip("xr1cli.sim.backend")
 
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import enum
 import itertools
+import math
 import threading
 import time
 from dataclasses import replace
@@ -125,6 +126,8 @@ class CanRobot(Robot):
         self._running = False
         self._cameras: dict[str, CameraSource] = {}
         self._ff: FeedForward | None = None
+        self._silent_cycles = 1
+        self.tripped_cycle = -1  # bus.stats.cycles when the robot entered `disabled` (-1: not tripped)
         self.feedforward = np.zeros(len(self.hardware.motors))  # (n_motors,) [N·m] motor side, last sent
 
     # -- lifecycle -------------------------------------------------------------------------------
@@ -166,6 +169,9 @@ class CanRobot(Robot):
             self._ff = FeedForward(self.description, self.hardware.motors, mode) if mode != "none" else None
             self._bring_up()  # enables the motors: the servo thread must follow at once (their watchdogs run)
             self._t0 = time.monotonic()
+            # a motor is silent after feedback_timeout *and* that many of our cycles without its fresh feedback:
+            # a stall of this process (not scheduled for a while) is not a motor's silence
+            self._silent_cycles = max(1, math.ceil(self.hardware.feedback_timeout * self.hardware.servo_hz))
             self._running = True
             self._thread = threading.Thread(target=self._servo, name="can-servo", daemon=True)
             self._thread.start()
@@ -444,6 +450,7 @@ class CanRobot(Robot):
         with self._lock:
             if self.state is not SafeState.DISABLED:
                 self.state, self.reason, self._disables_left = SafeState.DISABLED, reason, 3
+                self.tripped_cycle = self.bus.stats.cycles if self.bus is not None else -1
 
     def _enter_hold(self, reason: str) -> None:
         """Stop the ramp where it is now and hold that commanded position (no jump on the bus)."""
@@ -531,9 +538,11 @@ class CanRobot(Robot):
                 self.trip(f"motor '{s.config.joint}' reports {fb.state.name}")
             elif fb is not None and fb.state is dm.MotorState.DISABLED:
                 self.trip(f"motor '{s.config.joint}' is disabled (power loss or reset?)")
-            elif now - s.last_seen > self.hardware.feedback_timeout:
+            elif now - s.last_seen > self.hardware.feedback_timeout and s.silent_cycles >= self._silent_cycles:
                 silent = (now - s.last_seen) * 1000
-                self.trip(f"no fresh feedback from motor '{s.config.joint}' for {silent:.0f} ms")
+                self.trip(
+                    f"no fresh feedback from motor '{s.config.joint}' for {silent:.0f} ms ({s.silent_cycles} cycles)"
+                )
 
     def _feedforward_torques(self) -> np.ndarray:
         """Motor-side feed-forward torques (n_motors,) [N·m] at the last measured state, safety-limited.

@@ -37,6 +37,7 @@ class MotorStatus:
     answered_sent: float = 0.0  # [s] time.monotonic() when the frame that feedback answers was sent
     accept_jump: bool = False  # accept the next reply however far it moved (after an emulated scene reset)
     resync: bool = False  # one frame behind (a lost reply?): command cycles skip it until nothing is unanswered
+    silent_cycles: int = 0  # exchanges in a row (sent to it, or skipped in resync) without its fresh feedback
 
 
 @dataclass
@@ -152,9 +153,11 @@ class MotorBus:
             if msg is not None and (i := self._accept(msg)) is not None and i in expected:
                 answered.add(i)
         for i, _, _ in frames:
-            if i not in answered and i not in skip:
-                cid = self.status[i].config.can_id
-                self.stats.missed[cid] = self.stats.missed.get(cid, 0) + 1
+            if i not in answered:
+                self.status[i].silent_cycles += 1
+                if i not in skip:
+                    cid = self.status[i].config.can_id
+                    self.stats.missed[cid] = self.stats.missed.get(cid, 0) + 1
         return answered
 
     def _resyncing(self) -> set[int]:
@@ -210,4 +213,5 @@ class MotorBus:
             s.resync = True  # or every later reply is one behind after a lost one: stop sending until clear
             return None
         s.feedback, s.last_seen, s.answered_sent, s.accept_jump = fb, now, sent, False
+        s.silent_cycles = 0
         return i
