@@ -7,6 +7,9 @@ Two paths, 14 motors (the arm joints of franka_dual) each:
 - ``slcan``: python-can's ``slcan`` interface over ``socket://`` to ``xr1 hw emulate`` in another process, the
   path a USB-CAN adapter takes (pyserial reads byte by byte: the host's cost grows with frame count).
 
+Plus the host-side cost the servo cycle adds per cycle: the gravity feed-forward (``mj_forward`` on the robot's MJCF
+at the measured state, then the torque check) for every motor of the robot.
+
 Run: ``.venv/bin/python benchmarks/can_cycle.py [--cycles 500] [--robot franka_dual]``
 Goal: >= 500 Hz on ``virtual`` (a 1 Mbit/s wire caps 14 motors at ~530-640 Hz anyway).
 """
@@ -25,6 +28,7 @@ import numpy as np
 from xr1cli.hardware import damiao as dm
 from xr1cli.hardware.config import HardwareDescription, load_hardware
 from xr1cli.hardware.emulator import Emulator
+from xr1cli.hardware.feedforward import FeedForward, limit_torques
 from xr1cli.hardware.motorbus import MotorBus
 from xr1cli.hardware.transport import Transport
 from xr1cli.robots.description import load_robot
@@ -50,6 +54,20 @@ def measure(hw: HardwareDescription, cycles: int) -> dict[str, float]:
     return {"median_ms": float(np.median(t)), "p99_ms": float(np.percentile(t, 99)), "complete": complete / cycles}
 
 
+def feedforward_cost(description, hw: HardwareDescription, cycles: int) -> None:  # noqa: ANN001
+    ff = FeedForward(description, hw.motors, "gravity")
+    limits, names = [m.expected_limits.tmax for m in hw.motors], [m.joint for m in hw.motors]
+    rng = np.random.default_rng(0)
+    qs = rng.uniform(-1.0, 1.0, (cycles, len(hw.motors)))
+    times = []
+    for q in qs:
+        start = time.perf_counter()
+        limit_torques(ff.motor_torques(q), limits, names)
+        times.append(time.perf_counter() - start)
+    t = np.array(times) * 1e6
+    print(f"feed-forward ({len(hw.motors)} motors): median {np.median(t):.0f} us, p99 {np.percentile(t, 99):.0f} us")
+
+
 def report(name: str, n: int, r: dict[str, float]) -> None:
     hz = 1000 / r["median_ms"]
     print(
@@ -68,6 +86,7 @@ def main() -> None:
     arm = replace(full, motors=tuple(m for m in full.motors if not m.is_gripper))  # 14 on franka_dual
     n = len(arm.motors)
     print(f"command: {' '.join([os.path.basename(sys.executable), *sys.argv])}")
+    feedforward_cost(description, full, args.cycles)
 
     bus = replace(arm.bus, interface="virtual", channel="bench-virtual", reply_timeout=0.05)
     with Emulator(description, replace(arm, bus=bus)) as emulator:

@@ -1,19 +1,31 @@
 """The same policy on three backends, same seeds: `--backend sim`, `--backend can --emulate` (python-can virtual
 bus, in-process emulator), and `--backend can --interface slcan` against `xr1 hw emulate --task` in another process
 (socket:// + the emulator's side channel). Prints per backend: successes per seed, success rate, loop cycle times
-(results.json timing), missed deadlines, wall time. Not a test.
+(results.json timing), missed deadlines, wall time. For press_button it then measures the press depth: the scripted
+expert's whole plan (not stopped at success) on the three paths in this process, the deepest press per seed. Not a
+test.
 
     MUJOCO_GL=egl .venv/bin/python benchmarks/can_vs_sim.py                       # scripted expert, pick_place
+    MUJOCO_GL=egl .venv/bin/python benchmarks/can_vs_sim.py --task press_button --episodes 4
+    MUJOCO_GL=egl .venv/bin/python benchmarks/can_vs_sim.py --task press_button --exclude-button-base
     MUJOCO_GL=egl .venv/bin/python benchmarks/can_vs_sim.py --tiny                # + a tiny trained policy
     MUJOCO_GL=egl .venv/bin/python benchmarks/can_vs_sim.py --checkpoint RUN      # a policy of yours
 
 The CAN runs use ur5e's hardware.toml with timeouts widened for a shared 2-core machine (send/reply 20 ms, feedback
-1 s, motor watchdog 1 s); gains, ids and motor types are the file's.
+1 s, motor watchdog 1 s); gains, ids, motor types and the feed-forward are the file's (`--feedforward none` to
+compare without it).
+
+`--exclude-button-base` is a what-if, applied in every process this script starts: press_button's cap collides
+with its own base body (a static body's child is not filtered from its parent), so pressing it means pushing the
+cap ~1 cm into the base's contact: ~100 N at the fingers. The simulation's position servos (kp 4000) push through
+that; Damiao motors cannot (DM8009: TMAX 54 N·m, of which the arm's weight takes ~20). The flag adds the contact
+exclusion the task needs (`spec.add_exclude(bodyname1="button_base", bodyname2="button")`).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import re
 import subprocess
@@ -22,15 +34,41 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
-XR1 = str(Path(sys.executable).parent / "xr1")
+XR1 = [str(Path(sys.executable).parent / "xr1")]
+PATCHED_XR1 = [
+    sys.executable,
+    "-c",
+    f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); import can_vs_sim; "
+    "can_vs_sim.exclude_button_base(); from xr1cli.cli.main import main; sys.exit(main())",
+]
 
 
-def tolerant_hardware(robot: str, folder: Path) -> Path:
+def exclude_button_base() -> None:
+    """What-if (see the module doc): press_button's cap stops colliding with its own base."""
+    from xr1cli.sim.tasks.press_button import PressButton
+
+    build = PressButton.build
+    if getattr(build, "what_if", False):
+        return
+
+    def patched(self, spec, workspace) -> None:  # noqa: ANN001
+        build(self, spec, workspace)
+        spec.add_exclude(bodyname1="button_base", bodyname2="button")
+
+    patched.what_if = True  # type: ignore[attr-defined]
+    PressButton.build = patched
+
+
+def tolerant_hardware(robot: str, folder: Path, feedforward: str | None = None) -> Path:
     text = (ROOT / "robots" / robot / "hardware.toml").read_text()
     for key, value in (("send_timeout", "0.02"), ("reply_timeout", "0.02"), ("feedback_timeout", "1.0")):
         text = re.sub(rf"^{key} = [0-9.]+", f"{key} = {value}", text, flags=re.M)
     text = re.sub(r"^can_timeout = \d+", "can_timeout = 20000", text, flags=re.M)
+    if feedforward is not None:
+        text = re.sub(r'^feedforward = "\w+"', f'feedforward = "{feedforward}"', text, flags=re.M)
     path = folder / f"{robot}-hardware.toml"
     path.write_text(text)
     return path
@@ -38,7 +76,7 @@ def tolerant_hardware(robot: str, folder: Path) -> Path:
 
 def deploy(args: list[str], out: Path) -> tuple[dict, float]:
     t = time.perf_counter()
-    r = subprocess.run([XR1, "deploy", *args, "--out", str(out), "--videos", "0"], capture_output=True, text=True)
+    r = subprocess.run([*XR1, "deploy", *args, "--out", str(out), "--videos", "0"], capture_output=True, text=True)
     if r.returncode != 0:
         raise SystemExit(f"xr1 deploy {' '.join(args)} failed:\n{r.stdout[-3000:]}\n{r.stderr[-2000:]}")
     return json.loads((out / "results.json").read_text()), time.perf_counter() - t
@@ -65,7 +103,7 @@ def train_tiny(folder: Path, task: str) -> Path:
         ],
         ["finetune", "--data", str(data), "--out", str(fine), "--from", str(pre), "--steps", "20"],
     ):
-        r = subprocess.run([XR1, *cmd, "--no-progress"] if cmd[0] != "record" else [XR1, *cmd], capture_output=True)
+        r = subprocess.run([*XR1, *cmd, "--no-progress"] if cmd[0] != "record" else [*XR1, *cmd], capture_output=True)
         if r.returncode != 0:
             raise SystemExit(f"xr1 {cmd[0]} failed:\n{r.stderr.decode()[-2000:]}")
     return fine
@@ -78,7 +116,7 @@ def compare(source: list[str], label: str, task: str, episodes: int, seed: int, 
     can = ["--backend", "can", "--hardware", str(hw), *common]
     rows.append(("can virtual (in-process)", *deploy([*can, "--emulate"], folder / f"{label}-can-virtual")))
     emulator = subprocess.Popen(
-        [XR1, "hw", "emulate", "--robot", "ur5e", "--task", task, "--hardware", str(hw), "--seconds", "3600"],
+        [*XR1, "hw", "emulate", "--robot", "ur5e", "--task", task, "--hardware", str(hw), "--seconds", "3600"],
         stdout=subprocess.PIPE,
         text=True,
     )
@@ -104,7 +142,77 @@ def compare(source: list[str], label: str, task: str, episodes: int, seed: int, 
         )
 
 
+def _expert_depths(robot, scene, lock, seeds: range, realtime: bool) -> list[float]:  # noqa: ANN001
+    """Run the scripted expert's whole plan (plus 5 steps) per seed; the deepest press [m] of each.
+
+    ``scene``: the SimRobot whose physics holds the button, read under ``lock`` (the emulator's plant lock).
+    """
+    from xr1cli.deploy.sources import ExpertSource
+
+    depths = []
+    for seed in seeds:
+        obs = robot.reset(seed)
+        source = ExpertSource()
+        source.start(robot, obs, seed)
+        deepest, extra, next_t = 0.0, 5, time.monotonic()
+        for _ in range(robot.max_steps):
+            robot.act(source.predict(obs)[0])
+            if realtime:
+                next_t += robot.control_period
+                time.sleep(max(0.0, next_t - time.monotonic()))
+            obs = robot.observe()
+            with lock:
+                deepest = max(deepest, scene.task.depth(scene.model, scene.data))
+            extra -= source._expert.done
+            if extra < 0:
+                break
+        depths.append(deepest)
+    return depths
+
+
+def press_depths(task: str, episodes: int, seed: int, hw: Path) -> None:
+    """The deepest press per seed of the scripted expert on sim, CAN virtual and CAN slcan (in this process)."""
+    from xr1cli.hardware.backend import CanRobot
+    from xr1cli.hardware.config import load_hardware
+    from xr1cli.hardware.emulator import Emulator
+    from xr1cli.hardware.plant import MujocoPlant
+    from xr1cli.hardware.scene_control import SceneServer
+    from xr1cli.robots.description import load_robot
+    from xr1cli.sim.backend import SimRobot
+    from xr1cli.sim.tasks.press_button import PRESS_SUCCESS
+
+    d, seeds = load_robot("ur5e"), range(seed, seed + episodes)
+    hardware = load_hardware(d, hw)
+    rows = []
+    with SimRobot(d, task=task, render=False) as sim:
+        rows.append(("sim", _expert_depths(sim, sim, contextlib.nullcontext(), seeds, realtime=False)))
+    with CanRobot(d, hardware, emulate=True, task=task, cameras=()) as robot:
+        lock = robot.emulator.plant.lock
+        rows.append(("can virtual (in-process)", _expert_depths(robot, robot.sim, lock, seeds, realtime=True)))
+    with SimRobot(d, task=task, render=False) as scene:
+        scene.reset(None)
+        emulator = Emulator(d, hardware, plant=MujocoPlant.from_sim(scene, d, hardware))
+        with emulator:
+            server = SceneServer(scene, emulator)
+            try:
+                url = emulator.start_slcan(0)
+                with CanRobot(
+                    d, hardware, interface="slcan", channel=url, emulator_control=server.address, cameras=()
+                ) as robot:
+                    depths = _expert_depths(robot, scene, emulator.plant.lock, seeds, realtime=True)
+                    rows.append(("can slcan (socket://)", depths))
+            finally:
+                server.close()
+    print(f"\npress depth [mm], scripted expert's whole plan, seeds {seed}..{seed + episodes - 1} "
+          f"(success: >= {PRESS_SUCCESS * 1000:.0f} mm)")  # fmt: skip
+    for name, depths in rows:
+        mm = np.array(depths) * 1000
+        per_seed = " ".join(f"{x:5.1f}" for x in mm)
+        print(f"{name:28s} {per_seed}   pressed {int((mm >= PRESS_SUCCESS * 1000).sum())}/{len(mm)}")
+
+
 def main() -> None:
+    global XR1
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--task", default="pick_place")
     p.add_argument("--episodes", type=int, default=5)
@@ -112,12 +220,20 @@ def main() -> None:
     p.add_argument("--checkpoint", type=Path, help="Also deploy this trained policy.")
     p.add_argument("--tiny", action="store_true", help="Also train and deploy a tiny policy (meaningless success).")
     p.add_argument("--no-expert", action="store_true")
+    p.add_argument("--feedforward", choices=("gravity", "bias", "none"), help="Override hardware.toml's.")
+    p.add_argument("--exclude-button-base", action="store_true", help="What-if: see the module doc.")
+    p.add_argument("--no-depth", action="store_true", help="Skip the press depth measurement (press_button).")
     a = p.parse_args()
+    if a.exclude_button_base:
+        exclude_button_base()
+        XR1 = PATCHED_XR1
     with tempfile.TemporaryDirectory(prefix="xr1-can-vs-sim-") as tmp:
         folder = Path(tmp)
-        hw = tolerant_hardware("ur5e", folder)
+        hw = tolerant_hardware("ur5e", folder, a.feedforward)
         if not a.no_expert:
             compare(["--expert"], "scripted expert", a.task, a.episodes, a.seed, folder, hw)
+            if a.task == "press_button" and not a.no_depth:
+                press_depths(a.task, a.episodes, a.seed, hw)
         if a.tiny:
             checkpoint = train_tiny(folder / "tiny", a.task)
             compare(["--checkpoint", str(checkpoint)], "tiny policy", a.task, a.episodes, a.seed, folder, hw)

@@ -81,8 +81,8 @@ def _hold_error(
     mode: str, settle: float = 1.0, window: float = 0.65
 ) -> tuple[np.ndarray, list[dm.MitCommand], CanRobot]:
     """Connect the emulated ur5e (bare robot) and let it hold the pose it was enabled in; returns the mean offset
-    |mean(q) - hold| per joint [rad] over ``window`` (about one period of its ringing) after ``settle`` [s], the MIT commands seen on the bus for
-    shoulder_lift, and the robot.
+    |mean(q) - hold| per joint [rad] over ``window`` (about one period of its ringing) after ``settle`` [s], the
+    MIT commands seen on the bus for shoulder_lift, and the robot.
 
     The mean, because the arm rings a little: it falls limp until the motors are enabled (as a real unbraked arm
     does), and kd is capped at 5 by the protocol (damping ratio ~0.2 on this arm's shoulder)."""
@@ -129,3 +129,19 @@ def test_emulated_motors_hold_the_arm_with_gravity_feedforward_and_sag_without()
     sagged, frames, _ = _hold_error("none")
     assert sagged[1] > 0.05, sagged.round(4)  # kp alone carries the weight: ~weight / kp = 18 / 200 rad
     assert frames and all(f.tau == pytest.approx(0.0, abs=0.03) for f in frames)
+
+
+def test_a_non_finite_feedforward_disables_the_robot(tiny, tolerant_hw, emulator, monkeypatch) -> None:
+    """A broken model (here: patched to answer NaN) must not reach the bus: the robot disables itself."""
+    with CanRobot(tiny, tolerant_hw, emulator=emulator) as robot:
+        assert robot._ff is not None and np.allclose(robot.feedforward, 0.0)  # vertical axes: no weight to carry
+        monkeypatch.setattr(robot._ff, "motor_torques", lambda q, dq=None: np.full(3, np.nan))
+        deadline = time.monotonic() + 2.0
+        while robot.state is not SafeState.DISABLED and time.monotonic() < deadline:
+            time.sleep(0.005)
+        assert "feed-forward torque for motor 'shoulder' is nan" in robot.reason
+        assert np.all(np.isfinite(robot.feedforward))
+        deadline = time.monotonic() + 2.0
+        while any(m.enabled for m in emulator.motors) and time.monotonic() < deadline:
+            time.sleep(0.005)
+        assert not any(m.enabled for m in emulator.motors)

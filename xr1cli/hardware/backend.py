@@ -10,8 +10,11 @@ motors' own CAN-timeout watchdogs. Safe states (``docs/hardware.md``):
   non-finite action (it raises SafetyError), or when no ``act()`` came for ``command_timeout``. Left by the next
   valid ``act()`` (step-capped from the hold position).
 - ``disabled`` (latched): disable frames to every motor. Entered on an e-stop, a motor fault, a motor without
-  fresh feedback for ``feedback_timeout``, bus-off, a burst of error frames, a dead bus (sends/reads keep
-  failing), or an internal error. ``act()`` raises SafetyError naming the cause.
+  fresh feedback for ``feedback_timeout`` (and as many servo cycles), a non-finite feed-forward torque, bus-off, a
+  burst of error frames, a dead bus (sends/reads keep failing), or an internal error. ``act()`` raises SafetyError
+  naming the cause.
+Every MIT command carries a feed-forward torque, the robot's gravity at the measured state by default
+(:mod:`xr1cli.hardware.feedforward`), through the torque check.
 Leaving the context (normal end, Ctrl-C, exception) stops the servo thread and disables every motor.
 """
 
