@@ -45,11 +45,15 @@ def _preset(
     return dataclasses.replace(cfg, uvmc=uvmc, language=lang, **own).validate()
 
 
-ACTIONS_HELP = (
-    "Chunk frame: absolute (joint targets) | relative (targets minus the current joints). Default: the preset's."
+# Shared by both commands; finetuning a policy checkpoint keeps its values unless given (--actions must match it).
+_DEFAULT = " Default: the preset's (finetune of a policy checkpoint: the source's)."
+ACTIONS = typer.Option(
+    None, "--actions", help="Chunk frame: absolute (joint targets) | relative (minus the current joints)." + _DEFAULT
 )
-STATE_NOISE_HELP = "Training noise on the normalized proprio state (std). Default: the preset's."
-SHIFT_HELP = "Training augmentation: random image translation by up to N px. Default: the preset's."
+STATE_NOISE = typer.Option(
+    None, "--state-noise", min=0.0, help="Training noise on the normalized state (std)." + _DEFAULT
+)
+IMAGE_SHIFT = typer.Option(None, "--image-shift", min=0, help="Random image translation by up to N px." + _DEFAULT)
 
 
 def _report(what: str, result) -> None:
@@ -84,9 +88,9 @@ def register(app: typer.Typer) -> None:
         out: Path = typer.Option(Path("checkpoints/pretrain"), "--out", help="Checkpoint folder to write."),
         preset: str = typer.Option("cpu", "--preset", help="Policy size: tiny | cpu | paper | xr1-light."),
         uvmc: str = typer.Option("both", "--uvmc", help="Latent tokens: both | none | motion-only | vision-only."),
-        actions: str = typer.Option(None, "--actions", help=ACTIONS_HELP),
-        state_noise: float = typer.Option(None, "--state-noise", min=0.0, help=STATE_NOISE_HELP),
-        image_shift: int = typer.Option(None, "--image-shift", min=0, help=SHIFT_HELP),
+        actions: str = ACTIONS,
+        state_noise: float = STATE_NOISE,
+        image_shift: int = IMAGE_SHIFT,
         run: RunOptions = RunOptions(),
     ) -> None:
         from xr1cli.train.stage2 import PRETRAIN, pretrain_spec
@@ -111,13 +115,9 @@ def register(app: typer.Typer) -> None:
         keep_uvmc: bool = typer.Option(False, "--keep-uvmc", help="Keep L_uvmc (needs the stage-1 checkpoint)."),
         preset: str = typer.Option("cpu", "--preset", help="Policy size when --from is a stage-1 checkpoint."),
         uvmc: str = typer.Option("both", "--uvmc", help="Latent tokens when --from is a stage-1 checkpoint."),
-        actions: str = typer.Option(None, "--actions", help=ACTIONS_HELP + " With --from stage 1 only."),
-        state_noise: float = typer.Option(
-            None, "--state-noise", min=0.0, help=STATE_NOISE_HELP + " Also overrides a policy checkpoint's."
-        ),
-        image_shift: int = typer.Option(
-            None, "--image-shift", min=0, help=SHIFT_HELP + " Also overrides a policy checkpoint's."
-        ),
+        actions: str = ACTIONS,
+        state_noise: float = STATE_NOISE,
+        image_shift: int = IMAGE_SHIFT,
         run: RunOptions = RunOptions(),
     ) -> None:
         from xr1cli.train.stage2 import FINETUNE, finetune_spec
