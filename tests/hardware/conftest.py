@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import itertools
-from collections.abc import Iterator
+import time
+from collections.abc import Callable, Iterator
 from dataclasses import replace
 from pathlib import Path
 
@@ -44,3 +45,21 @@ def emulator(tiny: RobotDescription, tiny_hw: HardwareDescription) -> Iterator[E
     emu.start_virtual()
     yield emu
     emu.stop()
+
+
+def physics_for(
+    emulator: Emulator, seconds: float, each: Callable[[], object] | None = None, period: float = 0.005
+) -> None:
+    """Call ``each`` every ``period`` [s] until the emulator's physics clock advanced ``seconds``.
+
+    The emulated motors' physics keeps up with the wall clock only when the machine lets it; on a loaded machine it
+    falls behind (and skips ahead). Waiting on its clock makes "the arm had 0.5 s to get there" mean what it says.
+    A wall-clock guard (60x) ends a hang.
+    """
+    start, wall_end = emulator.plant.time, time.monotonic() + 60 * seconds + 5
+    while emulator.plant.time - start < seconds:
+        if time.monotonic() > wall_end:
+            raise AssertionError(f"the emulator's physics did not advance {seconds} s")
+        if each is not None:
+            each()
+        time.sleep(period)

@@ -19,7 +19,7 @@ from xr1cli.hardware.backend import CanRobot, SafeState
 from xr1cli.hardware.config import load_hardware
 from xr1cli.robots.backends import make_robot
 
-from .conftest import TINY
+from .conftest import TINY, physics_for
 
 
 def _targets(q0: np.ndarray, n: int, period: float) -> list[np.ndarray]:
@@ -171,9 +171,7 @@ def test_every_robot_runs_on_emulated_motors(name: str) -> None:
     with CanRobot(description, hw, emulate=True) as robot:
         q0 = robot.observe().state(description)
         target = np.clip(q0 + 0.2, robot.action_space.low, robot.action_space.high)
-        for _ in range(30):
-            robot.act(target)
-            time.sleep(robot.control_period)
+        physics_for(robot.emulator, 30 * robot.control_period, lambda: robot.act(target), robot.control_period)
         assert robot.state is SafeState.RUNNING, robot.reason
         err = np.abs(robot.observe().state(description) - target)
         assert err.max() < 0.1, dict(zip(description.action_names, err.round(3), strict=True))

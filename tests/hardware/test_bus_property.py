@@ -124,8 +124,4 @@ def test_no_command_outside_the_limits_reaches_the_bus(rig, actions: list[np.nda
 def test_no_torque_outside_the_limits_reaches_the_bus(ur5e_rig, actions: list[np.ndarray]) -> None:
     robot, sniffer = ur5e_rig
     _send(robot, actions)
-    torques = _check_frames(robot, sniffer.frames())
-    for joint, limit in LIMITED.items():
-        i = robot.description.action_names.index(joint)
-        # clipped, not dropped: the arm's weight keeps these at their limit (within a torque code)
-        assert max(abs(t) for t in torques[i]) > limit - 0.1, (joint, max(torques[i], key=abs))
+    _check_frames(robot, sniffer.frames())  # that the limit is reached (clipped): test_feedforward.py

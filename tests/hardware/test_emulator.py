@@ -20,8 +20,13 @@ ANSWER = 0.5  # [s]
 
 @pytest.fixture
 def motors(emulator, tiny_hw):
+    """The emulated motors, their CAN watchdogs at 1 s: a test about something else must not end because this
+    process was not scheduled for 100 ms (test_host_that_stops_commanding_trips_the_motor_watchdog sets its own)."""
     transport = Transport(tiny_hw.bus)
-    yield MotorBus(transport, tiny_hw.motors)
+    bus = MotorBus(transport, tiny_hw.motors)
+    for i in range(len(bus.status)):
+        bus.write_param(i, dm.Register.TIMEOUT, 20_000, timeout=ANSWER)
+    yield bus
     transport.close()
 
 
@@ -40,10 +45,10 @@ def test_pd_law_moves_the_simulated_joint(motors, emulator) -> None:
     shoulder = emulator.hardware.motor("shoulder")
     target = shoulder.to_motor(0.9)
     hold = [s.feedback.q for s in motors.status]
-    # The emulator's physics follows the wall clock: on a loaded machine the joint may still be swinging after a
-    # fixed number of commands, so command until it has settled (or 3 s have passed) and then check.
-    deadline, settled = time.monotonic() + 3.0, 0
-    while time.monotonic() < deadline and settled < 20:
+    # The emulator's physics falls behind the wall clock on a loaded machine: command until the joint has settled
+    # or 3 s of *physics* time have passed, then check.
+    deadline, settled, wall = emulator.plant.time + 3.0, 0, time.monotonic() + 120
+    while emulator.plant.time < deadline and settled < 20 and time.monotonic() < wall:
         motors.command([dm.MitCommand(target, 0, 20, 0.5, 0), *(dm.MitCommand(q, 0, 10, 0.3, 0) for q in hold[1:])])
         time.sleep(0.01)
         settled = settled + 1 if abs(emulator.joint_positions()[0] - 0.9) < 0.05 else 0

@@ -25,6 +25,8 @@ from xr1cli.hardware import damiao as dm
 from xr1cli.hardware.backend import CanRobot, SafeState
 from xr1cli.hardware.emulator import Emulator
 
+from .conftest import physics_for
+
 HANG = 2.0  # [s] wall clock: only a hang takes this long
 SAFE_WITHIN = 0.1  # [s] of servo time: the documented bound
 
@@ -55,12 +57,9 @@ def tolerant_robot(tiny, tolerant_hw, emulator):
 
 
 def _drive(robot: CanRobot, seconds: float) -> None:
-    """Act toward a point away from home for ``seconds``, as a control loop would."""
+    """Act toward a point away from home for ``seconds`` of physics time, as a control loop would."""
     target = np.array([0.6, 0.2, 0.5])
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        robot.act(target)
-        time.sleep(robot.control_period / 2)
+    physics_for(robot.emulator, seconds, lambda: robot.act(target), period=robot.control_period / 2)
 
 
 def _all_disabled(emulator: Emulator, skip: set[int] = frozenset()) -> bool:
@@ -205,7 +204,7 @@ def test_non_finite_action_holds(tolerant_robot, emulator) -> None:
     assert robot.state is SafeState.HOLD
     commanded = robot._hold
     assert np.allclose(commanded, [0.6, 0.2, 0.5], atol=0.01)  # the ramp had reached the last valid target
-    time.sleep(0.3)
+    physics_for(emulator, 0.3)
     assert np.allclose(emulator.joint_positions(), commanded, atol=0.05)  # and the arm holds it
     robot.act(np.array([0.6, 0.2, 0.5]))  # a valid action resumes
     assert robot.state is SafeState.RUNNING

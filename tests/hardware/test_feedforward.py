@@ -18,6 +18,7 @@ from xr1cli.hardware.config import load_hardware, parse_hardware
 from xr1cli.hardware.feedforward import FeedForward, limit_torques
 from xr1cli.robots.description import load_robot
 
+from .conftest import physics_for
 from .test_bus_property import Sniffer
 
 
@@ -78,7 +79,7 @@ def test_hardware_toml_names_the_feedforward_modes(tiny, tmp_path) -> None:
 
 
 def _hold_error(
-    mode: str, settle: float = 1.0, window: float = 0.65
+    mode: str, settle: float = 1.0, window: float = 0.65, limits: dict[str, float] | None = None
 ) -> tuple[np.ndarray, list[dm.MitCommand], CanRobot]:
     """Connect the emulated ur5e (bare robot) and let it hold the pose it was enabled in; returns the mean offset
     |mean(q) - hold| per joint [rad] over ``window`` (about one period of its ringing) after ``settle`` [s], the
@@ -93,18 +94,15 @@ def _hold_error(
         feedforward=mode,
         feedback_timeout=1.0,
         bus=replace(hw.bus, channel=f"ff-{mode}-{time.monotonic_ns()}", reply_timeout=0.02, send_timeout=0.02),
-        motors=tuple(replace(m, can_timeout=20_000) for m in hw.motors),
+        motors=tuple(replace(m, can_timeout=20_000, torque_limit=(limits or {}).get(m.joint)) for m in hw.motors),
     )
     with CanRobot(d, hw, emulate=True, cameras=()) as robot:
         sniffer = Sniffer(robot.bus_config.channel)
         try:
             home = robot._hold.copy()
-            time.sleep(settle)
-            samples = []
-            end = time.monotonic() + window
-            while time.monotonic() < end:
-                samples.append(robot.observe().state(d))
-                time.sleep(0.01)
+            physics_for(robot.emulator, settle)
+            samples: list[np.ndarray] = []
+            physics_for(robot.emulator, window, lambda: samples.append(robot.observe().state(d)), period=0.01)
             assert robot.state is SafeState.HOLD, robot.reason
             error = np.abs(np.mean(samples, axis=0) - home)[:6]
             lift = robot.bus.status[1]
@@ -145,3 +143,13 @@ def test_a_non_finite_feedforward_disables_the_robot(tiny, tolerant_hw, emulator
         while any(m.enabled for m in emulator.motors) and time.monotonic() < deadline:
             time.sleep(0.005)
         assert not any(m.enabled for m in emulator.motors)
+
+
+def test_a_torque_limit_below_the_weight_clips_the_feedforward_on_the_bus() -> None:
+    sagged, frames, robot = _hold_error("gravity", limits={"shoulder_lift": 8.0})
+    weight = robot._ff.motor_torques(robot._hold)[1]
+    assert weight < -12 and frames  # the shoulder needs more than the limit allows
+    quantum = 2 * robot.bus.status[1].limits.tmax / 4095
+    assert all(abs(f.tau) <= 8.0 + quantum for f in frames)
+    assert all(f.tau == pytest.approx(-8.0, abs=quantum) for f in frames[-10:])  # clipped, not dropped
+    assert sagged[1] > 0.5 * (abs(weight) - 8.0) / robot.hardware.motors[1].kp  # kp carries the rest

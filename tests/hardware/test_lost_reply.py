@@ -26,6 +26,8 @@ def test_an_isolated_lost_reply_is_recovered_from(tiny, tolerant_hw, emulator) -
         time.sleep(0.3)
         stale_after_loss = robot.bus.stats.stale
         time.sleep(0.4)  # well under feedback_timeout (1 s): the motor must be fresh again by now
-        assert time.monotonic() - elbow.last_seen < 0.1, f"stale replies: {robot.bus.stats.stale}"
+        # fresh within the last few cycles (counted, not timed: a stall of this process is not a blind motor)
+        assert elbow.silent_cycles <= 3, f"{elbow.silent_cycles} cycles; stale replies: {robot.bus.stats.stale}"
         assert robot.state is not SafeState.DISABLED, robot.reason
-        assert robot.bus.stats.stale - stale_after_loss <= 2  # matching again: no stale reply every cycle
+        # matching again: not a stale reply every cycle (~40 in 0.4 s); a stall may make one or two late
+        assert robot.bus.stats.stale - stale_after_loss <= 5

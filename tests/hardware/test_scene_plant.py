@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import mujoco
 import numpy as np
 import pytest
@@ -12,6 +10,8 @@ from xr1cli.errors import NotAvailableError, UsageError
 from xr1cli.hardware.backend import CanRobot, SafeState
 from xr1cli.hardware.emulator import emulate_scene
 from xr1cli.hardware.plant import MujocoPlant
+
+from .conftest import physics_for
 
 sim_backend = pytest.importorskip("xr1cli.sim.backend")
 
@@ -33,9 +33,7 @@ def test_emulated_motors_drive_the_scene(tiny, tolerant_hw) -> None:
             assert emulator.channel != tolerant_hw.bus.channel  # CanRobot takes the emulator's bus
             with CanRobot(tiny, tolerant_hw, emulator=emulator) as robot:
                 shoulder = sim.model.joint("shoulder").qposadr[0]
-                for _ in range(30):
-                    robot.act(np.array([0.7, -0.2, 0.0]))
-                    time.sleep(robot.control_period / 2)
+                physics_for(emulator, 0.75, lambda: robot.act(np.array([0.7, -0.2, 0.0])), robot.control_period / 2)
                 assert robot.state is SafeState.RUNNING, robot.reason
                 with emulator.plant.lock:
                     assert sim.data.qpos[shoulder] == pytest.approx(0.7, abs=0.1)  # the scene's own data moved
@@ -49,14 +47,12 @@ def test_emulated_task_scene_resets_and_scores(tiny, tolerant_hw) -> None:
     with CanRobot(tiny, tolerant_hw, emulate=True, task="pick_place") as robot:
         home = robot.reset(0).state(tiny)
         assert robot.instruction and robot.max_steps > 0 and robot.success() is False
-        for _ in range(15):
-            robot.act(home + np.array([0.3, 0.3, 0.5]))
-            time.sleep(robot.control_period)
+        physics_for(robot.emulator, 0.75, lambda: robot.act(home + np.array([0.3, 0.3, 0.5])), robot.control_period)
         moved = robot.observe().state(tiny)
         assert np.abs(moved - home)[:2].min() > 0.1
         again = robot.reset(1).state(tiny)  # the scene teleports home; the motors hold it, nothing trips
         assert np.allclose(again[:2], home[:2], atol=0.02) and robot.state is SafeState.HOLD
-        time.sleep(0.1)
+        physics_for(robot.emulator, 0.1)
         assert np.allclose(robot.observe().state(tiny)[:2], home[:2], atol=0.03)
         assert robot.state is SafeState.HOLD, robot.reason
 

@@ -14,7 +14,7 @@ from xr1cli.hardware.transport import Transport
 from xr1cli.robots.description import RobotDescription
 
 MAX_TEMPERATURE = 80  # [degC] MOSFET or rotor temperature at which `check` fails
-BENCH_TIMEOUT = 0.2  # [s] replies to the bench tools (latency does not matter here; a busy host must not fail)
+BENCH_TIMEOUT = 1.0  # [s] replies to the bench tools: an exchange ends when all answered; a busy host must not fail
 
 
 @dataclass(frozen=True)
