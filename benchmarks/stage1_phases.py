@@ -85,7 +85,9 @@ def main() -> int:
     if code != 0:
         return 1
     rep = json.loads(report.read_text())
-    print(f"analysed in {wall:.0f} s; hit rate / chance per task (MC->MC, MC->VC, VC->VC phase; MC->MC task):")
+    print(
+        f"analysed in {wall:.0f} s; hit rate / chance (same task & phase: MC->MC, MC->VC, VC->VC; same task: MC->MC):"
+    )
     rows = [*rep["retrieval"]["per_task"].items(), ("overall", rep["retrieval"]["overall"])]
     for name, r in rows:
         ratios = [
