@@ -23,6 +23,7 @@ from xr1cli.hardware.deploying import JudgedRobot, deploy_robot, unmeasured
 
 ROOT = Path(__file__).resolve().parents[2]
 SEEDS = ("--episodes", "2", "--seed", "100000")
+ONE_SEED = ("--episodes", "1", "--seed", "100000")  # the fast default run (real time on CAN: ~8 s an episode)
 EXPERT = ("--expert", "--robot", "ur5e", "--task", "pick_place", "--videos", "0")
 
 
@@ -48,15 +49,14 @@ def _successes(folder: Path) -> list[bool]:
 
 
 def test_scripted_expert_on_emulated_can_motors_succeeds_as_in_sim(tmp_path, tolerant):
-    sim = run_cli("deploy", "--backend", "sim", *EXPERT, *SEEDS, "--out", str(tmp_path / "sim"))
-    assert sim.code == 0, sim.err
+    sim = run_cli("deploy", "--backend", "sim", *EXPERT, *ONE_SEED, "--out", str(tmp_path / "sim"))
     assert sim.code == 0, sim.err
     can = run_cli(
-        "deploy", "--backend", "can", "--emulate", "--hardware", str(tolerant), *EXPERT, *SEEDS,
+        "deploy", "--backend", "can", "--emulate", "--hardware", str(tolerant), *EXPERT, *ONE_SEED,
         "--out", str(tmp_path / "can"),
     )  # fmt: skip
     assert can.code == 0, can.err
-    assert _successes(tmp_path / "can") == _successes(tmp_path / "sim") == [True, True]
+    assert _successes(tmp_path / "can") == _successes(tmp_path / "sim") == [True]  # 4 seeds: can_vs_sim.py
     doc = _results(tmp_path / "can")
     assert doc["backend"] == "can" and doc["aggregate"]["cycle_p50_ms"] > 0
     assert (tmp_path / "can" / doc["episodes"][0]["episode"]).is_file()  # rollouts from the emulator's cameras
