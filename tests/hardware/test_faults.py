@@ -246,3 +246,17 @@ def test_connect_clears_a_leftover_watchdog_fault(tiny, tiny_hw, emulator) -> No
     emulator.motors[1].fault = dm.MotorState.COMMUNICATION_LOST  # from a host that died earlier
     with CanRobot(tiny, tiny_hw, emulator=emulator) as robot:
         assert robot.state is SafeState.HOLD and all(m.enabled and m.fault is None for m in emulator.motors)
+
+
+def test_a_stall_of_this_process_is_not_a_silent_motor(robot, emulator) -> None:
+    """The servo thread and the emulator both stop for 150 ms (as when the OS does not schedule this process),
+    then the emulator lags the servo by 30 ms: every motor's last fresh feedback is > feedback_timeout old, but
+    only one cycle went unanswered. A wall-clock-only rule disabled the robot here; the counted rule does not."""
+    _drive(robot, 0.1)
+    with emulator.plant.lock:
+        with robot._cycle_lock:
+            time.sleep(0.15)
+        time.sleep(0.03)  # the servo runs a cycle or more; the emulator cannot answer yet
+    _drive(robot, 0.1)
+    assert robot.state is SafeState.RUNNING, robot.reason
+    assert max(s.silent_cycles for s in robot.bus.status) <= 1
