@@ -28,7 +28,7 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from xr1cli.errors import SafetyError
+from xr1cli.errors import RobotDescriptionError, SafetyError
 from xr1cli.hardware.config import FEEDFORWARD, MotorConfig
 from xr1cli.robots.description import RobotDescription
 
@@ -60,6 +60,8 @@ class FeedForward:
             if m.is_gripper:
                 continue
             jid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, joint_of[m.joint])
+            if jid < 0:
+                raise RobotDescriptionError(f"MJCF of robot '{description.name}' has no joint '{m.joint}'")
             self._arm_rows.append(row)
             self._qpos.append(int(self.model.jnt_qposadr[jid]))
             self._dof.append(int(self.model.jnt_dofadr[jid]))
