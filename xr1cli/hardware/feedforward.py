@@ -54,12 +54,11 @@ class FeedForward:
         if key >= 0:
             mujoco.mj_resetDataKeyframe(self.model, self.data, key)  # joints without a motor sit at home
         self.motors = tuple(motors)
-        joint_of = {j: j for arm in description.arms for j in arm.joints}
         self._qpos, self._dof, self._arm_rows = [], [], []
         for row, m in enumerate(self.motors):
             if m.is_gripper:
                 continue
-            jid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, joint_of[m.joint])
+            jid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, m.joint)
             if jid < 0:
                 raise RobotDescriptionError(f"MJCF of robot '{description.name}' has no joint '{m.joint}'")
             self._arm_rows.append(row)
