@@ -127,6 +127,7 @@ def collect(plan: BenchPlan, out: Path) -> dict:
                 "success_rate": agg["success_rate"],
                 "ci95": agg["ci95"],
                 "episodes": agg["episodes"],
+                "median_reach_mm": agg.get("median_reach_mm"),  # results written before it existed: None
             }
         rates = [c["success_rate"] for c in cells.values()]
         rows[method] = {"pairs": cells, "average": sum(rates) / len(rates)}
@@ -147,4 +148,14 @@ def markdown(table: dict) -> str:
     n = next(iter(next(iter(methods.values()))["pairs"].values()))["episodes"]
     lines.append("")
     lines.append(f"Success % over {n} unseen seeds per cell (95 % Wilson intervals in results.json).")
+    if any(c.get("median_reach_mm") is not None for row in methods.values() for c in row["pairs"].values()):
+        lines += ["", "| method | " + " | ".join(pairs) + " |", "|---" * (len(pairs) + 1) + "|"]
+        for method, row in methods.items():
+            cells = [_mm(row["pairs"][p].get("median_reach_mm")) for p in pairs]
+            lines.append(f"| {method} | " + " | ".join(cells) + " |")
+        lines += ["", "Median closest approach of a gripper to the object it must reach first [mm] (reach_mm)."]
     return "\n".join(lines) + "\n"
+
+
+def _mm(value: float | None) -> str:
+    return "–" if value is None else f"{value:.0f}"

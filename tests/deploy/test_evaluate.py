@@ -32,6 +32,9 @@ def test_scripted_expert_through_deploy_matches_its_recording_success(tmp_path):
     doc = json.loads((tmp_path / "results.json").read_text())
     assert doc["schema"] == SCHEMA
     assert doc["aggregate"]["success_rate"] == 1.0
+    # the ee point sits ~10 mm above the fingertips that press the cap: within the cap's 20 mm radius
+    assert all(e["reach_mm"] < 20.0 for e in doc["episodes"])
+    assert doc["aggregate"]["median_reach_mm"] < 20.0
     assert (tmp_path / doc["episodes"][0]["video"]).stat().st_size > 0
     assert (tmp_path / doc["episodes"][1]["episode"]).is_file()
 
@@ -63,6 +66,7 @@ def test_nan_actions_stop_the_episode_before_reaching_the_robot(tmp_path):
         results = evaluate(robot, NaNPolicy(), config, source_label="nan", backend="sim")
     episode = results.episodes[0]
     assert episode.steps == 2 and not episode.success
+    assert episode.reach_mm > 100.0  # stopped at home: far from the cube
     assert episode.stopped_by.startswith("safety:")
 
 

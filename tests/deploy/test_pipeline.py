@@ -59,4 +59,7 @@ def test_bench_table_for_a_tiny_suite(tmp_path):
     assert set(table["methods"]) == {"XR-1", "baseline (no UVMC)"}
     base = json.loads((tmp_path / "baseline-no-uvmc" / "pretrain" / "config.json").read_text())
     assert base["model"]["uvmc"] == "none"
-    assert "| XR-1 |" in markdown(table)
+    md = markdown(table)
+    assert md.count("| XR-1 |") == 2  # success % and closest approach
+    reach = table["methods"]["XR-1"]["pairs"]["ur5e/press_button"]["median_reach_mm"]
+    assert reach is not None and reach > 0

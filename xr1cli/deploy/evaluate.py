@@ -10,6 +10,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from xr1cli.data.meta import EpisodeMeta
 from xr1cli.data.writer import EpisodeWriter
 from xr1cli.deploy.chunking import ChunkSpec
@@ -17,7 +19,8 @@ from xr1cli.deploy.loop import StepRecord, run_episode
 from xr1cli.deploy.results import DeployResults, EpisodeResult
 from xr1cli.deploy.safety import ActionFilter
 from xr1cli.deploy.sources import ChunkSource
-from xr1cli.robots.interface import Robot
+from xr1cli.errors import NotAvailableError
+from xr1cli.robots.interface import Observation, Robot
 
 # Evaluation seeds start here by default; `xr1 record` starts at 0. The two ranges never meet in normal use, and
 # deploy refuses seeds that a checkpoint's training data used (see xr1cli.cli.deploy).
@@ -72,8 +75,10 @@ def evaluate(
         # An episode needs a camera: a robot run without rendering records no rollouts.
         recordable = config.save_rollouts and bool(robot.observation_space.cameras)
         writer = _writer(robot, config, seed, rollouts) if recordable else None
+        reach = ReachTracker(robot)
 
-        def record(step: StepRecord, writer: EpisodeWriter | None = writer) -> None:
+        def record(step: StepRecord, writer: EpisodeWriter | None = writer, reach: ReachTracker = reach) -> None:
+            reach.update(step.observation)
             if writer is not None:
                 obs = step.observation
                 writer.add_step(obs.images, obs.state(description), step.action, obs.ee_poses)
@@ -92,6 +97,7 @@ def evaluate(
         if hasattr(strategy, "reset"):
             strategy.reset()
         result = EpisodeResult(seed, outcome.success, outcome.steps, outcome.stopped_by, outcome.timing.summary())
+        result.reach_mm = reach.closest_mm
         if writer is not None:
             path = writer.finish(success=outcome.success, note=outcome.stopped_by or "")
             result.episode = str(path.relative_to(config.out))
@@ -102,6 +108,31 @@ def evaluate(
         if on_episode is not None:
             on_episode(result)
     return results
+
+
+class ReachTracker:
+    """The closest any end-effector comes to the task's first keypoint as placed at reset, in [mm].
+
+    A continuous companion to the binary success: two policies that both fail may still differ by how near they
+    get to the object (docs/deploy.md). Robots without task keypoints (hardware) measure nothing."""
+
+    def __init__(self, robot: Robot) -> None:
+        try:
+            points = robot.keypoints() if hasattr(robot, "keypoints") else {}
+        except NotAvailableError:  # real hardware: CanRobot knows keypoints only with an emulated scene
+            points = {}
+        self.target = np.asarray(next(iter(points.values()))[:3], float) if points else None
+        self.closest: float | None = None
+
+    def update(self, observation: Observation) -> None:
+        if self.target is None or not observation.ee_poses:
+            return
+        d = min(float(np.linalg.norm(np.asarray(p[:3]) - self.target)) for p in observation.ee_poses.values())
+        self.closest = d if self.closest is None else min(self.closest, d)
+
+    @property
+    def closest_mm(self) -> float | None:
+        return None if self.closest is None else round(1000.0 * self.closest, 1)
 
 
 def _writer(robot: Robot, config: DeployConfig, seed: int, folder: Path) -> EpisodeWriter:

@@ -31,6 +31,18 @@ class EpisodeResult:
     timing: dict[str, float]
     episode: str | None = None  # rollout episode file, relative to the results folder
     video: str | None = None
+    # [mm] closest any end-effector came to the task's first keypoint as placed at reset (the object to reach
+    # first: button, cube, drawer handle); None where the backend knows no keypoints (hardware)
+    reach_mm: float | None = None
+
+
+def median_reach(episodes: list[EpisodeResult]) -> float | None:
+    """The median of the episodes' ``reach_mm`` (None when no episode measured it)."""
+    values = sorted(e.reach_mm for e in episodes if e.reach_mm is not None)
+    if not values:
+        return None
+    mid = len(values) // 2
+    return values[mid] if len(values) % 2 else (values[mid - 1] + values[mid]) / 2
 
 
 @dataclass
@@ -60,6 +72,7 @@ class DeployResults:
             "cycle_p50_ms": float(sorted(cycles)[len(cycles) // 2]) if cycles else 0.0,
             "cycle_p99_ms": max(p99) if p99 else 0.0,
             "missed_deadlines": int(sum(e.timing.get("missed_deadlines", 0) for e in self.episodes)),
+            "median_reach_mm": median_reach(self.episodes),
         }
 
     def to_json(self) -> dict[str, Any]:
