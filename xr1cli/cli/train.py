@@ -116,7 +116,7 @@ def register(app: typer.Typer) -> None:
         batch_size: int = typer.Option(32, "--batch-size", min=1),
         refresh: bool = typer.Option(False, "--refresh", help="Re-encode even where cached codes are current."),
     ) -> None:
-        from xr1cli.train.codes import analyse_codes
+        from xr1cli.train.code_analysis import analyse_codes
 
         for d in data:
             if not d.exists():
