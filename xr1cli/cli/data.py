@@ -40,7 +40,7 @@ def register(app: typer.Typer) -> None:
             return
         console.print(
             f"[bold]{folder}[/bold]: {s['episodes']} episodes, {s['frames']} frames, "
-            f"{s['duration_s']:.1f} s, {s['successes']} successful"
+            f"{s['duration_s']:.1f} s, {s['successes']} successful, {s['phase_labelled']} phase-labelled"
         )
         table = Table()
         for col in ("embodiment", "task", "source"):
