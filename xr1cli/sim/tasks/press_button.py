@@ -50,6 +50,7 @@ class PressButton(Task):
             stiffness=[SPRING, 0, 0],
             springref=0.0,
             damping=1.0,
+            solref_limit=[0.004, 1.0],  # a hard stop (the default 0.02 s lets a pushing finger sink ~8 mm past it)
         )
         cap.add_geom(
             name="button",
@@ -61,6 +62,10 @@ class PressButton(Task):
             contype=WORLD_CONTYPE,
             conaffinity=WORLD_CONAFFINITY,
         )
+        # The base is welded to the world, so MuJoCo's parent-child filter does not apply: without this the cap
+        # presses into its own base's contact and needs ~100 N at the fingers to travel (more than the Damiao
+        # motors of docs/hardware.md deliver; the sim's stiff position servos pushed through it).
+        spec.add_exclude(bodyname1="button_base", bodyname2="button")
 
     def reset(self, model: mujoco.MjModel, data: mujoco.MjData, rng: np.random.Generator, workspace: Workspace) -> None:
         (xy,) = sample_xy(rng, workspace, 1, min_separation=0.0, regions=[((-0.8, 0.8), (-0.8, 0.8))])
