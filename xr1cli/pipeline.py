@@ -25,7 +25,6 @@ class Step:
     done: Callable[[], bool] = lambda: False  # skip when true
     resumable: Path | None = None  # a training run folder: add --resume when it was started before
     after: Callable[[], None] | None = None  # run after the command succeeded (e.g. mark a folder complete)
-    processes: int = 1  # > 1: a training command run data-parallel under torchrun (one torch thread each)
 
 
 def cli(*words: str, **options: object) -> tuple[str, ...]:
@@ -72,32 +71,15 @@ def run_steps(steps: list[Step], log: Callable[[str], None]) -> dict[str, float]
             continue
         if step.resumable is not None and (step.resumable / "config.json").is_file():
             argv = _resume_argv(argv, step.resumable)
-        prefix = f"torchrun --nproc-per-node {step.processes} -m xr1cli.cli.main" if step.processes > 1 else "xr1"
-        log(f"[bold]▶ {step.name}[/bold]: {prefix} {shlex.join(argv)}")
+        log(f"[bold]▶ {step.name}[/bold]: xr1 {shlex.join(argv)}")
         start = time.perf_counter()
-        code = main(argv) if step.processes == 1 else _torchrun(argv, step.processes)
+        code = main(argv)
         seconds[step.name] = time.perf_counter() - start
         if code != 0:
             raise XR1Error(f"step '{step.name}' failed (exit {code}); its output folder is kept — rerun to continue")
         if step.after is not None:
             step.after()
     return seconds
-
-
-def _torchrun(argv: list[str], processes: int) -> int:
-    """Run ``xr1 ARGV`` as ``processes`` DDP ranks (gloo on CPU), each with one torch thread: on a small machine
-    this uses every core without the OpenMP spinning that two threads in one process suffer (see share_cores)."""
-    import subprocess
-    import sys
-
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    launcher = [sys.executable, "-m", "torch.distributed.run", "--standalone", f"--nproc-per-node={processes}"]
-    return subprocess.call([*launcher, "-m", "xr1cli.cli.main", *argv], env=env)
-
-
-def data_parallel_processes() -> int:
-    """Training processes for a pipeline's longest step: one per core, at most two (gloo over 2+ cores)."""
-    return 2 if (os.cpu_count() or 1) >= 2 else 1
 
 
 def _resume_argv(argv: list[str], out: Path) -> list[str]:

@@ -63,20 +63,3 @@ def test_bench_table_for_a_tiny_suite(tmp_path):
     assert md.count("| XR-1 |") == 2  # success % and closest approach
     reach = table["methods"]["XR-1"]["pairs"]["ur5e/press_button"]["median_reach_mm"]
     assert reach is not None and reach > 0
-
-
-@pytest.mark.slow
-@pytest.mark.flaky(reruns=1)  # gloo teardown on a shared 2-core machine (see tests/train/test_ddp.py)
-def test_a_step_runs_data_parallel_under_torchrun(tmp_path):
-    from tests.train.episodes import write_dataset
-    from xr1cli.pipeline import Step
-
-    data, out = write_dataset(tmp_path / "data"), tmp_path / "codes"
-    argv = cli("learn-codes", "--no-progress", data=data, out=out, preset="tiny", steps=3, batch_size=4)
-    log: list[str] = []
-    run_steps([Step("codes", argv, done=lambda: training_done(out), processes=2)], log.append)
-    assert training_done(out)
-    assert "torchrun --nproc-per-node 2" in log[0]
-    bad = Step("bad", cli("learn-codes", "--no-progress", data=tmp_path / "missing", out=out), processes=2)
-    with pytest.raises(Exception, match="step 'bad' failed"):
-        run_steps([bad], log.append)
