@@ -125,10 +125,11 @@ def test_nan_actions_on_the_can_path_never_reach_the_bus(tmp_path, tolerant):
             robot.act(np.full(robot.description.action_dim, np.nan))  # straight at the robot: its own filter
         assert robot.state is SafeState.HOLD
         hold = robot.hardware.motors[0].to_motor(robot._hold[0])
-        n = len(frames)
-        time.sleep(0.1)
+        n, deadline = len(frames), time.monotonic() + 5.0
+        while len(frames) < n + 5 and time.monotonic() < deadline:  # five more commands (counted, not timed)
+            time.sleep(0.01)
         after = frames[n:]
-    assert frames and after
+    assert frames and len(after) >= 5
     assert all(abs(f.q - hold) < 1e-3 for f in after[1:])  # the hold position, not a full-scale NaN clamp
     assert all(np.isfinite(f.q) and abs(f.q) < 2 * np.pi for f in frames)
 

@@ -74,12 +74,22 @@ values = st.one_of(
 )
 
 
-def _send(robot: CanRobot, actions: list[np.ndarray]) -> None:
+def _send(robot: CanRobot, sniffer: Sniffer, actions: list[np.ndarray]) -> list[can.Message]:
+    """Act, then return what the sniffer saw: at least 3 servo cycles after the last action, waited for by count
+    (a loaded machine can leave this process unscheduled for 100 ms: a fixed sleep may see no cycle at all)."""
     for a in actions:
         with contextlib.suppress(SafetyError):
             robot.act(a)
         time.sleep(0.012)
-    time.sleep(0.02)
+    cycles, deadline = robot.bus.stats.cycles + 3, time.monotonic() + 5.0
+    while robot.bus.stats.cycles < cycles and time.monotonic() < deadline:
+        time.sleep(0.002)
+    frames = sniffer.frames()
+    ids = {m.can_id for m in robot.hardware.motors}
+    while not any(f.arbitration_id in ids for f in frames) and time.monotonic() < deadline:  # the sniffer's reader
+        time.sleep(0.005)
+        frames += sniffer.frames()
+    return frames
 
 
 def _check_frames(robot: CanRobot, frames: list[can.Message]) -> dict[int, list[float]]:
@@ -115,13 +125,11 @@ def _check_frames(robot: CanRobot, frames: list[can.Message]) -> dict[int, list[
 @given(st.lists(arrays(np.float64, 3, elements=values), min_size=1, max_size=6))
 def test_no_command_outside_the_limits_reaches_the_bus(rig, actions: list[np.ndarray]) -> None:
     robot, sniffer = rig
-    _send(robot, actions)
-    _check_frames(robot, sniffer.frames())
+    _check_frames(robot, _send(robot, sniffer, actions))
 
 
 @settings(max_examples=15, deadline=None)
 @given(st.lists(arrays(np.float64, 7, elements=values), min_size=1, max_size=5))
 def test_no_torque_outside_the_limits_reaches_the_bus(ur5e_rig, actions: list[np.ndarray]) -> None:
     robot, sniffer = ur5e_rig
-    _send(robot, actions)
-    _check_frames(robot, sniffer.frames())  # that the limit is reached (clipped): test_feedforward.py
+    _check_frames(robot, _send(robot, sniffer, actions))  # that the limit is reached (clipped): test_feedforward.py
