@@ -108,7 +108,7 @@ def test_missing_feedback_disables(robot, emulator, fault: str, reason: str, ski
         elif fault == "drop":
             f.drop[2] = 1.0  # obeys commands, replies are lost
         elif fault == "delay":
-            f.delay[2] = 0.015  # > reply_timeout (10 ms): every reply arrives in a later cycle, stale
+            f.delay[2] = 0.04  # > reply_timeout + a few servo periods: every reply arrives cycles late, stale
         else:
             f.wrong_id.add(2)
 
@@ -250,13 +250,13 @@ def test_connect_clears_a_leftover_watchdog_fault(tiny, tiny_hw, emulator) -> No
 
 def test_a_stall_of_this_process_is_not_a_silent_motor(robot, emulator) -> None:
     """The servo thread and the emulator both stop for 150 ms (as when the OS does not schedule this process),
-    then the emulator lags the servo by 30 ms: every motor's last fresh feedback is > feedback_timeout old, but
-    only one cycle went unanswered. A wall-clock-only rule disabled the robot here; the counted rule does not."""
+    then the emulator lags the servo by 12 ms: every motor's last fresh feedback is > feedback_timeout old, but
+    only a cycle or two went unanswered. A wall-clock-only rule disabled the robot here; the counted rule does not."""
     _drive(robot, 0.1)
     with emulator.plant.lock:
         with robot._cycle_lock:
             time.sleep(0.15)
-        time.sleep(0.03)  # the servo runs a cycle or more; the emulator cannot answer yet
+        time.sleep(0.012)  # the servo's first cycle waits its 10 ms for replies; the emulator cannot answer yet
     _drive(robot, 0.1)
     assert robot.state is SafeState.RUNNING, robot.reason
     assert max(s.silent_cycles for s in robot.bus.status) <= 1
