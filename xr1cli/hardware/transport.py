@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import queue
 import threading
 import time
@@ -22,6 +23,7 @@ from xr1cli.hardware.config import BusConfig
 
 CAN_ERR_BUSOFF = 0x40  # SocketCAN error class bit in an error frame's id
 RX_QUEUE_SIZE = 4096
+CLOSE_TIMEOUT = 1.0  # [s] write timeout for the frames that close a serial adapter
 
 
 @dataclass
@@ -161,6 +163,12 @@ class Transport:
 
     def close(self) -> None:
         self._notifier.stop(timeout=1.0)
+        port = getattr(self.bus, "serialPortOrig", None)  # slcan/serial: the pyserial port under python-can
+        if port is not None:
+            # the last send left its send_timeout (ms) on the port; closing writes "C": a process descheduled
+            # that long would fail the close for nothing
+            with contextlib.suppress(Exception):
+                port.write_timeout = CLOSE_TIMEOUT
         try:
             self.bus.shutdown()
         except (can.CanError, OSError) as e:
