@@ -7,19 +7,16 @@ test.
 
     MUJOCO_GL=egl .venv/bin/python benchmarks/can_vs_sim.py                       # scripted expert, pick_place
     MUJOCO_GL=egl .venv/bin/python benchmarks/can_vs_sim.py --task press_button --episodes 4
-    MUJOCO_GL=egl .venv/bin/python benchmarks/can_vs_sim.py --task press_button --exclude-button-base
+    MUJOCO_GL=egl .venv/bin/python benchmarks/can_vs_sim.py --robot ur5e_dual --task press_button --no-expert \
+        --checkpoint RUN --episodes 20                                             # a policy on the dual arm
     MUJOCO_GL=egl .venv/bin/python benchmarks/can_vs_sim.py --tiny                # + a tiny trained policy
     MUJOCO_GL=egl .venv/bin/python benchmarks/can_vs_sim.py --checkpoint RUN      # a policy of yours
 
-The CAN runs use ur5e's hardware.toml with timeouts widened for a shared 2-core machine (send/reply 20 ms, feedback
+The CAN runs use the robot's hardware.toml with timeouts widened for a shared 2-core machine (send/reply 20 ms, feedback
 1 s, motor watchdog 1 s); gains, ids, motor types and the feed-forward are the file's (`--feedforward none` to
 compare without it).
 
-`--exclude-button-base` is a what-if, applied in every process this script starts: press_button's cap collides
-with its own base body (a static body's child is not filtered from its parent), so pressing it means pushing the
-cap ~1 cm into the base's contact: ~100 N at the fingers. The simulation's position servos (kp 4000) push through
-that; Damiao motors cannot (DM8009: TMAX 54 N·m, of which the arm's weight takes ~20). The flag adds the contact
-exclusion the task needs (`spec.add_exclude(bodyname1="button_base", bodyname2="button")`).
+Its press_button rows found that the cap collided with its own base (~100 N to press; fixed in the task).
 """
 
 from __future__ import annotations
@@ -38,28 +35,6 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 XR1 = [str(Path(sys.executable).parent / "xr1")]
-PATCHED_XR1 = [
-    sys.executable,
-    "-c",
-    f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); import can_vs_sim; "
-    "can_vs_sim.exclude_button_base(); from xr1cli.cli.main import main; sys.exit(main())",
-]
-
-
-def exclude_button_base() -> None:
-    """What-if (see the module doc): press_button's cap stops colliding with its own base."""
-    from xr1cli.sim.tasks.press_button import PressButton
-
-    build = PressButton.build
-    if getattr(build, "what_if", False):
-        return
-
-    def patched(self, spec, workspace) -> None:  # noqa: ANN001
-        build(self, spec, workspace)
-        spec.add_exclude(bodyname1="button_base", bodyname2="button")
-
-    patched.what_if = True  # type: ignore[attr-defined]
-    PressButton.build = patched
 
 
 def tolerant_hardware(robot: str, folder: Path, feedforward: str | None = None) -> Path:
@@ -82,11 +57,11 @@ def deploy(args: list[str], out: Path) -> tuple[dict, float]:
     return json.loads((out / "results.json").read_text()), time.perf_counter() - t
 
 
-def train_tiny(folder: Path, task: str) -> Path:
+def train_tiny(folder: Path, task: str, robot: str) -> Path:
     """3 scripted episodes, stage 1-3 with --preset tiny, 20 steps each (the `xr1 demo --quick` budget)."""
     data, codes, pre, fine = (folder / n for n in ("episodes", "codes", "pretrain", "finetune"))
     for cmd in (
-        ["record", "--robot", "ur5e", "--task", task, "--teleop", "scripted", "--episodes", "3", "--out", str(data)],
+        ["record", "--robot", robot, "--task", task, "--teleop", "scripted", "--episodes", "3", "--out", str(data)],
         ["learn-codes", "--data", str(data), "--out", str(codes), "--preset", "tiny", "--steps", "20"],
         [
             "pretrain",
@@ -109,14 +84,16 @@ def train_tiny(folder: Path, task: str) -> Path:
     return fine
 
 
-def compare(source: list[str], label: str, task: str, episodes: int, seed: int, folder: Path, hw: Path) -> None:
-    common = [*source, "--robot", "ur5e", "--task", task, "--episodes", str(episodes), "--seed", str(seed)]
+def compare(
+    source: list[str], label: str, robot: str, task: str, episodes: int, seed: int, folder: Path, hw: Path
+) -> None:
+    common = [*source, "--robot", robot, "--task", task, "--episodes", str(episodes), "--seed", str(seed)]
     rows = []
     rows.append(("sim", *deploy(["--backend", "sim", *common], folder / f"{label}-sim")))
     can = ["--backend", "can", "--hardware", str(hw), *common]
     rows.append(("can virtual (in-process)", *deploy([*can, "--emulate"], folder / f"{label}-can-virtual")))
     emulator = subprocess.Popen(
-        [*XR1, "hw", "emulate", "--robot", "ur5e", "--task", task, "--hardware", str(hw), "--seconds", "3600"],
+        [*XR1, "hw", "emulate", "--robot", robot, "--task", task, "--hardware", str(hw), "--seconds", "3600"],
         stdout=subprocess.PIPE,
         text=True,
     )
@@ -129,7 +106,7 @@ def compare(source: list[str], label: str, task: str, episodes: int, seed: int, 
     finally:
         emulator.terminate()
         emulator.wait(10)
-    print(f"\n{label}: {task} on ur5e, seeds {seed}..{seed + episodes - 1}")
+    print(f"\n{label}: {task} on {robot}, seeds {seed}..{seed + episodes - 1}")
     print(f"{'backend':28s} {'per seed':>14s} {'rate':>6s} {'CI95':>11s} {'p50 ms':>7s} {'p99 ms':>7s} "
           f"{'missed':>6s} {'steps':>6s} {'wall s':>7s}")  # fmt: skip
     for name, doc, wall in rows:
@@ -170,7 +147,7 @@ def _expert_depths(robot, scene, lock, seeds: range, realtime: bool) -> list[flo
     return depths
 
 
-def press_depths(task: str, episodes: int, seed: int, hw: Path) -> None:
+def press_depths(robot: str, task: str, episodes: int, seed: int, hw: Path) -> None:
     """The deepest press per seed of the scripted expert on sim, CAN virtual and CAN slcan (in this process)."""
     from xr1cli.hardware.backend import CanRobot
     from xr1cli.hardware.config import load_hardware
@@ -181,7 +158,7 @@ def press_depths(task: str, episodes: int, seed: int, hw: Path) -> None:
     from xr1cli.sim.backend import SimRobot
     from xr1cli.sim.tasks.press_button import PRESS_SUCCESS
 
-    d, seeds = load_robot("ur5e"), range(seed, seed + episodes)
+    d, seeds = load_robot(robot), range(seed, seed + episodes)
     hardware = load_hardware(d, hw)
     rows = []
     with SimRobot(d, task=task, render=False) as sim:
@@ -212,8 +189,8 @@ def press_depths(task: str, episodes: int, seed: int, hw: Path) -> None:
 
 
 def main() -> None:
-    global XR1
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--robot", default="ur5e")
     p.add_argument("--task", default="pick_place")
     p.add_argument("--episodes", type=int, default=5)
     p.add_argument("--seed", type=int, default=100_000)
@@ -221,24 +198,22 @@ def main() -> None:
     p.add_argument("--tiny", action="store_true", help="Also train and deploy a tiny policy (meaningless success).")
     p.add_argument("--no-expert", action="store_true")
     p.add_argument("--feedforward", choices=("gravity", "bias", "none"), help="Override hardware.toml's.")
-    p.add_argument("--exclude-button-base", action="store_true", help="What-if: see the module doc.")
     p.add_argument("--no-depth", action="store_true", help="Skip the press depth measurement (press_button).")
     a = p.parse_args()
-    if a.exclude_button_base:
-        exclude_button_base()
-        XR1 = PATCHED_XR1
     with tempfile.TemporaryDirectory(prefix="xr1-can-vs-sim-") as tmp:
         folder = Path(tmp)
-        hw = tolerant_hardware("ur5e", folder, a.feedforward)
+        hw = tolerant_hardware(a.robot, folder, a.feedforward)
         if not a.no_expert:
-            compare(["--expert"], "scripted expert", a.task, a.episodes, a.seed, folder, hw)
+            compare(["--expert"], "scripted expert", a.robot, a.task, a.episodes, a.seed, folder, hw)
             if a.task == "press_button" and not a.no_depth:
-                press_depths(a.task, a.episodes, a.seed, hw)
+                press_depths(a.robot, a.task, a.episodes, a.seed, hw)
         if a.tiny:
-            checkpoint = train_tiny(folder / "tiny", a.task)
-            compare(["--checkpoint", str(checkpoint)], "tiny policy", a.task, a.episodes, a.seed, folder, hw)
+            checkpoint = train_tiny(folder / "tiny", a.task, a.robot)
+            compare(["--checkpoint", str(checkpoint)], "tiny policy", a.robot, a.task, a.episodes, a.seed, folder, hw)
         if a.checkpoint is not None:
-            compare(["--checkpoint", str(a.checkpoint)], str(a.checkpoint), a.task, a.episodes, a.seed, folder, hw)
+            compare(
+                ["--checkpoint", str(a.checkpoint)], str(a.checkpoint), a.robot, a.task, a.episodes, a.seed, folder, hw
+            )
 
 
 if __name__ == "__main__":

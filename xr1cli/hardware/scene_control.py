@@ -122,7 +122,9 @@ class SceneServer(LoopbackLineServer):
 class SceneClient:
     """The host's end of the side channel. Every call raises HardwareError with the emulator's one-line reason."""
 
-    def __init__(self, address: str, timeout: float = 2.0) -> None:
+    # Generous: the channel carries the emulator's rendered camera images and resets, not motor traffic (whose
+    # timeouts are the safety ones); an emulator sharing a loaded 2-core host took over 2 s to render at times.
+    def __init__(self, address: str, timeout: float = 10.0) -> None:
         self.address = address
         host, port = parse_address(address)
         try:
