@@ -43,12 +43,13 @@ class BenchPlan:
         return {**METHODS, **(ABLATIONS if self.ablations else {})}
 
 
-# Sized from the demo's measurements (docs/demo.md: ~1 s per stage-1 step, ~0.6 s per stage-2 step, ~0.35 s per
-# stage-3 step with one torch thread) for about 25-30 minutes on 2 cores; not yet run to completion.
+# Sized from the demo's measurements (docs/demo.md) to fit 30 minutes on 2 cores: measured 27.0 min wall, 22 CPU-min
+# (2026-12-12, the 2-core development VM, with other jobs beside it; docs/bench.md).
 QUICK = BenchPlan(
     pairs=(("ur5e", "press_button"), ("ur5e_dual", "press_button")),
     episodes=100, codes_steps=60, pretrain_steps=200, finetune_steps=600, eval_episodes=20,
 )  # fmt: skip
+# Not run here: ~9 h on the 2-core VM at the quick run's per-step rates (docs/bench.md).
 FULL = BenchPlan(
     pairs=tuple(
         (r, t)
