@@ -96,7 +96,14 @@ def test_ctrl_c_keeps_completed_episodes_and_the_one_in_progress(tmp_path: Path)
     cmd = [*XR1, "record", "--robot", "ur5e", "--task", "pick_place", "--episodes", "50", "--out", str(tmp_path)]
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     proc = subprocess.Popen(
-        [*cmd, "--camera-size", "16"], stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env
+        [*cmd, "--camera-size", "16"],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env=env,
+        # a test run started in the background (`cmd &`) inherits SIGINT ignored, and Python then never raises
+        # KeyboardInterrupt: give the child the default disposition a user's terminal gives it
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     deadline = time.monotonic() + 90
     while time.monotonic() < deadline:
