@@ -120,7 +120,7 @@ def register(app: typer.Typer) -> None:
                 raise UsageError("--expert needs a scene it can read: --emulate or --emulator-control")
         else:
             sim = make_robot(backend, robot, task=task, camera_size=size, cameras=cameras, perturb=names)
-        table = Table("seed", "success", "steps", "ended by", "cycle p50 [ms]", "p99 [ms]")
+        table = Table("seed", "success", "steps", "ended by", "reach [mm]", "cycle p50 [ms]", "p99 [ms]")
 
         def show(result) -> None:
             table.add_row(
@@ -128,6 +128,7 @@ def register(app: typer.Typer) -> None:
                 "yes" if result.success else "no",
                 str(result.steps),
                 result.stopped_by or "time limit",
+                "–" if result.reach_mm is None else f"{result.reach_mm:.0f}",
                 f"{result.timing['p50_ms']:.1f}",
                 f"{result.timing['p99_ms']:.1f}",
             )
