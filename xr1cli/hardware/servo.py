@@ -1,0 +1,147 @@
+"""The servo-thread side of :class:`~xr1cli.hardware.backend.CanRobot`: command cycles and the safe states.
+
+:class:`ServoMixin` runs one command cycle per ``1 / servo_hz``: safety checks (e-stop, bus health, command and
+feedback timeouts, motor faults), one MIT frame per motor with its feed-forward torque, then feedback. It is a
+mixin of CanRobot and works on its attributes (bus, transport, filter, lock, hold/ramp targets).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import enum
+import time
+
+import numpy as np
+
+from xr1cli.errors import SafetyError
+from xr1cli.hardware import damiao as dm
+from xr1cli.hardware.estop import triggered
+from xr1cli.hardware.feedforward import limit_torques
+
+ERROR_BURST, ERROR_WINDOW = 10, 0.1  # this many error frames within this many [s] disable the robot
+
+
+class SafeState(enum.StrEnum):
+    RUNNING = "running"
+    HOLD = "hold"
+    DISABLED = "disabled"
+
+
+class ServoMixin:
+    """Safe-state transitions and the servo thread of a CanRobot."""
+
+    # -- safe states -----------------------------------------------------------------------------
+    def trip(self, reason: str) -> None:
+        """Enter the latched ``disabled`` state (the servo thread sends the disable frames)."""
+        with self._lock:
+            if self.state is not SafeState.DISABLED:
+                self.state, self.reason, self._disables_left = SafeState.DISABLED, reason, 3
+                self.tripped_cycle = self.bus.stats.cycles if self.bus is not None else -1
+
+    def _enter_hold(self, reason: str) -> None:
+        """Stop the ramp where it is now and hold that commanded position (no jump on the bus)."""
+        with self._lock:
+            if self.state is SafeState.DISABLED:
+                return
+            if self.state is SafeState.RUNNING:
+                self._hold = np.clip(self._ramp(time.monotonic())[0], self.filter.low, self.filter.high)
+            self.filter.reset(self._hold)
+            self.state, self.reason = SafeState.HOLD, reason
+
+    def _ramp(self, now: float) -> tuple[np.ndarray, np.ndarray]:
+        """Target position and velocity (joint side) on the line from the previous to the current action."""
+        alpha = (now - self._t_act) / self.control_period
+        if alpha >= 1.0:
+            return self._to.copy(), np.zeros_like(self._to)
+        return self._from + alpha * (self._to - self._from), (self._to - self._from) / self.control_period
+
+    def _servo(self) -> None:
+        period = 1.0 / self.hardware.servo_hz
+        next_t = time.monotonic()
+        while self._running:
+            try:
+                with self._cycle_lock:
+                    self._cycle()
+            except Exception as e:  # noqa: BLE001 - any bug here must end in the disabled state
+                self.trip(f"internal error in the servo cycle: {e!r}")
+                self._running = False
+                with contextlib.suppress(Exception):
+                    self.bus.special_all(dm.Special.DISABLE, 0.002)  # type: ignore[union-attr]
+                return
+            next_t += period
+            delay = next_t - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            else:
+                next_t = time.monotonic()
+
+    def _cycle(self) -> None:
+        bus, transport = self.bus, self._transport
+        assert bus is not None and transport is not None
+        if triggered(self.estop):
+            self.trip("e-stop")
+        transport.check_state()
+        health = transport.health
+        if health.bus_off:
+            self.trip("CAN bus off")
+        elif health.dead:
+            self.trip(f"CAN bus dead ({health.last_error})")
+        elif (burst := health.error_burst(ERROR_WINDOW)) >= ERROR_BURST:
+            self.trip(f"CAN error frames ({burst} in {ERROR_WINDOW * 1000:.0f} ms)")
+        now = time.monotonic()
+        if self.state is SafeState.RUNNING and now - self._t_act > self.hardware.command_timeout:
+            self._enter_hold(f"no command for {self.hardware.command_timeout * 1000:.0f} ms")
+        if self.state is SafeState.DISABLED:
+            if self._disables_left > 0:
+                self._disables_left -= 1
+                bus.special_all(dm.Special.DISABLE, 0.002)
+            return
+        with self._lock:
+            if self.state is SafeState.HOLD:
+                q, dq = self._hold, np.zeros_like(self._hold)
+            else:
+                q, dq = self._ramp(now)
+        if self._paused:  # a remote scene reset: feedback only (motors keep their last command a moment)
+            for s in bus.status:
+                s.accept_jump = True
+            bus.refresh_all(self.bus_config.reply_timeout)
+        else:
+            try:
+                tau = self._feedforward_torques()
+            except SafetyError as e:
+                self.trip(str(e))
+                return
+            commands = [
+                dm.MitCommand(m.to_motor(qi), m.velocity_to_motor(dqi), m.kp, m.kd, float(ti))
+                for m, qi, dqi, ti in zip(self.hardware.motors, q, dq, tau, strict=True)
+            ]
+            bus.command(commands)
+            self.feedforward = tau
+        now = time.monotonic()
+        for s in bus.status:
+            fb = s.feedback
+            if fb is not None and fb.state.is_fault:
+                self.trip(f"motor '{s.config.joint}' reports {fb.state.name}")
+            elif fb is not None and fb.state is dm.MotorState.DISABLED:
+                self.trip(f"motor '{s.config.joint}' is disabled (power loss or reset?)")
+            elif now - s.last_seen > self.hardware.feedback_timeout and s.silent_cycles >= self._silent_cycles:
+                silent = (now - s.last_seen) * 1000
+                self.trip(
+                    f"no fresh feedback from motor '{s.config.joint}' for {silent:.0f} ms ({s.silent_cycles} cycles)"
+                )
+
+    def _feedforward_torques(self) -> np.ndarray:
+        """Motor-side feed-forward torques (n_motors,) [N·m] at the last measured state, safety-limited.
+
+        Raises:
+            SafetyError: a torque is not finite (the model at that state is broken: nothing is sent).
+        """
+        assert self.bus is not None
+        status = self.bus.status
+        if self._ff is None:
+            return np.zeros(len(status))
+        q = np.array([s.config.from_motor(s.feedback.q) for s in status])  # type: ignore[union-attr]
+        dq = np.array([s.config.direction * s.feedback.dq for s in status])  # type: ignore[union-attr]
+        limits = [s.limits.tmax if s.config.torque_limit is None else min(s.config.torque_limit, s.limits.tmax)
+                  for s in status]  # fmt: skip
+        return limit_torques(self._ff.motor_torques(q, dq), limits, [s.config.joint for s in status])
