@@ -108,7 +108,8 @@ def test_keypoints_are_the_expected_coordinates_of_each_map() -> None:
             return peak
 
     kp.trunk = Fixed()
-    xy, sharpness = kp.coordinates(torch.zeros(1, 3, 96, 96))
+    with torch.no_grad():
+        xy, sharpness = kp.coordinates(torch.zeros(1, 3, 96, 96))
     cell = torch.linspace(-1.0, 1.0, 24)
     assert torch.allclose(xy[0, 0], torch.stack([cell[18], cell[6]]), atol=1e-5)
     assert torch.allclose(xy[0, 1], torch.zeros(2), atol=1e-6)  # uniform: the centre
