@@ -67,7 +67,12 @@ def test_host_that_stops_commanding_trips_the_motor_watchdog(motors, emulator) -
     motors.special_all(dm.Special.ENABLE, ANSWER)
     q = motors.status[0].feedback.q
     motors.command([dm.MitCommand(q, 0, 10, 0.3, 0)] * 3)
-    time.sleep(0.15)  # > the 50 ms CAN timeout of motor 0 (and the 100 ms of the others)
+    last = time.monotonic()
+    # Wait for the emulated motor itself, not a fixed sleep: an emulator thread stalled for the whole sleep would
+    # answer the refresh below before its watchdog had looked (it handles queued frames first, as on a wire).
+    while emulator.motors[0].fault is None and time.monotonic() - last < 10:
+        time.sleep(0.005)
+    assert time.monotonic() - last >= 0.05  # not before its 50 ms CAN timeout
     motors.refresh_all(ANSWER)
     assert motors.status[0].feedback.state is dm.MotorState.COMMUNICATION_LOST
     assert emulator.motors[0].law() == (0.0, 0.0, 0.0, 0.0, 0.0)  # torque off
