@@ -26,23 +26,19 @@ From stage 1 it is the paper's "DT" rows: a fresh --preset backbone, the expert 
 """
 
 
-def _preset(
-    preset: str,
-    uvmc: str,
-    language_model: Path | None,
-    actions: str | None,
-    state_noise: float | None,
-    image_shift: int | None,
-):
+def _given(**options: object) -> dict[str, object]:
+    """The policy options the user gave (None: keep the preset's or the source checkpoint's)."""
+    return {k: v for k, v in options.items() if v is not None}
+
+
+def _preset(preset: str, uvmc: str, language_model: Path | None, overrides: dict[str, object]):
     from xr1cli.models.policy.config import get_policy_preset
 
     cfg = get_policy_preset(preset)
     lang = cfg.language
     if language_model is not None:
         lang = dataclasses.replace(lang, kind="hf", hf_path=str(language_model.resolve()))
-    own = {"actions": actions, "state_noise": state_noise, "image_shift": image_shift}
-    own = {k: v for k, v in own.items() if v is not None}
-    return dataclasses.replace(cfg, uvmc=uvmc, language=lang, **own).validate()
+    return dataclasses.replace(cfg, uvmc=uvmc, language=lang, **overrides).validate()
 
 
 # Shared by both commands; finetuning a policy checkpoint keeps its values unless given (--actions must match it).
@@ -101,7 +97,8 @@ def register(app: typer.Typer) -> None:
         spec_data = data_spec(data, weight)
         if codes is not None and not codes.exists():
             raise DataError(f"stage-1 checkpoint not found: {codes}")
-        cfg = _preset(preset, uvmc, run.language_model, actions, state_noise, image_shift)
+        given = _given(actions=actions, state_noise=state_noise, image_shift=image_shift)
+        cfg = _preset(preset, uvmc, run.language_model, given)
         spec = pretrain_spec(cfg, spec_data, str(codes.resolve()) if codes else None)
         _report("stage 2", _train(spec, out, run))
 
@@ -128,10 +125,7 @@ def register(app: typer.Typer) -> None:
         if source is None:
             raise UsageError("finetune needs --from CKPT (a stage-1, stage-2 or stage-3 checkpoint)")
         spec_data = data_spec(data, weight)
-        cfg = _preset(preset, uvmc, run.language_model, actions, state_noise, image_shift)
-        spec = finetune_spec(str(source.resolve()), spec_data, keep_uvmc, cfg, state_noise, image_shift)
-        if actions is not None and spec.model.actions != actions:
-            raise UsageError(
-                f"--actions {actions}: {source} predicts {spec.model.actions} actions (set it in pretrain)"
-            )
+        given = _given(actions=actions, state_noise=state_noise, image_shift=image_shift)
+        cfg = _preset(preset, uvmc, run.language_model, given)
+        spec = finetune_spec(str(source.resolve()), spec_data, keep_uvmc, cfg, given)
         _report("stage 3", _train(spec, out, run))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import statistics
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -38,11 +39,8 @@ class EpisodeResult:
 
 def median_reach(episodes: list[EpisodeResult]) -> float | None:
     """The median of the episodes' ``reach_mm`` (None when no episode measured it)."""
-    values = sorted(e.reach_mm for e in episodes if e.reach_mm is not None)
-    if not values:
-        return None
-    mid = len(values) // 2
-    return values[mid] if len(values) % 2 else (values[mid - 1] + values[mid]) / 2
+    values = [e.reach_mm for e in episodes if e.reach_mm is not None]
+    return statistics.median(values) if values else None
 
 
 @dataclass

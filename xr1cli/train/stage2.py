@@ -253,12 +253,12 @@ def finetune_spec(
     data: DataSpec,
     keep_uvmc: bool,
     cfg: PolicyConfig | None,
-    state_noise: float | None = None,
-    image_shift: int | None = None,
+    overrides: dict[str, Any] | None = None,
 ) -> RunSpec:
     """Stage 3 from a stage-2/3 checkpoint (all weights), or from a stage-1 one ("DT": fresh backbone, ``cfg``).
 
-    ``state_noise`` and ``image_shift`` override a policy checkpoint's (training-only: no weight depends on them)."""
+    ``overrides`` (PolicyConfig fields the user gave) replace a policy checkpoint's training-only options
+    (state_noise, image_shift: no weight depends on them); its action frame can only be confirmed, not changed."""
     ck = open_checkpoint(source)
     if ck.stage == STAGE1:
         assert cfg is not None
@@ -268,8 +268,12 @@ def finetune_spec(
     if ck.stage not in POLICY_STAGES:
         raise CheckpointError(f"{source} is a {ck.stage} checkpoint; finetune starts from stage1, stage2 or stage3")
     model = PolicyConfig.from_dict(ck.config["model"])
-    own = {k: v for k, v in (("state_noise", state_noise), ("image_shift", image_shift)) if v is not None}
-    model = dataclasses.replace(model, **own).validate()
+    overrides = overrides or {}
+    if overrides.get("actions", model.actions) != model.actions:
+        raise UsageError(
+            f"--actions {overrides['actions']}: {source} predicts {model.actions} actions (set it in pretrain)"
+        )
+    model = dataclasses.replace(model, **overrides).validate()
     stage1 = ck.config.get("stage1")
     if keep_uvmc and stage1 is None:
         raise UsageError(f"--keep-uvmc: {source} names no stage-1 checkpoint to compute UVMC targets")
