@@ -12,8 +12,11 @@ is the last commanded one (open loop), which keeps targets smooth while the posi
 
 from __future__ import annotations
 
+import contextlib
 import copy
-from collections.abc import Mapping
+import signal
+import threading
+from collections.abc import Iterator, Mapping
 
 import mink
 import mujoco
@@ -162,14 +165,16 @@ class DiffIK:
         q_start = self.q
         h = self.dt / self.substeps
         tasks = [*self.frame_tasks.values(), self.posture_task]
-        for _ in range(self.substeps):
-            try:
-                v = mink.solve_ik(
-                    self.configuration, tasks, h, SOLVER, damping=1e-3, limits=self.limits, constraints=self.constraints
-                )
-            except mink.NoSolutionFound:
-                break  # infeasible (e.g. squeezed by the hand constraint): hold what we have
-            self.configuration.integrate_inplace(v, h)
+        with sigint_after_native_code():
+            for _ in range(self.substeps):
+                try:
+                    v = mink.solve_ik(
+                        self.configuration, tasks, h, SOLVER, damping=1e-3, limits=self.limits,
+                        constraints=self.constraints,
+                    )  # fmt: skip
+                except mink.NoSolutionFound:
+                    break  # infeasible (e.g. squeezed by the hand constraint): hold what we have
+                self.configuration.integrate_inplace(v, h)
         # The QP enforces both bounds; the clip only removes its numerical slack so callers can rely on them.
         step = self.max_velocity * self.dt
         q = np.clip(self.q, q_start - step, q_start + step)
@@ -215,3 +220,26 @@ class DiffIK:
             minimum_distance_from_collisions=HAND_MIN_DISTANCE,
             collision_detection_distance=HAND_DETECTION_DISTANCE,
         )
+
+
+@contextlib.contextmanager
+def sigint_after_native_code() -> Iterator[None]:
+    """Hold Ctrl-C until the block ends, then raise KeyboardInterrupt as usual.
+
+    Why: daqp's Cython solver turns a KeyboardInterrupt raised inside it into "ValueError: Buffer dtype
+    mismatch", so Ctrl-C during a recording's IK step ended in a traceback and an unfinished episode. Outside the
+    main thread, or when SIGINT is not Python's default handler (ignored, or the caller's own), nothing changes.
+    """
+    if threading.current_thread() is not threading.main_thread() or (
+        signal.getsignal(signal.SIGINT) is not signal.default_int_handler
+    ):
+        yield
+        return
+    caught: list[int] = []
+    signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if caught:
+        raise KeyboardInterrupt
