@@ -11,6 +11,7 @@ Plus the host-side cost the servo cycle adds per cycle: the gravity feed-forward
 at the measured state, then the torque check) for every motor of the robot.
 
 Run: ``.venv/bin/python benchmarks/can_cycle.py [--cycles 500] [--robot franka_dual]``
+(``--smoke``: 20 cycles, the test suite's check that the script still runs; its numbers mean nothing.)
 Goal: >= 500 Hz on ``virtual`` (a 1 Mbit/s wire caps 14 motors at ~530-640 Hz anyway).
 """
 
@@ -39,7 +40,12 @@ def measure(hw: HardwareDescription, cycles: int) -> dict[str, float]:
     try:
         bus = MotorBus(transport, hw.motors)
         bus.read_limits()
-        bus.special_all(dm.Special.ENABLE, 0.05)
+        for _ in range(3):  # enable is idempotent: a loaded host may answer late (as bring-up retries it)
+            bus.special_all(dm.Special.ENABLE, 0.2)
+            if all(s.feedback is not None for s in bus.status):
+                break
+        else:
+            raise SystemExit(f"{hw.bus.interface}: the motors did not answer enable")
         hold = [dm.MitCommand(s.feedback.q, 0.0, 5.0, 0.5, 0.0) for s in bus.status]  # type: ignore[union-attr]
         times, complete = [], 0
         for _ in range(cycles):
@@ -80,7 +86,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--robot", default="franka_dual")
     parser.add_argument("--cycles", type=int, default=500)
+    parser.add_argument("--smoke", action="store_true", help="20 cycles: does it still run (numbers meaningless)")
     args = parser.parse_args()
+    if args.smoke:
+        args.cycles = min(args.cycles, 20)
     description = load_robot(args.robot)
     full = load_hardware(description)
     arm = replace(full, motors=tuple(m for m in full.motors if not m.is_gripper))  # 14 on franka_dual

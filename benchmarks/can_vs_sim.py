@@ -11,12 +11,16 @@ test.
         --checkpoint RUN --episodes 20                                             # a policy on the dual arm
     MUJOCO_GL=egl .venv/bin/python benchmarks/can_vs_sim.py --tiny                # + a tiny trained policy
     MUJOCO_GL=egl .venv/bin/python benchmarks/can_vs_sim.py --checkpoint RUN      # a policy of yours
+    MUJOCO_GL=egl .venv/bin/python benchmarks/can_vs_sim.py --smoke               # press_button, 1 seed
 
 The CAN runs use the robot's hardware.toml with timeouts widened for a shared 2-core machine (send/reply 20 ms, feedback
 1 s, motor watchdog 1 s); gains, ids, motor types and the feed-forward are the file's (`--feedforward none` to
 compare without it).
 
 Its press_button rows found that the cap collided with its own base (~100 N to press; fixed in the task).
+
+``--smoke``: the scripted expert on press_button (the shortest task) for 1 seed, the three backends and the press
+depth: the test suite's check that the script still runs (numbers meaningless; ``--tiny`` is not part of it).
 """
 
 from __future__ import annotations
@@ -199,7 +203,10 @@ def main() -> None:
     p.add_argument("--no-expert", action="store_true")
     p.add_argument("--feedforward", choices=("gravity", "bias", "none"), help="Override hardware.toml's.")
     p.add_argument("--no-depth", action="store_true", help="Skip the press depth measurement (press_button).")
+    p.add_argument("--smoke", action="store_true", help="press_button, 1 seed: does it still run")
     a = p.parse_args()
+    if a.smoke:
+        a.task, a.episodes = "press_button", 1
     with tempfile.TemporaryDirectory(prefix="xr1-can-vs-sim-") as tmp:
         folder = Path(tmp)
         hw = tolerant_hardware(a.robot, folder, a.feedforward)

@@ -8,11 +8,15 @@ Writes synthetic episodes (2 cameras, smooth random images) to a temporary folde
 2. the same frames exported as MP4 (mp4v) and decoded with cv2.VideoCapture, frames/s;
 3. WindowDataset + DataLoader(collate_windows), cold cache (every episode decoded once) and warm cache,
    windows/s and decoded frames/s, with each --workers setting.
+
+``--smoke``: 2 episodes x 20 frames at 32x32, workers 0 and 1, the temporary folder removed at the end: the test
+suite's check that the script still runs (numbers meaningless).
 """
 
 from __future__ import annotations
 
 import argparse
+import shutil
 import sys
 import tempfile
 import time
@@ -38,10 +42,22 @@ def main() -> None:
     p.add_argument("--size", type=int, default=96)
     p.add_argument("--workers", type=int, nargs="+", default=[0, 2])
     p.add_argument("--batch", type=int, default=64)
+    p.add_argument("--smoke", action="store_true", help="2 tiny episodes, workers 0 and 1: does it still run")
     args = p.parse_args()
+    if args.smoke:
+        args.episodes, args.frames, args.size, args.workers, args.batch = 2, 20, 32, [0, 1], 8
     torch.set_num_threads(1)
-    size = (args.size, args.size)
     root = Path(tempfile.mkdtemp(prefix="xr1_bench_"))
+    try:
+        measure(args, root)
+    finally:
+        if args.smoke:  # the full run keeps its episodes for a look afterwards (as it always has)
+            shutil.rmtree(root, ignore_errors=True)
+
+
+def measure(args: argparse.Namespace, root: Path) -> None:
+    """Write the synthetic episodes under ``root`` and print every measurement."""
+    size = (args.size, args.size)
     t0 = time.perf_counter()
     for e in range(args.episodes):
         write_episode(root, robot_meta(), n=args.frames, seed=e, name=f"ep{e:03d}", size=size)

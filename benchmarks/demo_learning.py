@@ -2,6 +2,7 @@
 
     MUJOCO_GL=egl OMP_NUM_THREADS=1 .venv/bin/python benchmarks/demo_learning.py CKPT DATA --task press_button \\
         [--seeds 20] [--train-seeds 0] [--chunking replan:10]
+    MUJOCO_GL=egl OMP_NUM_THREADS=1 .venv/bin/python benchmarks/demo_learning.py --smoke [--out DIR]
 
 Prints, for a stage-2/3 checkpoint and the episode folder it was trained on:
 
@@ -11,12 +12,17 @@ Prints, for a stage-2/3 checkpoint and the episode folder it was trained on:
   correlation between predicted and recorded base-joint targets at the chunk's end (0: blind);
 - resampler attention entropy (attention pooling only; uniform = ln(patches): a global average);
 - closed-loop success on ``--seeds`` unseen seeds (from 100000) and on ``--train-seeds`` training seeds.
+
+``--smoke`` (the test suite's check that the script still runs; the numbers mean nothing): records 2 scripted
+press_button episodes at 32 px, trains a 2-step tiny stage-2 policy without latent tokens (no stage 1 needed), and
+runs every measurement on it (closed loop: 1 unseen seed), all under ``--out`` (default: a temporary folder, removed).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import tempfile
 import time
 from pathlib import Path
 
@@ -66,13 +72,15 @@ def image_use(policy: Policy, data: str) -> None:
         print(f"resampler attention entropy: {ent:.3f} (uniform: {math.log(feats.shape[1]):.3f})")
 
 
-def closed_loop(policy: Policy, ckpt: str, task: str, seed: int, n: int, chunking: str) -> None:
+def closed_loop(
+    policy: Policy, ckpt: str, task: str, seed: int, n: int, chunking: str, root: Path = Path("/tmp/xr1_demo_learning")
+) -> None:
     robot = policy.embodiment_names[0]
     side = policy.model.cfg.image.image_size
     cams = tuple(policy.robots[robot]["cameras"])
     sim = make_robot("sim", robot, task=task, camera_size=(side, side), cameras=cams)
     start = time.perf_counter()
-    out = Path("/tmp/xr1_demo_learning") / f"s{seed}"
+    out = root / f"s{seed}"
     cfg = DeployConfig(task=task, episodes=n, seed=seed, out=out, chunking=chunking, videos=0, save_rollouts=False)
     with sim:
         res = evaluate(sim, PolicySource(policy, robot), cfg, source_label=ckpt, backend="sim")
@@ -82,22 +90,51 @@ def closed_loop(policy: Policy, ckpt: str, task: str, seed: int, n: int, chunkin
     )
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("checkpoint")
-    p.add_argument("data")
-    p.add_argument("--task", default="press_button")
-    p.add_argument("--seeds", type=int, default=20)
-    p.add_argument("--train-seeds", type=int, default=0)
-    p.add_argument("--chunking", default="replan:10")
-    a = p.parse_args()
+def smoke_policy(folder: Path) -> tuple[str, str]:
+    """(checkpoint, data) of a minimal run in ``folder``, made by the CLI's own commands in this process."""
+    from xr1cli.cli.main import main as xr1
+
+    data, ckpt = folder / "episodes", folder / "pretrain"
+    record = ["record", "--robot", "ur5e", "--task", "press_button", "--episodes", "2", "--camera-size", "32"]
+    train = ["pretrain", "--data", str(data), "--preset", "tiny", "--uvmc", "none", "--steps", "2", "--no-progress"]
+    for argv in ([*record, "--out", str(data)], [*train, "--out", str(ckpt)]):
+        if xr1(argv) != 0:
+            raise SystemExit(f"xr1 {argv[0]} failed")
+    return str(ckpt), str(data)
+
+
+def measure(a: argparse.Namespace, root: Path) -> None:
+    """Every measurement of the module docstring on ``a.checkpoint``; closed-loop results under ``root``."""
     torch.set_grad_enabled(False)
     policy = Policy.from_checkpoint(a.checkpoint)
     image_use(policy, a.data)
     if a.train_seeds:
-        closed_loop(policy, a.checkpoint, a.task, 0, a.train_seeds, a.chunking)
+        closed_loop(policy, a.checkpoint, a.task, 0, a.train_seeds, a.chunking, root)
     if a.seeds:
-        closed_loop(policy, a.checkpoint, a.task, 100_000, a.seeds, a.chunking)
+        closed_loop(policy, a.checkpoint, a.task, 100_000, a.seeds, a.chunking, root)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("checkpoint", nargs="?")
+    p.add_argument("data", nargs="?")
+    p.add_argument("--task", default="press_button")
+    p.add_argument("--seeds", type=int, default=20)
+    p.add_argument("--train-seeds", type=int, default=0)
+    p.add_argument("--chunking", default="replan:10")
+    p.add_argument("--smoke", action="store_true", help="train a minimal policy and measure it: does it still run")
+    p.add_argument("--out", type=Path, help="--smoke: work folder (default: a temporary one, removed)")
+    a = p.parse_args()
+    if not a.smoke:
+        if a.checkpoint is None or a.data is None:
+            p.error("CHECKPOINT and DATA are required (or --smoke)")
+        measure(a, Path("/tmp/xr1_demo_learning"))
+        return
+    with tempfile.TemporaryDirectory(prefix="xr1-smoke-demo-learning-") as tmp:
+        root = a.out or Path(tmp)
+        a.checkpoint, a.data = smoke_policy(root)
+        a.seeds, a.train_seeds = 1, 0  # one closed-loop episode: the training-seed path is the same call
+        measure(a, root / "closed_loop")
 
 
 if __name__ == "__main__":

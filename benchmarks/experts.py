@@ -3,6 +3,7 @@
     .venv/bin/python benchmarks/experts.py                 # 100 seeds per pairing, no rendering
     .venv/bin/python benchmarks/experts.py --seeds 10 --robots ur5e,franka_dual --tasks pick_place
     .venv/bin/python benchmarks/experts.py --seeds 5 --render 96   # with 96x96 camera images, as `xr1 record`
+    .venv/bin/python benchmarks/experts.py --smoke                  # 1 seed, ur5e press_button, plain and at 32 px
 
 Success uses each task's own predicate after the expert's plan (or the task's time limit). "episodes/min" is
 wall-clock throughput of one process on this machine (simulation + IK, + rendering with --render).
@@ -32,11 +33,19 @@ def main() -> None:
     parser.add_argument("--robots", default="", help="comma-separated; default all")
     parser.add_argument("--tasks", default="", help="comma-separated; default every task the robot supports")
     parser.add_argument("--render", type=int, default=0, help="render every camera at this size [px] (0: off)")
+    parser.add_argument("--smoke", action="store_true", help="1 seed of one pairing, without and with rendering")
     args = parser.parse_args()
-
-    robots = [r for r in args.robots.split(",") if r] or robot_names()
-    wanted = [t for t in args.tasks.split(",") if t]
     print(f"command: {' '.join([sys.executable, *sys.argv])}")
+    if args.smoke:  # the test suite's check that the script still runs: both paths, the shortest task
+        for render in (0, 32):
+            _table(1, ["ur5e"], ["press_button"], render)
+        return
+    robots = [r for r in args.robots.split(",") if r] or robot_names()
+    _table(args.seeds, robots, [t for t in args.tasks.split(",") if t], args.render)
+
+
+def _table(seeds: int, robots: list[str], wanted: list[str], render: int) -> None:
+    """Print one row per robot x task (all the robot's tasks where ``wanted`` is empty), then the overall rate."""
     print(f"{'robot':<16} {'task':<14} {'success':>9} {'rate':>7} {'steps/ep':>9} {'ep/min':>8}  failed seeds")
     total_ok = total = 0
     for robot in robots:
@@ -44,14 +53,14 @@ def main() -> None:
         for task in tasks_for(d):
             if wanted and task not in wanted:
                 continue
-            size = (args.render, args.render) if args.render else (96, 96)
-            sim = SimRobot(d, task=task, camera_size=size, render=bool(args.render))
+            size = (render, render) if render else (96, 96)
+            sim = SimRobot(d, task=task, camera_size=size, render=bool(render))
             policy = ExpertPolicy(d, make_expert(task))
             failed, steps = [], 0
             start = time.perf_counter()
             with sim:
-                for seed in range(args.seeds):
-                    if args.render:
+                for seed in range(seeds):
+                    if render:
                         ok, n = _rendered(sim, policy, seed)
                     else:
                         ok, n = run_expert(sim, policy, seed)
@@ -59,12 +68,12 @@ def main() -> None:
                     if not ok:
                         failed.append(seed)
             wall = time.perf_counter() - start
-            ok = args.seeds - len(failed)
-            total_ok, total = total_ok + ok, total + args.seeds
+            ok = seeds - len(failed)
+            total_ok, total = total_ok + ok, total + seeds
             shown = ",".join(map(str, failed[:12])) + ("…" if len(failed) > 12 else "")
             print(
-                f"{robot:<16} {task:<14} {ok:>4}/{args.seeds:<4} {100 * ok / args.seeds:>6.1f}% "
-                f"{steps / args.seeds:>9.0f} {60 * args.seeds / wall:>8.1f}  {shown}",
+                f"{robot:<16} {task:<14} {ok:>4}/{seeds:<4} {100 * ok / seeds:>6.1f}% "
+                f"{steps / seeds:>9.0f} {60 * seeds / wall:>8.1f}  {shown}",
                 flush=True,
             )
     print(f"overall: {total_ok}/{total} = {100 * total_ok / max(1, total):.1f}%")

@@ -6,6 +6,9 @@ Latency is the full ``Policy.predict_chunk`` path (two 96 x 96 cameras resized t
 normalization, backbone once, 10 Euler steps with the cached prefix, un-normalization) for a ur5e-shaped
 embodiment. Training throughput is one optimizer step of pretraining (policy forward/backward + the frozen
 stage-1 target encoding of the matching stage-1 preset). Weights are random: speed does not depend on them.
+
+``--smoke``: the tiny preset, one thread, 2 repeats, 1 training step of batch 2: the test suite's check that the
+script still runs (numbers meaningless).
 """
 
 from __future__ import annotations
@@ -26,7 +29,10 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--repeats", type=int, default=30)
     ap.add_argument("--train-steps", type=int, default=5)
+    ap.add_argument("--smoke", action="store_true", help="tiny preset, 2 repeats, 1 step: does it still run")
     args = ap.parse_args()
+    if args.smoke:
+        args.preset, args.threads, args.repeats, args.train_steps = "tiny", 1, 2, 1
     torch.set_num_threads(args.threads)
 
     from xr1cli.data.stats import DatasetStats, Moments
@@ -37,6 +43,7 @@ def main() -> None:
     from xr1cli.models.presets import get_preset
     from xr1cli.models.uvmc import UVMCModel
     from xr1cli.policy import Policy
+    from xr1cli.robots.description import load_robot
     from xr1cli.robots.interface import Observation
     from xr1cli.train.synthetic import synthetic_batch
 
@@ -44,9 +51,21 @@ def main() -> None:
     torch.manual_seed(0)
     model = XR1Policy(cfg, build_vocabulary([])).eval()
     n_params = sum(p.numel() for p in model.parameters())
-    names = [f"q{i}" for i in range(7)]
-    robots = {"ur5e": {"action_dim": 7, "state_names": names, "cameras": ["front", "wrist"]}}
-    ident = Moments(1, np.zeros(7), np.ones(7))
+    # The embodiment entry a trained checkpoint's config holds (train/stage2.py `_robots`), from the robot's
+    # description, so the benchmark breaks where a real checkpoint would, not on a hand-written subset of keys.
+    ur5e = load_robot("ur5e")
+    names = list(ur5e.action_names)  # a recording's state and action names are both the action names
+    robots = {
+        "ur5e": {
+            "action_dim": len(names),
+            "action_names": names,
+            "state_names": names,
+            "cameras": ["front", "wrist"],
+            "camera_is_wrist": [False, True],
+            "fps": ur5e.control_hz,
+        }
+    }
+    ident = Moments(1, np.zeros(len(names)), np.ones(len(names)))
     stats = DatasetStats({"ur5e": {"state": ident, "action": ident}})
     policy = Policy(model, {"robots": robots}, stats, torch.device("cpu"), None)
     rng = np.random.default_rng(0)
@@ -77,7 +96,7 @@ def main() -> None:
     s1 = UVMCModel(get_preset(args.preset if args.preset in ("tiny", "cpu", "paper") else "cpu")).eval()
     model.train()
     opt = torch.optim.AdamW(model.parameters(), lr=1e-4)
-    b = cfg.batch_size
+    b = 2 if args.smoke else cfg.batch_size
     batch = synthetic_batch(b, cfg.image.image_size, cameras=2)
     batch["instruction"] = [instruction] * b
     step_times = []

@@ -4,12 +4,14 @@ From the home keyframe, every arm joint's target ramps at a fixed speed, one new
 0.6 s; then the target holds for 0.3 s. Printed: the worst lag behind the target at the end of a control period,
 the error after settling, and the largest actuator force.
 
-    .venv/bin/python benchmarks/robot_tracking.py [robot ...]
+    .venv/bin/python benchmarks/robot_tracking.py [robot ...] [--smoke]
+
+``--smoke``: the slowest speed only, the test suite's check that the script still runs.
 """
 
 from __future__ import annotations
 
-import sys
+import argparse
 
 import mujoco
 import numpy as np
@@ -45,13 +47,17 @@ def track(name: str, speed: float) -> tuple[float, float, float]:
     return lag, float(np.max(np.abs(data.qpos[adr] - target))), force
 
 
-def main(names: list[str]) -> None:
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("robots", nargs="*", help="robot names (default: every robot)")
+    parser.add_argument("--smoke", action="store_true", help="one speed: does it still run")
+    args = parser.parse_args()
     print(f"{'robot':16} {'speed [rad/s]':>13} {'worst lag [rad]':>16} {'settled [rad]':>14} {'max force':>10}")
-    for name in names or robot_names():
-        for speed in SPEEDS:
+    for name in args.robots or robot_names():
+        for speed in SPEEDS[:1] if args.smoke else SPEEDS:
             lag, settled, force = track(name, speed)
             print(f"{name:16} {speed:13.1f} {lag:16.4f} {settled:14.5f} {force:10.1f}")
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    main()

@@ -2,6 +2,7 @@
 
 Reproduce: ``MUJOCO_GL=egl .venv/bin/python benchmarks/sim_step.py [--steps 200] [--size 96]``
 Goal on the 2-core development machine: <= 10 ms per step with one 96x96 camera.
+``--smoke``: 5 steps at 32x32, the test suite's check that the script still runs (numbers meaningless).
 """
 
 from __future__ import annotations
@@ -40,7 +41,10 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=200)
     parser.add_argument("--size", type=int, default=96, help="camera image side [px]")
     parser.add_argument("--task", default="pick_place")
+    parser.add_argument("--smoke", action="store_true", help="5 steps at 32x32: does it still run")
     args = parser.parse_args()
+    if args.smoke:
+        args.steps, args.size = min(args.steps, 5), min(args.size, 32)
     print(f"sim step, task {args.task}, median of {args.steps} steps, one {args.size}x{args.size} camera")
     print(f"{'robot':<16}{'substeps':>9}{'physics [ms]':>14}{'+ render [ms]':>15}")
     for name in robot_names():

@@ -3,6 +3,7 @@
     .venv/bin/python benchmarks/stage1.py                       # throughput of the cpu preset, 96x96, 2 cameras
     .venv/bin/python benchmarks/stage1.py --preset tiny --image 32
     .venv/bin/python benchmarks/stage1.py --learn-minutes 10    # train the preset for 10 min, measure the codes
+    .venv/bin/python benchmarks/stage1.py --smoke               # both paths at the tiny preset, a few steps
 
 Throughput: training steps (forward + backward + AdamW) on pre-built batches, after warm-up steps.
 Peak memory: the process's peak resident set (resource.getrusage), before and after training.
@@ -72,20 +73,26 @@ def throughput(preset: str, image: int, batch: int, steps: int) -> None:
     print(f"  torch threads: {torch.get_num_threads()}")
 
 
-def learn(preset: str, minutes: float, seed: int, lr: float, batch: int | None) -> None:
+def learn(
+    preset: str, minutes: float, seed: int, lr: float, batch: int | None, steps: int | None = None, windows: int = 4096
+) -> None:
+    """Train ``preset`` for ``minutes`` (or exactly ``steps`` steps) on ``windows`` synthetic windows; print the
+    codes' quality."""
     cfg = with_overrides(get_preset(preset), batch_size=batch)
     torch.manual_seed(seed)
-    train_ds = SyntheticWindows(4096, cfg.vision.image_size, seed=seed)
-    stage = build_stage(cfg, train_ds, collate, {"synthetic": True})
-    # Steps that fit the budget, from a short timing run.
-    model = stage.model
-    with tempfile.TemporaryDirectory() as tmp:
-        probe = TrainConfig(steps=10**6, batch_size=cfg.batch_size, warmup_steps=100, save_every=10**9, log_every=50)
-        train(stage, probe, Path(tmp) / "warm", progress=False, stop_at=3)  # imports, allocator warm-up
-        t0 = time.perf_counter()
-        train(stage, probe, Path(tmp) / "probe", progress=False, stop_at=5)
-        per_step = (time.perf_counter() - t0) / 5
-    steps = max(50, int(minutes * 60 / per_step))
+    train_ds = SyntheticWindows(windows, cfg.vision.image_size, seed=seed)
+    if steps is None:
+        stage = build_stage(cfg, train_ds, collate, {"synthetic": True})
+        # Steps that fit the budget, from a short timing run.
+        with tempfile.TemporaryDirectory() as tmp:
+            probe = TrainConfig(
+                steps=10**6, batch_size=cfg.batch_size, warmup_steps=100, save_every=10**9, log_every=50
+            )
+            train(stage, probe, Path(tmp) / "warm", progress=False, stop_at=3)  # imports, allocator warm-up
+            t0 = time.perf_counter()
+            train(stage, probe, Path(tmp) / "probe", progress=False, stop_at=5)
+            per_step = (time.perf_counter() - t0) / 5
+        steps = max(50, int(minutes * 60 / per_step))
     import dataclasses
 
     # The quantizer warm-up is 5% of the preset's 3000 steps; keep that share of a shorter run.
@@ -110,7 +117,9 @@ def learn(preset: str, minutes: float, seed: int, lr: float, batch: int | None) 
         res = train(stage, tc, Path(tmp) / "run", progress=False)
         dt = time.perf_counter() - t0
     model = stage.model.eval()
-    test = SyntheticWindows(256, cfg.vision.image_size, seed=seed + 1, human_fraction=0.0, missing_camera_fraction=0.0)
+    test = SyntheticWindows(
+        min(256, windows), cfg.vision.image_size, seed=seed + 1, human_fraction=0.0, missing_camera_fraction=0.0
+    )
     batch = collate([test[i] for i in range(len(test))])
     codes = model.encode(batch)
     labels = [test.labels(i) for i in range(len(test))]
@@ -118,7 +127,7 @@ def learn(preset: str, minutes: float, seed: int, lr: float, batch: int | None) 
     phase = [p for _, p in labels]
     stats = retrieval_stats(codes["motion"], codes["vision"][:, 0], task, phase)
     torch.manual_seed(0)
-    rec = model.decode_actions(codes["motion"], batch["state"], torch.randn(batch["actions"].shape))
+    rec = model.decode_actions(codes["motion"], batch["state"], torch.randn(batch["actions"].shape), batch["dim_mask"])
     valid = batch["action_time_mask"][:, :, None] & batch["dim_mask"][:, None]
     err = (rec - batch["actions"]).pow(2)[valid].mean()
     per_dim_mean = (batch["actions"] * valid).sum((0, 1)) / valid.sum((0, 1)).clamp_min(1)
@@ -143,8 +152,13 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--lr", type=float, default=3e-4, help="--learn-minutes: peak learning rate")
     ap.add_argument("--learn-batch", type=int, default=None, help="--learn-minutes: batch (default: the preset's)")
+    ap.add_argument("--smoke", action="store_true", help="both paths, tiny preset, a few steps: does it still run")
     args = ap.parse_args()
     print("command: .venv/bin/python benchmarks/stage1.py " + shlex.join(sys.argv[1:]))
+    if args.smoke:  # the test suite's check that the script still runs (numbers meaningless)
+        throughput("tiny", 32, 2, 1)
+        learn("tiny", 0.0, args.seed, args.lr, 4, steps=3, windows=32)
+        return
     if args.learn_minutes > 0:
         learn(args.preset, args.learn_minutes, args.seed, args.lr, args.learn_batch)
     else:

@@ -4,6 +4,7 @@
     .venv/bin/python benchmarks/stage1_phases.py --minutes 15 --steps 1100 --out /tmp/ph
     .venv/bin/python benchmarks/stage1_phases.py --reseed --run codes_reseed   # with --reseed-dead-codes
     .venv/bin/python benchmarks/stage1_phases.py --analyse-only       # re-analyse an existing run
+    .venv/bin/python benchmarks/stage1_phases.py --smoke              # 2 press_button episodes, tiny, 2 steps
 
 1. `xr1 record --robot ur5e --task T --teleop scripted --episodes N --out OUT/T` for each task (skipped where OUT/T
    holds N episodes already): every frame carries the expert segment as its phase (`/phase`).
@@ -12,6 +13,9 @@
 3. `xr1 codes analyse` on every task folder: per task and overall, the fraction of windows whose nearest
    other-episode motion code (MC->MC), vision code for the motion code (MC->VC) or vision code (VC->VC) has the
    same task and phase, against chance; Table 12's SE.ST./SE.DT. similarities; code usage. Writes OUT/RUN/nn.json.
+
+``--smoke``: the same three steps on 2 press_button episodes at 32 px, the tiny preset for 2 steps, in a temporary
+folder (removed; ``--out`` to keep it): the test suite's check that the script still runs (numbers meaningless).
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ import json
 import os
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -44,7 +49,7 @@ def run(cmd: list[str], env: dict[str, str], timeout: float | None = None) -> tu
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--out", type=Path, default=Path("/tmp/ph"))
+    ap.add_argument("--out", type=Path, help="work folder (default: /tmp/ph; --smoke: a temporary one)")
     ap.add_argument("--tasks", default=",".join(TASKS))
     ap.add_argument("--episodes", type=int, default=40)
     ap.add_argument("--steps", type=int, default=1100, help="scheduled training steps (cosine decay over these)")
@@ -53,7 +58,18 @@ def main() -> int:
     ap.add_argument("--reseed", action="store_true", help="train with --reseed-dead-codes")
     ap.add_argument("--run", default=None, help="checkpoint folder name under --out (default codes[_reseed])")
     ap.add_argument("--analyse-only", action="store_true")
+    ap.add_argument("--smoke", action="store_true", help="2 episodes, tiny preset, 2 steps: does it still run")
     args = ap.parse_args()
+    if not args.smoke:
+        return phases(args, args.out or Path("/tmp/ph"), preset="cpu", record_extra=[])
+    args.tasks, args.episodes, args.steps, args.save_every = "press_button", 2, 2, 1
+    with tempfile.TemporaryDirectory(prefix="xr1-smoke-stage1-phases-") as tmp:
+        return phases(args, args.out or Path(tmp), preset="tiny", record_extra=["--camera-size", "32"])
+
+
+def phases(args: argparse.Namespace, out: Path, preset: str, record_extra: list[str]) -> int:
+    """Record, train and analyse under ``out`` (steps 1-3 of the module docstring); 0 on success."""
+    args.out = out
     tasks = [t for t in args.tasks.split(",") if t]
     env = {**os.environ, "OMP_NUM_THREADS": "1", "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     ck = args.out / (args.run or ("codes_reseed" if args.reseed else "codes"))
@@ -65,9 +81,9 @@ def main() -> int:
                 print(f"{folder}: {args.episodes} episodes recorded already")
                 continue
             cmd = [*XR1, "record", "--robot", "ur5e", "--task", task, "--teleop", "scripted"]
-            code, wall = run([*cmd, "--episodes", str(args.episodes), "--out", str(folder)], env)
+            code, wall = run([*cmd, "--episodes", str(args.episodes), "--out", str(folder), *record_extra], env)
             print(f"recorded {task} in {wall:.0f} s (exit {code})")
-        cmd = [*XR1, "learn-codes", *(a for d in data for a in ("--data", str(d))), "--preset", "cpu"]
+        cmd = [*XR1, "learn-codes", *(a for d in data for a in ("--data", str(d))), "--preset", preset]
         cmd += ["--steps", str(args.steps), "--save-every", str(args.save_every), "--log-every", "20"]
         cmd += ["--out", str(ck), "--no-progress"] + (["--reseed-dead-codes"] if args.reseed else [])
         code, wall = run(cmd, env, timeout=args.minutes * 60)

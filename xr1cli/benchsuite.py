@@ -1,28 +1,36 @@
-"""`xr1 bench`: the paper's comparison (Tables 1-2) reproduced in simulation, end to end, with equal budgets.
+"""`xr1 bench`: the paper's comparison (Tables 1, 2 and 5) reproduced in simulation, end to end, equal budgets.
 
-For a suite of (robot, task) pairs: scripted demonstrations per pair; one stage-1 run on all of them; per method a
-stage-2 run on the whole mixture (cross-task, cross-embodiment where the suite has several robots), then a
-stage-3 run and a closed-loop evaluation on unseen seeds per pair. Methods: XR-1 (UVMC both) and the baseline
-without latent tokens (`--uvmc none`, a pi0-style policy); with ablations also motion-only, vision-only and
-XR-1 on codes learned without the alignment loss. Every method gets the same steps, data and seeds.
+For a suite of (robot, task) pairs: scripted demonstrations per pair, then per training seed: stage 1 on all of
+them; per method a stage-2 run on the whole mixture, a stage-3 run and a closed-loop evaluation on unseen seeds per
+pair. Every method gets the same data, steps, training seeds and evaluation seeds, so methods are compared
+*paired*: the difference to the baseline is bootstrapped over training seeds and evaluation episodes together.
+
+Methods: XR-1 (UVMC both) and the baseline without latent tokens (`--uvmc none`, a pi0-style policy); with
+ablations also motion-only, vision-only, XR-1 on codes learned without the alignment loss, and "DT" (Table 5: from
+the stage-1 checkpoint straight to the task data with L_uvmc + L_act, given stage 2's steps in its one stage).
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from xr1cli.pipeline import Step, cli, record_step, training_done
 
-METHODS = {  # name -> (stage-2 --uvmc, codes run)
-    "XR-1": ("both", "codes"),
-    "baseline (no UVMC)": ("none", None),
+BASELINE = "baseline (no UVMC)"
+DT = "XR-1 DT"
+METHODS = {  # name -> (policy --uvmc, stage-1 run or None, has a stage 2)
+    "XR-1": ("both", "codes", True),
+    BASELINE: ("none", None, True),
 }
 ABLATIONS = {
-    "XR-1 motion-only": ("motion-only", "codes"),
-    "XR-1 vision-only": ("vision-only", "codes"),
-    "XR-1 w/o alignment": ("both", "codes-noalign"),
+    "XR-1 motion-only": ("motion-only", "codes", True),
+    "XR-1 vision-only": ("vision-only", "codes", True),
+    "XR-1 w/o alignment": ("both", "codes-noalign", True),
+    DT: ("both", "codes", False),
 }
 
 
@@ -33,23 +41,31 @@ class BenchPlan:
     codes_steps: int
     pretrain_steps: int
     finetune_steps: int
-    eval_episodes: int
+    eval_episodes: int  # per pair and training seed
     eval_seed: int = 100_000
     preset: str = "cpu"
     ablations: bool = False
-    methods: dict[str, tuple[str, str | None]] = field(default_factory=dict)
+    train_seeds: tuple[int, ...] = (0,)
 
-    def all_methods(self) -> dict[str, tuple[str, str | None]]:
+    def all_methods(self) -> dict[str, tuple[str, str | None, bool]]:
         return {**METHODS, **(ABLATIONS if self.ablations else {})}
 
 
-# Sized from the demo's measurements (docs/demo.md) to fit 30 minutes on 2 cores: measured 27.0 min wall, 22 CPU-min
-# (2026-12-12, the 2-core development VM, with other jobs beside it; docs/bench.md).
+# The smoke run: sized from the demo's measurements to fit 30 minutes on 2 cores (measured 27.0 min wall, 22 CPU-min,
+# 2026-12-12, the 2-core development VM with other jobs beside it; docs/bench.md). One training seed, 20 eval seeds:
+# +-20-point intervals, it cannot resolve a 15-point gap.
 QUICK = BenchPlan(
     pairs=(("ur5e", "press_button"), ("ur5e_dual", "press_button")),
     episodes=100, codes_steps=60, pretrain_steps=200, finetune_steps=600, eval_episodes=20,
 )  # fmt: skip
-# Not run here: ~9 h on the 2-core VM at the quick run's per-step rates (docs/bench.md).
+# Sized to resolve a 15-point gap: 2 training seeds x 50 paired eval seeds = 100 episodes per method, all six rows.
+# Estimated ~2 h here from the demo's step times (~8.5 min per method and seed); not yet run end to end (docs/bench.md).
+STANDARD = BenchPlan(
+    pairs=(("ur5e", "press_button"),),
+    episodes=150, codes_steps=60, pretrain_steps=100, finetune_steps=1000, eval_episodes=50,
+    ablations=True, train_seeds=(0, 1),
+)  # fmt: skip
+# Not run here: ~9 h per training seed on the 2-core VM at the quick run's per-step rates (docs/bench.md).
 FULL = BenchPlan(
     pairs=tuple(
         (r, t)
@@ -62,11 +78,16 @@ FULL = BenchPlan(
     pretrain_steps=6000,
     finetune_steps=2000,
     eval_episodes=50,
+    train_seeds=(0, 1),
 )
 
 
 def slug(text: str) -> str:
     return "".join(c if c.isalnum() else "-" for c in text.lower()).strip("-").replace("--", "-")
+
+
+def method_root(out: Path, method: str, seed: int) -> Path:
+    return out / slug(method) / f"seed-{seed}"
 
 
 def bench_steps(plan: BenchPlan, out: Path) -> list[Step]:
@@ -81,33 +102,56 @@ def bench_steps(plan: BenchPlan, out: Path) -> list[Step]:
         for (robot, task), folder in data.items()
     ]
     folders = list(data.values())
-    for codes in sorted({c for _, c in plan.all_methods().values() if c}):
-        run = out / codes
-        flags = (quiet, "--no-align") if codes == "codes-noalign" else (quiet,)
-        learn = cli("learn-codes", *flags, data=folders, out=run, preset=plan.preset, steps=plan.codes_steps)
-        steps.append(Step(f"stage 1 ({codes})", learn, done=lambda r=run: training_done(r), resumable=run))
-    for method, (uvmc, codes) in plan.all_methods().items():
-        root = out / slug(method)
-        pre = root / "pretrain"
-        codes_opt = {"codes": out / codes} if codes else {}
-        pretrain = cli(
-            "pretrain", quiet, data=folders, out=pre, preset=plan.preset, uvmc=uvmc, steps=plan.pretrain_steps,
-            **codes_opt,
-        )  # fmt: skip
-        steps.append(Step(f"{method}: stage 2", pretrain, done=lambda r=pre: training_done(r), resumable=pre))
-        for (robot, task), folder in data.items():
-            fine, dep = root / f"finetune-{robot}-{task}", root / f"deploy-{robot}-{task}"
-            finetune = cli("finetune", quiet, data=folder, out=fine, steps=plan.finetune_steps, **{"from": pre})
-            deploy = cli(
-                "deploy", checkpoint=fine, task=task, robot=robot, episodes=plan.eval_episodes, seed=plan.eval_seed,
-                out=dep, videos=1,
-            )  # fmt: skip
-            steps.append(
-                Step(
-                    f"{method}: stage 3 {robot}/{task}", finetune, done=lambda r=fine: training_done(r), resumable=fine
-                )
+    for seed in plan.train_seeds:
+        for codes in sorted({c for _, c, _ in plan.all_methods().values() if c}):
+            run = out / f"{codes}-seed-{seed}"
+            flags = (quiet, "--no-align") if codes == "codes-noalign" else (quiet,)
+            learn = cli(
+                "learn-codes", *flags, data=folders, out=run, preset=plan.preset, steps=plan.codes_steps, seed=seed
             )
-            steps.append(Step(f"{method}: deploy {robot}/{task}", deploy, done=lambda d=dep: _evaluated(d, plan)))
+            steps.append(
+                Step(f"stage 1 ({codes}, seed {seed})", learn, done=lambda r=run: training_done(r), resumable=run)
+            )
+        for method, spec in plan.all_methods().items():
+            steps += _method_steps(plan, out, data, method, spec, seed)
+    return steps
+
+
+def _method_steps(plan: BenchPlan, out: Path, data: dict, method: str, spec: tuple, seed: int) -> list[Step]:
+    uvmc, codes, stage2 = spec
+    root, quiet = method_root(out, method, seed), "--no-progress"
+    codes_run = out / f"{codes}-seed-{seed}" if codes else None
+    steps: list[Step] = []
+    pre = root / "pretrain"
+    if stage2:
+        codes_opt = {"codes": codes_run} if codes_run else {}
+        pretrain = cli(
+            "pretrain", quiet, data=list(data.values()), out=pre, preset=plan.preset, uvmc=uvmc,
+            steps=plan.pretrain_steps, seed=seed, **codes_opt,
+        )  # fmt: skip
+        steps.append(
+            Step(f"{method} seed {seed}: stage 2", pretrain, done=lambda r=pre: training_done(r), resumable=pre)
+        )
+    for (robot, task), folder in data.items():
+        fine, dep = root / f"finetune-{robot}-{task}", root / f"deploy-{robot}-{task}"
+        if stage2:
+            finetune = cli(
+                "finetune", quiet, data=folder, out=fine, steps=plan.finetune_steps, seed=seed, **{"from": pre}
+            )
+        else:  # DT: stage 1 -> the task data with L_uvmc + L_act, given stage 2's steps as well
+            finetune = cli(
+                "finetune", quiet, data=folder, out=fine, preset=plan.preset, uvmc=uvmc, seed=seed,
+                steps=plan.pretrain_steps + plan.finetune_steps, **{"from": codes_run},
+            )  # fmt: skip
+        deploy = cli(
+            "deploy", checkpoint=fine, task=task, robot=robot, episodes=plan.eval_episodes, seed=plan.eval_seed,
+            out=dep, videos=1,
+        )  # fmt: skip
+        name = f"{method} seed {seed}"
+        steps.append(
+            Step(f"{name}: stage 3 {robot}/{task}", finetune, done=lambda r=fine: training_done(r), resumable=fine)
+        )
+        steps.append(Step(f"{name}: deploy {robot}/{task}", deploy, done=lambda d=dep: _evaluated(d, plan)))
     return steps
 
 
@@ -116,39 +160,96 @@ def _evaluated(folder: Path, plan: BenchPlan) -> bool:
     return path.is_file() and json.loads(path.read_text())["aggregate"]["episodes"] == plan.eval_episodes
 
 
+def successes(plan: BenchPlan, out: Path, method: str) -> np.ndarray:
+    """(training seeds, pairs x eval seeds) 0/1: every evaluation episode of a method, in one fixed order."""
+    rows = []
+    for seed in plan.train_seeds:
+        row: list[float] = []
+        for robot, task in plan.pairs:
+            res = json.loads((method_root(out, method, seed) / f"deploy-{robot}-{task}" / "results.json").read_text())
+            by_seed = {e["seed"]: float(e["success"]) for e in res["episodes"]}
+            row += [by_seed[plan.eval_seed + i] for i in range(plan.eval_episodes)]
+        rows.append(row)
+    return np.array(rows)
+
+
+def paired_difference(a: np.ndarray, b: np.ndarray, draws: int = 10_000, seed: int = 0) -> tuple[float, float, float]:
+    """Mean of a - b and its 95 % percentile interval, bootstrapping training seeds and evaluation episodes.
+
+    ``a``, ``b``: (seeds, episodes) outcomes of two methods trained with the same seeds and evaluated on the same
+    episodes; each draw resamples seeds and episodes with replacement, the same ones for both (paired)."""
+    rng = np.random.default_rng(seed)
+    s, e = a.shape
+    diff = a - b
+    rows = rng.integers(0, s, (draws, s))
+    cols = rng.integers(0, e, (draws, e))
+    means = diff[rows[:, :, None], cols[:, None, :]].mean(axis=(1, 2))
+    lo, hi = np.percentile(means, [2.5, 97.5])
+    return float(diff.mean()), float(lo), float(hi)
+
+
 def collect(plan: BenchPlan, out: Path) -> dict:
-    """The results table as JSON: success % per method and pair, and the average."""
+    """The results as JSON: success % per method and pair (over all training seeds), the average, per-seed
+    averages, and the paired difference to the baseline with its 95 % interval."""
+    from xr1cli.deploy.results import wilson_interval
+
+    base = successes(plan, out, BASELINE)
     rows = {}
     for method in plan.all_methods():
+        outcomes = successes(plan, out, method)
         cells = {}
-        for robot, task in plan.pairs:
-            path = out / slug(method) / f"deploy-{robot}-{task}" / "results.json"
-            agg = json.loads(path.read_text())["aggregate"]
+        for i, (robot, task) in enumerate(plan.pairs):
+            part = outcomes[:, i * plan.eval_episodes : (i + 1) * plan.eval_episodes]
+            reach = [_reach(out, method, seed, robot, task) for seed in plan.train_seeds]
+            k, n = int(part.sum()), part.size
             cells[f"{robot}/{task}"] = {
-                "success_rate": agg["success_rate"],
-                "ci95": agg["ci95"],
-                "episodes": agg["episodes"],
-                "median_reach_mm": agg.get("median_reach_mm"),  # results written before it existed: None
+                "success_rate": k / n,
+                "ci95": list(wilson_interval(k, n)),
+                "episodes": n,
+                "median_reach_mm": float(np.median([r for r in reach if r is not None]))
+                if any(r is not None for r in reach)
+                else None,
             }
-        rates = [c["success_rate"] for c in cells.values()]
-        rows[method] = {"pairs": cells, "average": sum(rates) / len(rates)}
-    return {
-        "schema": "xr1.bench/1",
-        "plan": {k: v for k, v in plan.__dict__.items() if k != "methods"},
-        "methods": rows,
-    }
+        row = {
+            "pairs": cells,
+            "average": float(outcomes.mean()),
+            "per_seed": {str(s): float(outcomes[i].mean()) for i, s in enumerate(plan.train_seeds)},
+        }
+        if method != BASELINE:
+            mean, lo, hi = paired_difference(outcomes, base)
+            row["minus_baseline"] = {"mean": mean, "ci95": [lo, hi]}
+        rows[method] = row
+    plan_json = {k: v for k, v in plan.__dict__.items()}
+    return {"schema": "xr1.bench/2", "plan": plan_json, "methods": rows}
+
+
+def _reach(out: Path, method: str, seed: int, robot: str, task: str) -> float | None:
+    res = json.loads((method_root(out, method, seed) / f"deploy-{robot}-{task}" / "results.json").read_text())
+    return res["aggregate"].get("median_reach_mm")
 
 
 def markdown(table: dict) -> str:
     methods = table["methods"]
     pairs = list(next(iter(methods.values()))["pairs"])
-    lines = ["| method | " + " | ".join(pairs) + " | average |", "|---" * (len(pairs) + 2) + "|"]
+    head = "| method | " + " | ".join(pairs) + " | average | minus baseline [95 % CI] |"
+    lines = [head, "|---" * (len(pairs) + 3) + "|"]
     for method, row in methods.items():
         cells = [f"{100 * row['pairs'][p]['success_rate']:.0f}" for p in pairs]
-        lines.append(f"| {method} | " + " | ".join(cells) + f" | {100 * row['average']:.1f} |")
+        diff = row.get("minus_baseline")
+        d = (
+            "–"
+            if diff is None
+            else f"{100 * diff['mean']:+.1f} [{100 * diff['ci95'][0]:+.1f}, {100 * diff['ci95'][1]:+.1f}]"
+        )
+        lines.append(f"| {method} | " + " | ".join(cells) + f" | {100 * row['average']:.1f} | {d} |")
+    plan = table["plan"]
     n = next(iter(next(iter(methods.values()))["pairs"].values()))["episodes"]
-    lines.append("")
-    lines.append(f"Success % over {n} unseen seeds per cell (95 % Wilson intervals in results.json).")
+    lines += [
+        "",
+        f"Success % over {n} episodes per cell ({len(plan['train_seeds'])} training seed(s) x "
+        f"{plan['eval_episodes']} unseen eval seeds, the same for every method); the difference to the baseline is a "
+        "paired bootstrap over training seeds and eval episodes. Wilson intervals per cell in results.json.",
+    ]
     if any(c.get("median_reach_mm") is not None for row in methods.values() for c in row["pairs"].values()):
         lines += ["", "| method | " + " | ".join(pairs) + " |", "|---" * (len(pairs) + 1) + "|"]
         for method, row in methods.items():

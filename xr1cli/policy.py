@@ -43,17 +43,19 @@ class Policy:
         from xr1cli.data.stats import DatasetStats
         from xr1cli.models.policy.config import PolicyConfig
         from xr1cli.models.policy.model import XR1Policy
-        from xr1cli.train.checkpoint import open_checkpoint
+        from xr1cli.train.checkpoint import loading, open_checkpoint
         from xr1cli.train.stage2 import POLICY_STAGES
 
         ck = open_checkpoint(path)
         if ck.stage not in POLICY_STAGES:
             raise CheckpointError(f"{path} is a {ck.stage} checkpoint, not a policy (stage2 or stage3) one")
-        cfg = PolicyConfig.from_dict(ck.config["model"])
-        model = XR1Policy(cfg, ck.config["vocabulary"], pretrained=False)
-        model.load_state_dict(ck.weights())
+        with loading(path):  # a damaged config.json, weights or stats.json: one CheckpointError line
+            cfg = PolicyConfig.from_dict(ck.config["model"])
+            model = XR1Policy(cfg, ck.config["vocabulary"], pretrained=False)
+            model.load_state_dict(ck.weights())
+            stats = DatasetStats.from_json(ck.stats)
         dev = torch.device(device)
-        return cls(model.to(dev).eval(), ck.config, DatasetStats.from_json(ck.stats), dev, Path(path))
+        return cls(model.to(dev).eval(), ck.config, stats, dev, Path(path))
 
     @property
     def embodiment_names(self) -> tuple[str, ...]:
@@ -96,7 +98,10 @@ class Policy:
                 img = cv2.resize(img, (size, size), interpolation=cv2.INTER_AREA)
             images[0, slot] = torch.from_numpy(np.ascontiguousarray(img)).permute(2, 0, 1).float() / 127.5 - 1.0
             mask[0, slot] = True
-        raw = observation.state(self._description(embodiment))
+        if "arm_dofs" in robot:  # the checkpoint knows the layout: no robot folder needed
+            raw = observation.state_of_arms(robot["arm_dofs"])
+        else:  # checkpoints written before the layout was stored
+            raw = observation.state(self._description(embodiment))
         dim = robot["action_dim"]
         if raw.shape != (len(robot["state_names"]),):
             raise UsageError(f"observation state has {raw.shape[0]} values, '{embodiment}' has {dim}")

@@ -34,7 +34,7 @@ def main() -> None:
     )  # fmt: skip
     GOLDEN.mkdir(exist_ok=True)
     (GOLDEN / "v1_episode.mcap").unlink(missing_ok=True)
-    with EpisodeWriter(GOLDEN, meta, name="v1_episode") as w:
+    with EpisodeWriter(GOLDEN, meta, name="v1_episode", require_robot=False) as w:
         for images, state, action, poses in golden_steps():
             w.add_step(images, state, action, poses)
         print(w.finish(success=True, note="golden"))

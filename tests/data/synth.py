@@ -78,7 +78,7 @@ def write_episode(
     rng = np.random.default_rng(seed)
     dim = len(meta.state_names)
     traj = trajectory(n + 1, dim, seed, offset) if dim else None
-    with EpisodeWriter(out_dir, meta, name=name) as w:
+    with EpisodeWriter(out_dir, meta, name=name, require_robot=False) as w:
         for i in range(n):
             state = traj[i] if traj is not None else None
             action = traj[i + 1] if traj is not None else None

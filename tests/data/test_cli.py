@@ -11,12 +11,15 @@ import pytest
 from tests.cli.helpers import run_cli
 from tests.data.synth import human_meta, robot_meta, write_episode
 from xr1cli.data import dataset as dataset_mod
+from xr1cli.data.dataset import RobotLayout
 from xr1cli.data.episode import EpisodeWriter, read_episode
+
+UR5E = RobotLayout(tuple(f"q{i}" for i in range(7)), ("front", "wrist"))
 
 
 @pytest.fixture(autouse=True)
 def robots(monkeypatch):
-    monkeypatch.setattr(dataset_mod, "known_robots", lambda: {"ur5e": 7})
+    monkeypatch.setattr(dataset_mod, "known_robots", lambda: {"ur5e": UR5E})
 
 
 @pytest.fixture
@@ -97,3 +100,19 @@ def test_video_export_and_import_round_trip(folder, tmp_path):
     )
     r = run_cli("data", "import-video", str(out), "--instruction", "x", "--out", str(tmp_path), "--size", "big")
     assert r.code == 2 and "HEIGHTxWIDTH" in r.err
+
+
+def test_unknown_embodiment_is_counted_and_named_once_with_the_robot_path(tmp_path):
+    for k in range(3):
+        write_episode(tmp_path, robot_meta(embodiment="spot"), n=4, seed=k, name=f"spot{k}", size=(16, 16))
+    r = run_cli("data", "info", str(tmp_path))
+    assert r.code == 0 and "3 episodes, 12 frames" in " ".join(r.out.split()), r.err
+    (line,) = [x for x in r.err.splitlines() if x.startswith("unknown embodiment")]
+    assert "'spot' (3 episodes)" in line and "$XR1_ROBOT_PATH" in line
+    r = run_cli("data", "validate", str(tmp_path))
+    assert r.code == 1 and r.err.count("$XR1_ROBOT_PATH") == 3  # one line per file, each naming the variable
+    (tmp_path / "junk.mcap").write_bytes(b"junk")
+    for p in tmp_path.glob("spot*.mcap"):
+        p.unlink()
+    r = run_cli("data", "info", str(tmp_path))
+    assert r.code == 1 and "no valid episodes, 1 invalid file(s)" in r.err

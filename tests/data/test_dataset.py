@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -11,12 +12,15 @@ from mcap.writer import Writer
 from tests.data.synth import human_meta, robot_meta, write_episode
 from xr1cli.data import dataset as dataset_mod
 from xr1cli.data import writer as writer_mod
-from xr1cli.data.dataset import index_dataset, validate_dataset, validate_episode
+from xr1cli.data.dataset import RobotLayout, index_dataset, validate_dataset, validate_episode
 from xr1cli.data.episode import read_episode
 from xr1cli.data.windows import WindowDataset
 from xr1cli.errors import DataError
 
-ROBOTS = {"ur5e": 7, "aloha": 14}
+ROBOTS = {
+    "ur5e": RobotLayout(tuple(f"q{i}" for i in range(7)), ("front", "wrist")),
+    "aloha": RobotLayout(tuple(f"q{i}" for i in range(14)), ("front", "wrist")),
+}
 
 
 @pytest.fixture(autouse=True)
@@ -115,9 +119,19 @@ def test_real_robot_folder_on_robot_path(tmp_path, monkeypatch):
     shutil.copytree(src, tmp_path / "robots" / "myarm")
     monkeypatch.undo()  # the real known_robots(), not the autouse stand-in
     monkeypatch.setenv("XR1_ROBOT_PATH", str(tmp_path / "robots"))
-    ok = write_episode(tmp_path / "eps", robot_meta(embodiment="myarm", cameras=("wrist", "front")), n=3, name="ok")
+    names = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3", "arm_gripper")
+    meta = robot_meta(embodiment="myarm", cameras=("wrist", "front"), state_names=names, action_names=names)
+    ok = write_episode(tmp_path / "eps", meta, n=3, name="ok")
     assert read_episode(ok).meta.camera_roles == ("wrist", "external")  # from the description, not the names
     write_episode(tmp_path / "eps", robot_meta(embodiment="myarm", dim=6), n=3, name="short")
+    # the case: j0..j6 and cam0 on a ur5e layout (training would mask every camera)
+    j = tuple(f"j{i}" for i in range(7))
+    write_episode(tmp_path / "eps", replace(meta, state_names=j, action_names=j), n=3, name="jnames")
+    write_episode(tmp_path / "eps", replace(meta, cameras=("cam0",), camera_roles=()), n=3, name="cam0")
     report = {p.name: err for p, err in validate_dataset(tmp_path / "eps")}
     assert report["ok.mcap"] is None
     assert "state has 6 values, robot 'myarm' has 7" in report["short.mcap"]
+    assert "state_names ['j0', 'j1'" in report["jnames.mcap"] and "'shoulder_pan'" in report["jnames.mcap"]
+    assert "camera(s) cam0 are not cameras of robot 'myarm': front, wrist" in report["cam0.mcap"]
+    # indexing for training checks the dimension only (older data keeps training)
+    assert {e.path.name for e in index_dataset(tmp_path / "eps").episodes} == {"ok.mcap", "jnames.mcap", "cam0.mcap"}

@@ -166,3 +166,10 @@ def test_vectors_and_times_exact_for_any_float(tmp_path_factory, values, fps):
     np.testing.assert_array_equal(ep.states[2], np.array(values) * 2)
     np.testing.assert_array_equal(ep.actions[0], values[::-1])
     assert ep.meta.fps == fps
+
+
+def test_an_unknown_embodiment_fails_at_open_naming_the_robot_path(tmp_path):
+    with pytest.raises(DataError, match=r"unknown embodiment 'spot'.*\$XR1_ROBOT_PATH"):
+        EpisodeWriter(tmp_path, robot_meta(embodiment="spot"), name="x").open()
+    assert not list(tmp_path.iterdir())  # nothing written
+    EpisodeWriter(tmp_path, robot_meta(embodiment="spot"), name="y", require_robot=False).open().discard()

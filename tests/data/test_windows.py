@@ -62,9 +62,10 @@ def test_batch_layout_and_masks(robot_dir):
         atol=1e-5,
     )
     # image_h is frame t + gap, clamped to the last frame
-    frames = ds.frames([i for i, e in enumerate(ds.episodes) if e.info.path.stem == "a"][0])
+    a = [i for i, e in enumerate(ds.episodes) if e.info.path.stem == "a"][0]
     s = _sample_at(ds, "a", 17)
-    assert np.array_equal(s["image_h"], frames[19]) and np.array_equal(_sample_at(ds, "a", 2)["image_h"], frames[7])
+    assert np.array_equal(s["image_h"], ds.slot_frames(a, 19))
+    assert np.array_equal(_sample_at(ds, "a", 2)["image_h"], ds.slot_frames(a, 7))
     assert batch["instruction"][0] == "put the red cube on the green pad" and batch["embodiment"] == ["ur5e"] * 3
 
 
@@ -76,8 +77,10 @@ def test_human_video_has_no_actions(tmp_path):
     assert not b["action_time_mask"].any() and not b["dim_mask"].any()
     assert torch.all(b["actions"] == 0) and torch.all(b["state"] == 0)
     assert b["camera_mask"].tolist() == [[True, False, False]] * 2 and not b["camera_is_wrist"].any()
-    frames = ds.frames(0)
-    assert np.array_equal(ds[0]["image_h"], frames[3]) and np.array_equal(ds[8]["image_h"], frames[9])
+    assert np.array_equal(ds[0]["image_h"], ds.slot_frames(0, 3)) and np.array_equal(
+        ds[8]["image_h"], ds.slot_frames(0, 9)
+    )
+    assert ds.frames(0).shape[1] == 1  # the cache keeps the one present camera, not the three slots
 
 
 def test_stats_stored_reloaded_and_recomputed(robot_dir):

@@ -80,3 +80,19 @@ def test_chunk_spec_parses_and_rejects():
     assert ChunkSpec.parse("ensemble:0.1", 50).decay == 0.1
     with pytest.raises(UsageError, match="Valid"):
         ChunkSpec.parse("sometimes", 50)
+
+
+@pytest.mark.parametrize(
+    "text", ["replan:abc", "replan:0", "replan:-2", "async:1.5", "ensemble:x", "ensemble:inf", "replan:"]
+)
+def test_chunk_spec_refuses_bad_values_with_a_usage_error(text):
+    with pytest.raises(UsageError):
+        ChunkSpec.check(text)
+    with pytest.raises(UsageError):
+        ChunkSpec.parse(text, 50)
+
+
+def test_chunk_spec_check_needs_no_chunk_length():
+    assert ChunkSpec.check("replan") == ("replan", None, 0.05)
+    assert ChunkSpec.check("async:4") == ("async", 4, 0.05)
+    assert ChunkSpec.check("ensemble:0.2") == ("ensemble", None, 0.2)

@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 
 from tests.cli.helpers import run_cli
@@ -52,14 +53,34 @@ def test_demo_quick_runs_end_to_end_and_resumes(tmp_path):
 def test_bench_table_for_a_tiny_suite(tmp_path):
     plan = BenchPlan(
         pairs=(("ur5e", "press_button"),), episodes=2, codes_steps=5, pretrain_steps=5, finetune_steps=5,
-        eval_episodes=2, preset="tiny",
+        eval_episodes=2, preset="tiny", ablations=True, train_seeds=(0, 1),
     )  # fmt: skip
     run_steps(bench_steps(plan, tmp_path), lambda s: None)
     table = collect(plan, tmp_path)
-    assert set(table["methods"]) == {"XR-1", "baseline (no UVMC)"}
-    base = json.loads((tmp_path / "baseline-no-uvmc" / "pretrain" / "config.json").read_text())
-    assert base["model"]["uvmc"] == "none"
+    assert set(table["methods"]) == {"XR-1", "baseline (no UVMC)", "XR-1 motion-only", "XR-1 vision-only",
+                                     "XR-1 w/o alignment", "XR-1 DT"}  # fmt: skip
+    base = json.loads((tmp_path / "baseline-no-uvmc" / "seed-1" / "pretrain" / "config.json").read_text())
+    assert base["model"]["uvmc"] == "none" and base["train"]["seed"] == 1
+    dt = json.loads((tmp_path / "xr-1-dt" / "seed-0" / "finetune-ur5e-press_button" / "config.json").read_text())
+    assert dt["init"]["from"].endswith("codes-seed-0") and dt["objective"]["uvmc_loss"] is True
+    assert dt["train"]["steps"] == 10 and not (tmp_path / "xr-1-dt" / "seed-0" / "pretrain").exists()
+    row = table["methods"]["XR-1"]
+    assert row["pairs"]["ur5e/press_button"]["episodes"] == 4 and set(row["per_seed"]) == {"0", "1"}
+    lo, hi = row["minus_baseline"]["ci95"]
+    assert lo <= row["minus_baseline"]["mean"] <= hi
     md = markdown(table)
     assert md.count("| XR-1 |") == 2  # success % and closest approach
-    reach = table["methods"]["XR-1"]["pairs"]["ur5e/press_button"]["median_reach_mm"]
+    assert "paired bootstrap" in md
+    reach = row["pairs"]["ur5e/press_button"]["median_reach_mm"]
     assert reach is not None and reach > 0
+
+
+def test_paired_difference_interval():
+    from xr1cli.benchsuite import paired_difference
+
+    a = np.array([[1, 1, 1, 0] * 25, [1, 1, 0, 1] * 25], dtype=float)  # 75 %
+    b = np.array([[1, 0, 0, 0] * 25, [0, 1, 0, 0] * 25], dtype=float)  # 25 %
+    mean, lo, hi = paired_difference(a, b)
+    assert mean == pytest.approx(0.5) and 0.3 < lo < 0.5 < hi < 0.7
+    same = paired_difference(a, a)
+    assert same == (0.0, 0.0, 0.0)

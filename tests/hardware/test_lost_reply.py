@@ -31,3 +31,21 @@ def test_an_isolated_lost_reply_is_recovered_from(tiny, tolerant_hw, emulator) -
         assert robot.state is not SafeState.DISABLED, robot.reason
         # matching again: not a stale reply every cycle (~40 in 0.4 s); a stall may make one or two late
         assert robot.bus.stats.stale - stale_after_loss <= 5
+
+
+def test_five_percent_random_reply_loss_does_not_trip(tiny, tiny_hw, emulator) -> None:
+    """Default host timeouts (feedback 50 ms), every motor losing 5 % of its replies at random for 3 s of physics:
+    the robot keeps running (the 60 s figure is benchmarks/lossy_bus.py's; the property tests: test_silence_rule.py)."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from .conftest import physics_for
+
+    hw = replace(tiny_hw, motors=tuple(replace(m, can_timeout=20_000) for m in tiny_hw.motors))
+    with CanRobot(tiny, hw, emulator=emulator) as robot:
+        emulator.faults.drop.update({m.can_id: 0.05 for m in hw.motors})
+        target = np.array([0.4, 0.2, 0.3])
+        physics_for(emulator, 3.0, lambda: robot.act(target), period=robot.control_period / 2)
+        assert robot.state is SafeState.RUNNING, robot.reason
+        assert sum(robot.bus.stats.missed.values()) > 10  # replies were lost, and matched around

@@ -96,3 +96,20 @@ def test_an_observation_becomes_exactly_the_training_input(run, single):
     assert torch.equal(batch["camera_mask"], window["camera_mask"][:, :k])
     assert torch.allclose(batch["state"], window["state"], atol=1e-6)
     assert torch.equal(batch["dim_mask"], window["dim_mask"])
+
+
+def test_a_checkpoint_predicts_without_any_robot_folder(run, monkeypatch):
+    """The checkpoint carries each embodiment's state layout: inference never reads robots/ (or $XR1_ROBOT_PATH)."""
+    import xr1cli.robots.description as description
+
+    p = Policy.from_checkpoint(run)
+    assert p.robots["ur5e"]["arm_dofs"] == [6] and p.robots["ur5e_dual"]["arm_dofs"] == [6, 6]
+    obs = _obs(2, ("front", "left_wrist", "right_wrist"))
+    expected = p.predict_chunk(obs, "hand the cube over", "ur5e_dual", seed=3)
+
+    def absent(name, *a, **k):
+        raise AssertionError(f"inference looked up robot folder {name}")
+
+    monkeypatch.setattr(description, "load_robot", absent)
+    again = Policy.from_checkpoint(run).predict_chunk(obs, "hand the cube over", "ur5e_dual", seed=3)
+    assert np.array_equal(expected, again)

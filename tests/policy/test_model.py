@@ -126,3 +126,21 @@ def test_masked_camera_slots_change_nothing_so_inference_may_drop_them():
     short = dict(batch, image_t=batch["image_t"][:, :2], camera_mask=batch["camera_mask"][:, :2])
     noise = torch.randn(2, 50, 32)
     assert torch.allclose(model.sample(batch, noise), model.sample(short, noise), atol=1e-5)
+
+
+def test_masked_camera_slots_are_not_encoded_and_change_nothing(monkeypatch):
+    """Only present cameras go through the image encoder; the actions equal those of encoding every slot."""
+    model = _policy().eval()
+    batch = synthetic_batch(4, 32, cameras=3)
+    batch["camera_mask"][:, 2] = False
+    batch["camera_mask"][1, 1] = False
+    noise = torch.randn(4, 50, 32)
+    fast = model.sample(batch, noise)
+    seen = []
+    encode = model.backbone.image.forward
+    monkeypatch.setattr(model.backbone.image, "forward", lambda x: seen.append(len(x)) or encode(x))
+    model.sample(batch, noise)
+    assert seen == [int(batch["camera_mask"].sum())]
+    monkeypatch.setattr(torch.Tensor, "all", lambda self, *a, **k: torch.tensor(True))  # force: encode every slot
+    full = model.sample(batch, noise)
+    torch.testing.assert_close(fast, full, rtol=1e-5, atol=1e-5)

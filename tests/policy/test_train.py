@@ -107,8 +107,17 @@ def test_finetune_directly_from_stage1_is_the_dt_variant(tmp_path, stage1, singl
     )
     assert r.code == 0, r.err
     ck = open_checkpoint(out, "stage3")
-    assert ck.config["objective"]["uvmc_loss"] is False
+    # Table 5's DT rows: straight from stage 1, trained on the task data with L_uvmc + L_act
+    assert ck.config["objective"]["uvmc_loss"] is True
+    assert {"uvmc_motion", "uvmc_vision", "action"} <= set(_metrics(out)[0])
     assert "expert <- motion decoder" in ck.config["init"]["parts"]
+    none = tmp_path / "dt-none"
+    r = run_cli(
+        *("finetune", "--from", str(stage1), "--data", str(single), "--out", str(none), "--preset", "tiny"),
+        *("--uvmc", "none", "--steps", "2", "--no-progress"),
+    )
+    assert r.code == 0, r.err
+    assert open_checkpoint(none, "stage3").config["objective"]["uvmc_loss"] is False
 
 
 def test_resume_continues_the_run(tmp_path, stage1, single):

@@ -54,7 +54,7 @@ def test_learn_codes_encode_and_resume(data, tmp_path):
 @pytest.mark.parametrize(
     ("args", "code", "msg"),
     [
-        (["learn-codes", "--data", "/no/such/dir"], 1, "data folder not found: /no/such/dir"),
+        (["learn-codes", "--data", "/no/such/dir"], 2, "data folder not found: /no/such/dir"),  # parse time
         (["learn-codes", "--data", "{data}", "--preset", "cpuu"], 2, "unknown preset 'cpuu'. Did you mean 'cpu'?"),
         (["learn-codes", "--data", "{data}", "--uvmc", "motion"], 2, "unknown --uvmc mode 'motion'"),
         (["learn-codes"], 2, "needs at least one --data"),

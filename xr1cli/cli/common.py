@@ -9,11 +9,47 @@ from typing import Any
 
 import typer
 from rich.console import Console
+from rich.markup import escape
+from rich.table import Table
 
 from xr1cli.errors import NotAvailableError
 
 console = Console()
 err_console = Console(stderr=True)
+
+
+def plain_table(*headers: str, **options: Any) -> Table:
+    """A rich table whose headers are plain text: ``"reach [mm]"`` would otherwise lose its unit as markup."""
+    return Table(*(escape(h) for h in headers), **options)
+
+
+def plain_help(app: typer.Typer) -> None:
+    """Make every help text of ``app`` and its groups plain text, once, after all commands are registered.
+
+    Help texts state units in brackets (``"Image width [px]."``); typer renders help as rich markup, where
+    ``[px]`` is a style tag and vanishes. No help text here uses markup, so all of it is escaped.
+    """
+    seen: set[int] = set()
+
+    def fix(info: object) -> None:
+        if id(info) not in seen and isinstance(getattr(info, "help", None), str):
+            seen.add(id(info))  # an option object shared by several commands is escaped once
+            info.help = escape(info.help)  # type: ignore[attr-defined]
+
+    def walk(t: typer.Typer) -> None:
+        fix(t.info)
+        for command in t.registered_commands:
+            fix(command)
+            if command.callback is not None:
+                for p in inspect.signature(command.callback).parameters.values():
+                    if isinstance(p.default, typer.models.ParameterInfo):
+                        fix(p.default)
+        for sub in t.registered_groups:
+            fix(sub)
+            if sub.typer_instance is not None:
+                walk(sub.typer_instance)
+
+    walk(app)
 
 
 def group(help_text: str) -> typer.Typer:

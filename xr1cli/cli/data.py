@@ -1,15 +1,22 @@
-"""`xr1 data info|validate|recover|video|import-video`: episode and dataset tools (format: docs/episodes.md)."""
+"""`xr1 data info|validate|recover|video|import-video|import|export`: episode and dataset tools.
+
+Formats: docs/episodes.md (xr1 episodes), docs/datasets.md (LeRobot import and export).
+"""
 
 from __future__ import annotations
 
 import json
+from collections import Counter
 from pathlib import Path
 
 import typer
+from rich.markup import escape
 from rich.table import Table
 
 from xr1cli.cli.common import console, err_console, group
-from xr1cli.errors import DataError, UsageError
+from xr1cli.errors import DataError, UsageError, unknown_choice
+
+FORMATS = ("lerobot",)
 
 
 def _size(text: str | None) -> tuple[int, int] | None:
@@ -31,9 +38,14 @@ def register(app: typer.Typer) -> None:
         folder: Path = typer.Argument(..., help="Dataset folder (or one episode file)."),
         as_json: bool = typer.Option(False, "--json", help="Print machine-readable JSON."),
     ) -> None:
-        from xr1cli.data.dataset import index_dataset
+        from xr1cli.data.dataset import index_dataset, known_robots
+        from xr1cli.robots.description import ROBOT_PATH_HINT
 
-        index = index_dataset(folder, warn=False)
+        # Counted whatever the embodiment; an unknown one is named once below (validate checks it per file).
+        index = index_dataset(folder, embodiment_check=False, warn=False)
+        robots = known_robots()
+        unknown = Counter(e.meta.embodiment for e in index.episodes if not e.meta.is_human_video)
+        unknown = Counter({k: v for k, v in unknown.items() if k not in robots})
         s = index.summary()
         if as_json:
             print(json.dumps(s, indent=2))
@@ -46,7 +58,7 @@ def register(app: typer.Typer) -> None:
         for col in ("embodiment", "task", "source"):
             table.add_column(col, no_wrap=True)
         for col in ("eps", "frames", "time [s]"):
-            table.add_column(col, justify="right", no_wrap=True)
+            table.add_column(escape(col), justify="right", no_wrap=True)
         table.add_column("cameras")
         groups: dict[tuple[str, str, str], list] = {}
         for e in index.episodes:
@@ -67,6 +79,15 @@ def register(app: typer.Typer) -> None:
             err_console.print(f"invalid: {line}", highlight=False, markup=False, soft_wrap=True)
         for p in s["partial"]:
             err_console.print(f"unfinished: {p} (see `xr1 data recover`)", highlight=False, markup=False)
+        for emb, n in sorted(unknown.items()):
+            err_console.print(
+                f"unknown embodiment: '{emb}' ({n} episodes) is not a robot xr1 knows; {ROBOT_PATH_HINT}",
+                highlight=False,
+                markup=False,
+                soft_wrap=True,
+            )
+        if not index.episodes and s["invalid"]:
+            raise DataError(f"{folder}: no valid episodes, {len(s['invalid'])} invalid file(s) (listed above)")
 
     @data.command(help="Read every episode fully; exit 1 naming each invalid one and why.")
     def validate(
@@ -128,4 +149,73 @@ def register(app: typer.Typer) -> None:
         meta, _ = inspect_episode(path)
         console.print(f"wrote {path}: {meta.n_frames} frames at {meta.fps:g} Hz")
 
+    @data.command("import", help="Import a dataset of another format (a local folder) as xr1 episodes.")
+    def import_(
+        src: Path = typer.Argument(..., metavar="SRC", help="The dataset folder, e.g. a downloaded hub snapshot."),
+        fmt: str = typer.Option(..., "--format", help="Dataset format: lerobot (v3.0, v2.1, v2.0)."),
+        out: Path = typer.Option(..., "--out", help="Output folder for the episodes."),
+        embodiment: str | None = typer.Option(
+            None, "--embodiment", help="xr1 robot name [default: the dataset's robot_type]."
+        ),
+        task: str | None = typer.Option(None, "--task", help="xr1 task name [default: the folder name]."),
+        action_space: str = typer.Option(
+            "unknown",
+            "--action-space",
+            help="What the actions are, for a new robot folder: joint_positions | joint_deltas | ee_deltas | "
+            "ee_poses | unknown.",
+        ),
+    ) -> None:
+        _check_format(fmt)
+        from xr1cli.data.lerobot.importer import import_lerobot
+        from xr1cli.robots.description import ACTION_SPACES, ROBOT_PATH_HINT
+
+        if action_space not in ACTION_SPACES:
+            raise unknown_choice("action space", action_space, ACTION_SPACES)
+        rep = import_lerobot(src, out, embodiment=embodiment, task=task, action_space=action_space)
+        console.print(
+            f"imported {len(rep.episodes)} episodes, {rep.frames} frames into {out} "
+            f"(embodiment '{rep.embodiment}', cameras {', '.join(rep.cameras)})"
+        )
+        if rep.dropped:
+            console.print(f"not imported (no place in an xr1 episode): {', '.join(rep.dropped)}")
+        if rep.robot_folder is not None:
+            console.print(
+                f"'{rep.embodiment}' is not a robot xr1 knows: wrote the data-only robot folder {rep.robot_folder} "
+                f"(action space '{action_space}'; check it). Use it with: "
+                f"export XR1_ROBOT_PATH={rep.robot_folder.parent.resolve()}"
+            )
+        elif rep.robot_problem:
+            console.print(
+                f"'{rep.embodiment}' is not a robot xr1 knows ({ROBOT_PATH_HINT}) and no robot folder was written: "
+                f"{rep.robot_problem}. `xr1 data validate {out} --no-robot-check` checks the episodes without one"
+            )
+
+    @data.command(help="Export a folder of xr1 episodes as a dataset of another format.")
+    def export(
+        folder: Path = typer.Argument(..., help="Folder of xr1 episodes (one embodiment)."),
+        fmt: str = typer.Option(..., "--format", help="Dataset format: lerobot (v3.0)."),
+        out: Path = typer.Option(..., "--out", help="Output dataset folder (must not exist)."),
+        codec: str = typer.Option(
+            "h264", "--codec", help="Video codec: h264 (fast) | av1 (LeRobot's default: 1/3 the size, 1/2 the speed)."
+        ),
+    ) -> None:
+        _check_format(fmt)
+        from xr1cli.data.lerobot.exporter import export_lerobot
+        from xr1cli.data.lerobot.mp4 import CODECS
+
+        if codec not in CODECS:
+            raise unknown_choice("video codec", codec, CODECS)
+        rep = export_lerobot(folder, out, codec=codec)
+        console.print(
+            f"exported {rep.episodes} episodes, {rep.frames} frames to {rep.root} (LeRobot v3.0, "
+            f"{rep.codec} video: {', '.join(rep.cameras)})"
+        )
+        if rep.dropped:
+            console.print(f"dropped: {', '.join(rep.dropped)}")
+
     app.add_typer(data, name="data")
+
+
+def _check_format(fmt: str) -> None:
+    if fmt not in FORMATS:
+        raise unknown_choice("dataset format", fmt, FORMATS)

@@ -6,6 +6,7 @@ unseen seeds in simulation, then the success rate. Every step is an `xr1` comman
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 from dataclasses import dataclass
@@ -14,6 +15,7 @@ from pathlib import Path
 import typer
 
 from xr1cli.cli.common import console
+from xr1cli.errors import unknown_choice
 from xr1cli.pipeline import Step, cli, record_step, run_steps, share_cores, training_done
 
 DEMO_OUT = Path("demo_out")
@@ -35,6 +37,8 @@ class DemoPlan:
     chunking: str = "replan:10"  # ensemble: 14/20 vs 4/20 on one checkpoint, 2/50 vs 4/50 on another, 3.6x slower
     eval_episodes: int = 50
     eval_seed: int = 100_000
+    train_seed: int = 0  # every training stage's --seed: the run is a function of it (recording and eval seeds fixed)
+    uvmc: str = "both"  # none: the same policy without latent tokens and without stage 1 (the baseline)
 
     @staticmethod
     def quick() -> DemoPlan:
@@ -56,17 +60,25 @@ def demo_steps(plan: DemoPlan, out: Path) -> list[Step]:
     record = cli(
         "record", robot=plan.robot, task=plan.task, teleop="scripted", episodes=plan.episodes, seed=0, out=data
     )
-    learn = cli("learn-codes", data=data, out=codes, preset=plan.preset_codes, steps=plan.codes_steps)
-    pretrain = cli("pretrain", codes=codes, data=data, out=pre, preset=plan.preset_policy, steps=plan.pretrain_steps)
+    seed = plan.train_seed
+    learn = cli("learn-codes", data=data, out=codes, preset=plan.preset_codes, steps=plan.codes_steps, seed=seed)
+    codes_opt = {} if plan.uvmc == "none" else {"codes": codes}
+    pretrain = cli(
+        "pretrain", data=data, out=pre, preset=plan.preset_policy, steps=plan.pretrain_steps, seed=seed,
+        uvmc=plan.uvmc, **codes_opt,
+    )  # fmt: skip
     lr = {} if plan.finetune_lr is None else {"lr": plan.finetune_lr}
-    finetune = cli("finetune", data=data, out=fine, steps=plan.finetune_steps, **{"from": pre}, **lr)
+    finetune = cli("finetune", data=data, out=fine, steps=plan.finetune_steps, seed=seed, **{"from": pre}, **lr)
     deploy = cli(
         "deploy", "--overwrite", backend="sim", checkpoint=fine, task=plan.task, robot=plan.robot, episodes=plan.eval_episodes,
         seed=plan.eval_seed, out=dep, chunking=plan.chunking,
     )  # fmt: skip
+    stage1 = [] if plan.uvmc == "none" else [
+        Step("stage 1: learn codes", learn, done=lambda: training_done(codes), resumable=codes)
+    ]  # fmt: skip
     return [
         record_step("record demonstrations", record, data),
-        Step("stage 1: learn codes", learn, done=lambda: training_done(codes), resumable=codes),
+        *stage1,
         Step("stage 2: pretrain", pretrain, done=lambda: training_done(pre), resumable=pre),
         Step("stage 3: finetune", finetune, done=lambda: training_done(fine), resumable=fine),
         Step("deploy in simulation", deploy),
@@ -82,8 +94,14 @@ def register(app: typer.Typer) -> None:
         out: Path = typer.Option(DEMO_OUT, "--out", help="Output folder (episodes, checkpoints, deploy results)."),
         quick: bool = typer.Option(False, "--quick", help="A one-minute smoke run with tiny models."),
         fresh: bool = typer.Option(False, "--fresh", help="Delete --out first and start over."),
+        seed: int = typer.Option(0, "--seed", help="Training seed of the three stages (the run is a function of it)."),
+        uvmc: str = typer.Option(
+            "both", "--uvmc", help="both (XR-1) | none: the baseline, the same policy without UVMC or stage 1."
+        ),
     ) -> None:
-        plan = DemoPlan.quick() if quick else DemoPlan()
+        if uvmc not in ("both", "none"):
+            raise unknown_choice("demo --uvmc", uvmc, ("both", "none"))
+        plan = dataclasses.replace(DemoPlan.quick() if quick else DemoPlan(), train_seed=seed, uvmc=uvmc)
         share_cores()
         if fresh and out.exists():
             shutil.rmtree(out)
@@ -94,10 +112,27 @@ def register(app: typer.Typer) -> None:
         lo, hi = agg["ci95"]
         headline = (
             f"{plan.task} on {plan.robot}: {agg['successes']}/{agg['episodes']} unseen seeds succeeded = "
-            f"{100 * agg['success_rate']:.0f} % (95 % CI {100 * lo:.0f}-{100 * hi:.0f} %)"
+            f"{100 * agg['success_rate']:.0f} % (95 % CI {100 * lo:.0f}-{100 * hi:.0f} %), training seed {seed}"
         )
-        summary = [f"# xr1 demo{' (--quick)' if quick else ''}", "", headline, "", "| step | seconds |", "|---|---|"]
-        summary += [f"| {name} | {s:.0f} |" for name, s in seconds.items()]
+        method = "XR-1" if uvmc == "both" else "baseline without UVMC (--uvmc none)"
+        codebook = _codebook_lines(out / "codes") if uvmc == "both" else []
+        summary = [f"# xr1 demo{' (--quick)' if quick else ''}: {method}", "", headline, "", *codebook]
+        summary += ["", "| step | seconds |", "|---|---|", *(f"| {name} | {s:.0f} |" for name, s in seconds.items())]
         (out / "summary.md").write_text("\n".join(summary) + "\n")
         console.print(f"[bold green]{headline}[/bold green]")
         console.print(f"total {sum(seconds.values()) / 60:.1f} min; summary: {out / 'summary.md'}")
+
+
+def _codebook_lines(codes: Path) -> list[str]:
+    """Stage 1's codebook: from which step it quantized, and its usage and perplexity at the last logged step."""
+    rows = [json.loads(line) for line in (codes / "metrics.jsonl").read_text().splitlines() if line.strip()]
+    last = rows[-1] if rows else {}
+    active = sum(r.get("codebook_active", 0.0) for r in rows) / max(1, len(rows))
+    lines = [f"Stage-1 codebook active in {100 * active:.0f} % of the logged steps."]
+    for branch in ("motion", "vision"):
+        if f"{branch}_usage" in last:
+            lines.append(
+                f"{branch} codes at step {last['step']}: {100 * last[f'{branch}_usage']:.0f} % of the entries used, "
+                f"perplexity {last[f'{branch}_perplexity']:.1f}"
+            )
+    return lines

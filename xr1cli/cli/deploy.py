@@ -5,68 +5,98 @@ from __future__ import annotations
 from pathlib import Path
 
 import typer
-from rich.table import Table
 
-from xr1cli.cli.common import console, not_available
+from xr1cli.cli import checks
+from xr1cli.cli.common import console, not_available, plain_table
 from xr1cli.errors import UsageError
+from xr1cli.progress import TaskProgress
 
 
-def _split(text: str) -> tuple[str, ...]:
-    return tuple(p.strip() for p in text.split(",") if p.strip())
+def _judge(value: str | None) -> str | None:
+    from xr1cli.hardware.deploying import JUDGES
+
+    return checks.choice("judge", JUDGES)(value)
+
+
+def _video_height(value: int) -> int:
+    if not 120 <= value <= 2160:
+        raise typer.BadParameter(f"must be within 120..2160 [px], got {value}")
+    return value
+
+
+def _interface(value: str | None) -> str | None:
+    import can
+
+    return checks.choice("python-can interface", sorted(can.VALID_INTERFACES))(value)
 
 
 def register(app: typer.Typer) -> None:
     @app.command(help="Run a policy on a robot, closed loop: seeded episodes, results.json, rollouts, videos.")
     def deploy(
-        checkpoint: Path | None = typer.Option(None, "--checkpoint", help="A stage-2 or stage-3 checkpoint folder."),
+        checkpoint: Path | None = typer.Option(
+            None, "--checkpoint", callback=checks.checkpoint, help="A stage-2 or stage-3 checkpoint folder."
+        ),
         expert: bool = typer.Option(False, "--expert", help="Run the task's scripted expert instead of a policy."),
-        task: str = typer.Option(..., "--task", help="Task name (see `xr1 tasks list`)."),
-        robot: str | None = typer.Option(None, "--robot", help="Robot; default: the checkpoint's only embodiment."),
-        backend: str = typer.Option("sim", "--backend", help="sim | can."),
+        task: str = typer.Option(..., "--task", callback=checks.task, help="Task name (see `xr1 tasks list`)."),
+        robot: str | None = typer.Option(
+            None, "--robot", callback=checks.robot, help="Robot; default: the checkpoint's only embodiment."
+        ),
+        backend: str = typer.Option("sim", "--backend", callback=checks.backend, help="sim | can."),
         episodes: int = typer.Option(50, "--episodes", min=1, help="Number of seeded episodes."),
         seed: int | None = typer.Option(
-            None, "--seed", help="First evaluation seed (default 100000; seeds S, S+1, …)."
+            None, "--seed", min=0, help="First evaluation seed (default 100000; seeds S, S+1, …)."
         ),
         out: Path = typer.Option(Path("deploy_out"), "--out", help="Folder for results.json, rollouts/, videos/."),
         chunking: str = typer.Option(
-            "replan:10", "--chunking", help="replan:K (execute K actions, re-plan) | ensemble[:DECAY] | async:K."
+            "replan:10",
+            "--chunking",
+            callback=checks.chunking,
+            help="replan:K (execute K actions, re-plan) | ensemble[:DECAY] | async:K.",
         ),
-        perturb: str = typer.Option("", "--perturb", help="Comma-separated perturbations (paper Table 3)."),
+        perturb: str = typer.Option(
+            "", "--perturb", callback=checks.perturbations, help="Comma-separated perturbations (paper Table 3)."
+        ),
         realtime: bool = typer.Option(False, "--realtime", help="Pace the loop to the wall clock."),
         videos: int = typer.Option(3, "--videos", min=0, help="MP4 videos of the first N episodes."),
+        video_height: int = typer.Option(
+            480, "--video-height", callback=_video_height, help="--backend sim: height of a filmed video [px] (4:3)."
+        ),
         overwrite: bool = typer.Option(False, "--overwrite", help="Replace an earlier evaluation in --out."),
         interface: str | None = typer.Option(
             None,
             "--interface",
+            callback=_interface,
             help="--backend can: python-can interface (virtual, slcan, socketcan, pcan, serial, …).",
         ),
         channel: str | None = typer.Option(
             None, "--channel", help="--backend can: bus channel (can0, /dev/ttyACM0, socket://127.0.0.1:PORT, …)."
         ),
-        hardware: Path | None = typer.Option(None, "--hardware", help="--backend can: a hardware.toml."),
+        hardware: Path | None = typer.Option(
+            None, "--hardware", exists=True, dir_okay=False, help="--backend can: a hardware.toml."
+        ),
         emulate: bool = typer.Option(
             False, "--emulate", help="--backend can: emulated motors in-process, driving the task's simulated scene."
         ),
         emulator_control: str | None = typer.Option(
             None,
             "--emulator-control",
+            callback=checks.host_port,
             help="--backend can: 127.0.0.1:PORT of `xr1 hw emulate --task T --control-port P` (emulator only).",
         ),
         judge: str | None = typer.Option(
-            None, "--judge", help="--backend can on real hardware: none (success not measured) | manual (ask y/n)."
+            None,
+            "--judge",
+            callback=_judge,
+            help="--backend can on real hardware: none (success not measured) | manual (ask y/n).",
         ),
     ) -> None:
         from xr1cli.deploy.evaluate import DEFAULT_EVAL_SEED, DeployConfig, evaluate, success_summary
         from xr1cli.deploy.sources import ExpertSource, PolicySource
-        from xr1cli.robots.backends import backend_names, make_robot
-        from xr1cli.sim.perturb import get_perturbations
+        from xr1cli.robots.backends import make_robot
 
         if (checkpoint is None) == (not expert):
             raise UsageError("give exactly one of --checkpoint PATH or --expert")
-        if backend not in backend_names():
-            raise UsageError(f"unknown backend '{backend}'. Valid: {', '.join(backend_names())}")
-        names = _split(perturb)
-        get_perturbations(names)
+        names = checks.split_names(perturb)
         can_options = dict(
             interface=interface, channel=channel, hardware=hardware, emulate=emulate or None,
             emulator_control=emulator_control, judge=judge,
@@ -105,6 +135,7 @@ def register(app: typer.Typer) -> None:
             perturb=names,
             realtime=realtime or backend == "can",  # motors (and the emulator's physics) run on the wall clock
             videos=videos,
+            video_height=video_height,
         )
         if not expert:
             # Rendering (and on CAN the servo and bus threads) needs a core of its own: with torch on every core,
@@ -120,7 +151,7 @@ def register(app: typer.Typer) -> None:
                 raise UsageError("--expert needs a scene it can read: --emulate or --emulator-control")
         else:
             sim = make_robot(backend, robot, task=task, camera_size=size, cameras=cameras, perturb=names)
-        table = Table("seed", "success", "steps", "ended by", "reach [mm]", "cycle p50 [ms]", "p99 [ms]")
+        table = plain_table("seed", "success", "steps", "ended by", "reach [mm]", "cycle p50 [ms]", "p99 [ms]")
 
         def show(result) -> None:
             table.add_row(
@@ -137,15 +168,25 @@ def register(app: typer.Typer) -> None:
 
         measured = getattr(sim, "success_measured", True)
 
+        done: list[bool | None] = []
+        # In a log, a line at a steady interval with the count so far and the ETA; a terminal has the ✓ lines.
+        progress = TaskProgress(f"deploy {robot}/{task}", episodes, unit="episode", stream=console.file, bar=False)
+
         def episode_done(result) -> None:
             show(result)
             if not measured:
                 _mark_unmeasured(out)
+            done.append(result.success)
+            progress.update(len(done), successes=sum(bool(s) for s in done) if measured else "not measured")
 
-        with sim:
+        with sim, progress:
             if emulator_control is not None and sim.task_name != task:  # that emulator serves its own task
                 raise UsageError(f"the emulator at {emulator_control} serves task '{sim.task_name}', not '{task}'")
-            results = evaluate(sim, source, config, source_label=label, backend=backend, on_episode=episode_done)
+            # In simulation a viewing camera films the first episodes at a size people watch (deploy/video.py).
+            film = sim if backend == "sim" else None
+            results = evaluate(
+                sim, source, config, source_label=label, backend=backend, on_episode=episode_done, film=film
+            )
         console.print(table)
         if measured:
             console.print(f"[bold]{task} on {robot}[/bold] ({label}): success {success_summary(results)}")
@@ -157,22 +198,37 @@ def register(app: typer.Typer) -> None:
         console.print(f"results: {out / 'results.json'}   rollouts: {out / 'rollouts'}   videos: {out / 'videos'}")
 
     @app.command(
-        help="The paper's comparison in simulation: XR-1 vs the no-UVMC baseline (equal budgets) on a suite of "
-        "robot x task pairs, evaluated on unseen seeds; a results table like the paper's Tables 1-2."
+        help="The paper's comparison in simulation: XR-1 vs the no-UVMC baseline (equal budgets, the same training "
+        "and evaluation seeds) on a suite of robot x task pairs, with the paired difference and its 95 % interval. "
+        "Suites: --quick (smoke, ~30 min here), the standard one (~2 h: 2 training seeds x 50 eval seeds, all "
+        "ablations), --full (every pairing, ~9 h per seed here)."
     )
     def bench(
         out: Path = typer.Option(Path("bench_out"), "--out", help="Output folder (data, checkpoints, results)."),
-        quick: bool = typer.Option(False, "--quick", help="The quick suite (~30 min here) instead of the full one."),
-        ablations: bool = typer.Option(False, "--ablations", help="Also motion-only, vision-only, no-alignment."),
+        quick: bool = typer.Option(False, "--quick", help="The smoke suite (~30 min here)."),
+        full: bool = typer.Option(False, "--full", help="The full suite: every robot x task pairing."),
+        ablations: bool = typer.Option(
+            None,
+            "--ablations/--no-ablations",
+            help="motion-only, vision-only, w/o alignment, DT (default: the suite's).",
+        ),
+        seeds: int = typer.Option(None, "--seeds", min=1, help="Training seeds per method (default: the suite's)."),
     ) -> None:
         import dataclasses
         import json
 
-        from xr1cli.benchsuite import FULL, QUICK, bench_steps, collect, markdown
+        from xr1cli.benchsuite import FULL, QUICK, STANDARD, bench_steps, collect, markdown
         from xr1cli.pipeline import run_steps, share_cores
 
+        if quick and full:
+            raise UsageError("--quick and --full: choose one suite")
         share_cores()  # one torch thread per two cores: see docs/demo.md ("Threads")
-        plan = dataclasses.replace(QUICK if quick else FULL, ablations=ablations)
+        plan = QUICK if quick else FULL if full else STANDARD
+        plan = dataclasses.replace(
+            plan,
+            ablations=plan.ablations if ablations is None else ablations,
+            train_seeds=plan.train_seeds if seeds is None else tuple(range(seeds)),
+        )
         out.mkdir(parents=True, exist_ok=True)
         steps = bench_steps(plan, out)
         for step in steps:

@@ -56,8 +56,20 @@ def _scan(robot: str, options: BusOptions) -> list:
 
     description, hw_desc, bus = _load(robot, options)
     reports = scan(description, hw_desc, bus)
+    if bus.interface == "virtual" and not any(r.answered for r in reports):
+        raise HardwareError(virtual_hint(robot, len(reports), bus.channel))
     _print(reports, bus)
     return reports
+
+
+def virtual_hint(robot: str, n: int, channel: str) -> str:
+    """python-can's virtual bus exists inside one process: from a CLI process of its own, nothing is on it."""
+    return (
+        f"{n} of {n} motors did not answer on virtual:{channel} — a virtual bus only reaches the same process, and "
+        f"this one runs no emulator: start `xr1 hw emulate --robot {robot}` and pass the `--interface slcan "
+        "--channel socket://127.0.0.1:PORT` it prints, or use --emulate (`xr1 deploy --backend can --emulate`: "
+        "emulated motors in-process)"
+    )
 
 
 def register(app: typer.Typer) -> None:

@@ -1,7 +1,9 @@
 """The `xr1` entry point: one typer app; every group and command registered here.
 
 Errors: :class:`xr1cli.errors.XR1Error` prints one line (exit 1, usage errors exit 2); typer's own usage
-errors are reduced to one line too. Anything else is a bug and keeps its traceback.
+errors are reduced to one line too. An OSError a user can act on (disk full, permission denied, read-only, a file
+in the way: ``errors.STORAGE_ERRNOS``) that no write site named more precisely prints one line too (exit 1).
+Anything else is a bug and keeps its traceback.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from typer._click import exceptions as click_exc
 
 from xr1cli import __version__
 from xr1cli.cli.common import err_console
-from xr1cli.errors import XR1Error
+from xr1cli.errors import STORAGE_ERRNOS, XR1Error, storage_error
 
 app = typer.Typer(
     name="xr1",
@@ -38,11 +40,20 @@ def _root(
     """xr1 — record demonstrations, learn Unified Vision-Motion Codes, train and deploy XR-1 policies."""
 
 
+_registered = False
+
+
 def _register() -> None:
-    """Attach every command module. Imports are local so that `xr1 --help` stays fast."""
+    """Attach every command module, once. Imports are local so that `xr1 --help` stays fast."""
+    global _registered
+    if _registered:  # main() runs many times in one process (tests, pipelines): typer would list duplicates
+        return
     from xr1cli.cli import registry
+    from xr1cli.cli.common import plain_help
 
     registry.register(app)
+    plain_help(app)
+    _registered = True
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -70,6 +81,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         err_console.print("interrupted", highlight=False)
         return 130
+    except OSError as e:
+        if e.errno not in STORAGE_ERRNOS:
+            raise
+        err = storage_error(e, "cannot write", e.filename or "a file")
+        err_console.print(f"error: {err}", highlight=False, soft_wrap=True, markup=False)
+        return err.exit_code
     return rv if isinstance(rv, int) else 0
 
 

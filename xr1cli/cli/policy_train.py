@@ -7,6 +7,7 @@ from pathlib import Path
 
 import typer
 
+from xr1cli.cli import checks
 from xr1cli.cli.common import console
 from xr1cli.cli.training_options import RunOptions, data_spec, with_run_options
 from xr1cli.errors import DataError, UsageError
@@ -22,7 +23,8 @@ FINETUNE_HELP = """Stage 3: task post-training, L_act only (--keep-uvmc keeps L_
 
 --from is a stage-2/3 checkpoint (all weights), or a stage-1 checkpoint.
 
-From stage 1 it is the paper's "DT" rows: a fresh --preset backbone, the expert from the motion decoder.
+From stage 1 it is the paper's "DT" rows (Table 5): a fresh --preset backbone, the expert from the motion decoder,
+trained on the task data with L_uvmc + L_act (--uvmc none: L_act only).
 """
 
 
@@ -44,10 +46,16 @@ def _preset(preset: str, uvmc: str, language_model: Path | None, overrides: dict
 # Shared by both commands; finetuning a policy checkpoint keeps its values unless given (--actions must match it).
 _DEFAULT = " Default: the preset's (finetune of a policy checkpoint: the source's)."
 ACTIONS = typer.Option(
-    None, "--actions", help="Chunk frame: absolute (joint targets) | relative (minus the current joints)." + _DEFAULT
+    None,
+    "--actions",
+    help="Chunk frame: absolute (joint targets) | relative (minus the current joints)." + _DEFAULT,
+    callback=checks.actions,
 )
 STATE_NOISE = typer.Option(
     None, "--state-noise", min=0.0, help="Training noise on the normalized state (std)." + _DEFAULT
+)
+ALLOW_INACTIVE = typer.Option(
+    False, "--allow-inactive-codes", help="Accept a stage-1 checkpoint whose codebook never quantized (refused)."
 )
 IMAGE_SHIFT = typer.Option(None, "--image-shift", min=0, help="Random image translation by up to N px." + _DEFAULT)
 
@@ -78,15 +86,29 @@ def register(app: typer.Typer) -> None:
     @app.command(help=PRETRAIN_HELP)
     @with_run_options
     def pretrain(
-        codes: Path = typer.Option(None, "--codes", help="Stage-1 checkpoint (targets and expert initialisation)."),
-        data: list[Path] = typer.Option(None, "--data", help="Episode folder (repeat for a cross-embodiment mix)."),
-        weight: list[float] = typer.Option(None, "--weight", help="Mixture weight per --data (default 1 each)."),
+        codes: Path = typer.Option(
+            None, "--codes", help="Stage-1 checkpoint (targets and expert initialisation).", callback=checks.checkpoint
+        ),
+        data: list[Path] = typer.Option(
+            None, "--data", help="Episode folder (repeat for a cross-embodiment mix).", callback=checks.existing_folders
+        ),
+        weight: list[float] = typer.Option(
+            None, "--weight", help="Mixture weight per --data (default 1 each).", callback=checks.weights
+        ),
         out: Path = typer.Option(Path("checkpoints/pretrain"), "--out", help="Checkpoint folder to write."),
-        preset: str = typer.Option("cpu", "--preset", help="Policy size: tiny | cpu | paper | xr1-light."),
-        uvmc: str = typer.Option("both", "--uvmc", help="Latent tokens: both | none | motion-only | vision-only."),
+        preset: str = typer.Option(
+            "cpu", "--preset", help="Policy size: tiny | cpu | paper | xr1-light.", callback=checks.policy_preset
+        ),
+        uvmc: str = typer.Option(
+            "both",
+            "--uvmc",
+            help="Latent tokens: both | none | motion-only | vision-only.",
+            callback=checks.policy_uvmc,
+        ),
         actions: str = ACTIONS,
         state_noise: float = STATE_NOISE,
         image_shift: int = IMAGE_SHIFT,
+        allow_inactive_codes: bool = ALLOW_INACTIVE,
         run: RunOptions = RunOptions(),
     ) -> None:
         from xr1cli.train.stage2 import PRETRAIN, pretrain_spec
@@ -99,22 +121,33 @@ def register(app: typer.Typer) -> None:
             raise DataError(f"stage-1 checkpoint not found: {codes}")
         given = _given(actions=actions, state_noise=state_noise, image_shift=image_shift)
         cfg = _preset(preset, uvmc, run.language_model, given)
-        spec = pretrain_spec(cfg, spec_data, str(codes.resolve()) if codes else None)
+        spec = pretrain_spec(cfg, spec_data, str(codes.resolve()) if codes else None, allow_inactive_codes)
         _report("stage 2", _train(spec, out, run))
 
     @app.command(help=FINETUNE_HELP)
     @with_run_options
     def finetune(
-        source: Path = typer.Option(None, "--from", help="Stage-2/3 checkpoint, or a stage-1 one (DT)."),
-        data: list[Path] = typer.Option(None, "--data", help="Episode folder (repeatable)."),
-        weight: list[float] = typer.Option(None, "--weight", help="Mixture weight per --data (default 1 each)."),
+        source: Path = typer.Option(
+            None, "--from", help="Stage-2/3 checkpoint, or a stage-1 one (DT).", callback=checks.checkpoint
+        ),
+        data: list[Path] = typer.Option(
+            None, "--data", help="Episode folder (repeatable).", callback=checks.existing_folders
+        ),
+        weight: list[float] = typer.Option(
+            None, "--weight", help="Mixture weight per --data (default 1 each).", callback=checks.weights
+        ),
         out: Path = typer.Option(Path("checkpoints/finetune"), "--out", help="Checkpoint folder to write."),
         keep_uvmc: bool = typer.Option(False, "--keep-uvmc", help="Keep L_uvmc (needs the stage-1 checkpoint)."),
-        preset: str = typer.Option("cpu", "--preset", help="Policy size when --from is a stage-1 checkpoint."),
-        uvmc: str = typer.Option("both", "--uvmc", help="Latent tokens when --from is a stage-1 checkpoint."),
+        preset: str = typer.Option(
+            "cpu", "--preset", help="Policy size when --from is a stage-1 checkpoint.", callback=checks.policy_preset
+        ),
+        uvmc: str = typer.Option(
+            "both", "--uvmc", help="Latent tokens when --from is a stage-1 checkpoint.", callback=checks.policy_uvmc
+        ),
         actions: str = ACTIONS,
         state_noise: float = STATE_NOISE,
         image_shift: int = IMAGE_SHIFT,
+        allow_inactive_codes: bool = ALLOW_INACTIVE,
         run: RunOptions = RunOptions(),
     ) -> None:
         from xr1cli.train.stage2 import FINETUNE, finetune_spec
@@ -127,5 +160,5 @@ def register(app: typer.Typer) -> None:
         spec_data = data_spec(data, weight)
         given = _given(actions=actions, state_noise=state_noise, image_shift=image_shift)
         cfg = _preset(preset, uvmc, run.language_model, given)
-        spec = finetune_spec(str(source.resolve()), spec_data, keep_uvmc, cfg, given)
+        spec = finetune_spec(str(source.resolve()), spec_data, keep_uvmc, cfg, given, allow_inactive_codes)
         _report("stage 3", _train(spec, out, run))

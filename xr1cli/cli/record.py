@@ -7,7 +7,9 @@ from pathlib import Path
 
 import typer
 
+from xr1cli.cli import checks
 from xr1cli.cli.common import console, err_console
+from xr1cli.progress import TaskProgress
 
 
 def _ask_keep() -> bool:
@@ -21,24 +23,35 @@ def _ask_keep() -> bool:
     return not answer.strip().lower().startswith("n")
 
 
+def _teleop(value: str) -> str:
+    from xr1cli.teleop.recorder import TELEOPS
+
+    return checks.choice("teleop", TELEOPS)(value)  # type: ignore[return-value]
+
+
 def register(app: typer.Typer) -> None:
     @app.command(help="Record demonstrations: keyboard teleoperation or scripted experts.")
     def record(
-        robot: str = typer.Option(..., "--robot", help="Robot name (see `xr1 robots list`) or folder."),
-        task: str = typer.Option(..., "--task", help="Task name (see `xr1 tasks list`)."),
-        teleop: str = typer.Option("scripted", "--teleop", help="keyboard | scripted."),
+        robot: str = typer.Option(
+            ..., "--robot", callback=checks.robot, help="Robot name (see `xr1 robots list`) or folder."
+        ),
+        task: str = typer.Option(..., "--task", callback=checks.task, help="Task name (see `xr1 tasks list`)."),
+        teleop: str = typer.Option("scripted", "--teleop", callback=_teleop, help="keyboard | scripted."),
         episodes: int = typer.Option(1, "--episodes", help="Trials to run (scripted: successful ones are kept)."),
         out: Path = typer.Option(Path("episodes"), "--out", help="Folder the episodes (.mcap) are written to."),
         seed: int = typer.Option(0, "--seed", help="Seed of the first trial; trial i uses seed + i."),
         keep_failed: bool = typer.Option(False, "--keep-failed", help="Scripted: keep unsuccessful episodes too."),
         camera_size: int = typer.Option(96, "--camera-size", help="Square image size of every camera, in pixels."),
-        perturb: str = typer.Option("", "--perturb", help="Comma-separated perturbations, e.g. lighting,distractors."),
+        perturb: str = typer.Option(
+            "",
+            "--perturb",
+            callback=checks.perturbations,
+            help="Comma-separated perturbations, e.g. lighting,distractors.",
+        ),
         preview: Path | None = typer.Option(
             None, "--preview", help="Keyboard: PNG of the external camera, refreshed live (default OUT/preview.png)."
         ),
     ) -> None:
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
         from xr1cli.teleop.recorder import RecordConfig, record, validate
 
         config = RecordConfig(
@@ -50,25 +63,18 @@ def register(app: typer.Typer) -> None:
             seed=seed,
             keep_failed=keep_failed,
             camera_size=camera_size,
-            perturb=tuple(p.strip() for p in perturb.split(",") if p.strip()),
+            perturb=checks.split_names(perturb),
             preview=preview,
         )
         validate(config)
         if teleop == "keyboard":
             summary = record(config, on_interrupt=_ask_keep)
         else:
-            columns = (
-                TextColumn(f"{teleop} {robot}/{task}"),
-                BarColumn(),
-                MofNCompleteColumn(),
-                TextColumn("kept {task.fields[kept]}"),
-                TimeElapsedColumn(),
-            )
-            with Progress(*columns, console=err_console, transient=False) as bar:
-                job = bar.add_task("record", total=episodes, kept=0)
+            label = f"{teleop} {robot}/{task}"
+            with TaskProgress(label, episodes, unit="trial", stream=err_console.file, fields={"kept": 0}) as bar:
 
                 def progress(done: int, kept: int, total: int) -> None:
-                    bar.update(job, completed=done, kept=kept)
+                    bar.update(done, kept=kept)
 
                 summary = record(config, progress=progress, on_interrupt=_ask_keep)
         console.print(

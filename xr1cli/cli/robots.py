@@ -5,20 +5,25 @@ from __future__ import annotations
 import json
 
 import typer
-from rich.table import Table
 
-from xr1cli.cli.common import console, group
+from xr1cli.cli.common import console, err_console, group, plain_table
+from xr1cli.errors import XR1Error
 from xr1cli.robots.description import load_robot, robot_names
 
 
 def register(app: typer.Typer) -> None:
     robots = group("The robot library: embodiments in robots/ (and $XR1_ROBOT_PATH).")
 
-    @robots.command("list", help="List the robots.")
+    @robots.command("list", help="List the robots (model: mjcf, or data for a data-only embodiment).")
     def list_() -> None:
-        table = Table("name", "arms", "DoF", "action dim", "cameras", "rate [Hz]")
+        table = plain_table("name", "arms", "DoF", "action dim", "cameras", "rate [Hz]", "model")
+        broken = []
         for name in robot_names():
-            d = load_robot(name)
+            try:
+                d = load_robot(name)
+            except XR1Error as e:  # one broken folder hides no other robot
+                broken.append(str(e))
+                continue
             table.add_row(
                 d.name,
                 str(len(d.arms)),
@@ -26,9 +31,12 @@ def register(app: typer.Typer) -> None:
                 str(d.action_dim),
                 ", ".join(d.camera_names),
                 f"{d.control_hz:g}",
+                "data" if d.data_only else "mjcf",
             )
         console.print(table)
         console.print("`xr1 robots show NAME` for one robot's joints, limits and sources.")
+        for line in broken:
+            err_console.print(f"invalid robot: {line}", highlight=False, markup=False, soft_wrap=True)
 
     @robots.command(help="Show one robot's description.")
     def show(
@@ -40,10 +48,13 @@ def register(app: typer.Typer) -> None:
             "name": d.name,
             "title": d.title,
             "folder": str(d.folder),
-            "mjcf": d.mjcf.name,
+            "mjcf": None if d.data_only else d.mjcf.name,
+            "data_only": d.data_only,
             "control_hz": d.control_hz,
+            "action_space": d.action_space,
             "action_dim": d.action_dim,
             "action_names": list(d.action_names),
+            "action_units": list(d.action_units),
             "arms": [
                 {
                     "name": a.name,
@@ -64,8 +75,16 @@ def register(app: typer.Typer) -> None:
             return
         console.print(f"[bold]{d.name}[/bold] — {d.title}")
         console.print(f"  folder: {d.folder}   control rate: {d.control_hz:g} Hz   action dim: {d.action_dim}")
+        if d.data_only:
+            console.print(f"  data-only (no MJCF): action space {d.action_space}")
+            table = plain_table("value", "unit")
+            for value, unit in zip(d.action_names, d.action_units, strict=True):
+                table.add_row(value, unit)
+            console.print(table)
+            console.print("  cameras: " + ", ".join(f"{c.name} ({c.role})" for c in d.cameras))
+            return
         console.print(f"  kinematics: {d.kinematics_source}")
-        table = Table("arm", "joint", "limits [rad]", "max vel [rad/s]")
+        table = plain_table("arm", "joint", "limits [rad]", "max vel [rad/s]")
         for a in d.arms:
             for j, (lo, hi), v in zip(a.joints, a.position_limits, a.velocity_limits, strict=True):
                 table.add_row(a.name, j, f"[{lo:+.3f}, {hi:+.3f}]", f"{v:.3f}")

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import typer
-from rich.table import Table
 
-from xr1cli.cli.common import console, group
+from xr1cli.cli.common import console, group, plain_table
 
 
 def register(app: typer.Typer) -> None:
@@ -17,7 +16,7 @@ def register(app: typer.Typer) -> None:
         from xr1cli.sim.tasks import TASKS, supports
 
         robots = [load_robot(name) for name in robot_names()]
-        table = Table("task", "arms", "limit [s]", "instruction", "robots")
+        table = plain_table("task", "arms", "limit [s]", "instruction", "robots")
         for name, task in TASKS.items():
             has = [r.name for r in robots if supports(r, task)]
             table.add_row(

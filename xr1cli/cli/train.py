@@ -8,6 +8,7 @@ from pathlib import Path
 import typer
 from rich.table import Table
 
+from xr1cli.cli import checks
 from xr1cli.cli.common import console, group
 from xr1cli.cli.training_options import data_spec, train_config
 from xr1cli.errors import DataError
@@ -24,31 +25,53 @@ negative squared distances to the codebook entries. The codebook defaults to one
 def register(app: typer.Typer) -> None:
     @app.command("learn-codes", help=LEARN_HELP)
     def learn_codes(
-        data: list[Path] = typer.Option(None, "--data", help="Episode folder (repeat for a mixture)."),
-        weight: list[float] = typer.Option(None, "--weight", help="Mixture weight per --data (default 1 each)."),
+        data: list[Path] = typer.Option(
+            None, "--data", help="Episode folder (repeat for a mixture).", callback=checks.existing_folders
+        ),
+        weight: list[float] = typer.Option(
+            None, "--weight", help="Mixture weight per --data (default 1 each).", callback=checks.weights
+        ),
         out: Path = typer.Option(Path("checkpoints/codes"), "--out", help="Checkpoint folder to write."),
-        preset: str = typer.Option("cpu", "--preset", help="Model size: tiny | cpu | paper."),
+        preset: str = typer.Option(
+            "cpu", "--preset", help="Model size: tiny | cpu | paper | xr1-light.", callback=checks.stage1_preset
+        ),
         steps: int = typer.Option(None, "--steps", min=1, help="Training steps (default: the preset's)."),
         batch_size: int = typer.Option(None, "--batch-size", min=1, help="Global batch (default: the preset's)."),
-        lr: float = typer.Option(1e-4, "--lr", help="AdamW peak learning rate."),
+        lr: float = typer.Option(1e-4, "--lr", help="AdamW peak learning rate.", callback=checks.positive),
         warmup: int = typer.Option(100, "--warmup", min=0, help="Linear warmup steps before the cosine decay."),
-        seed: int = typer.Option(0, "--seed"),
+        seed: int = typer.Option(0, "--seed", help="Training seed: weights, batches and noise are a function of it."),
         save_every: int = typer.Option(500, "--save-every", min=1, help="Checkpoint period, in steps."),
         log_every: int = typer.Option(10, "--log-every", min=1, help="metrics.jsonl period, in steps."),
         workers: int = typer.Option(0, "--workers", min=0, help="DataLoader worker processes."),
         resume: bool = typer.Option(False, "--resume", help="Continue the run in --out exactly (its config.json)."),
-        uvmc: str = typer.Option("both", "--uvmc", help="Codes to learn: both | motion-only | vision-only."),
+        uvmc: str = typer.Option(
+            "both", "--uvmc", help="Codes to learn: both | motion-only | vision-only.", callback=checks.uvmc
+        ),
         no_align: bool = typer.Option(False, "--no-align", help="Drop the alignment loss."),
-        align_posterior: str = typer.Option("channel", "--align-posterior", help="channel (default) | distance."),
-        codebook: str = typer.Option("shared", "--codebook", help="shared (default) | separate (one per branch)."),
+        align_posterior: str = typer.Option(
+            "channel", "--align-posterior", help="channel (default) | distance.", callback=checks.align_posterior
+        ),
+        align_detach_motion: bool = typer.Option(
+            False, "--align-detach-motion", help="No alignment gradient into the motion branch (default: both)."
+        ),
+        codebook: str = typer.Option(
+            "shared", "--codebook", help="shared (default) | separate (one per branch).", callback=checks.codebook
+        ),
         codebook_size: int = typer.Option(None, "--codebook-size", min=2, help="Codebook entries."),
         code_dim: int = typer.Option(None, "--code-dim", min=1, help="Code (codebook entry) dimension."),
         reseed_dead: bool = typer.Option(False, "--reseed-dead-codes", help="Re-seed unused codebook entries."),
+        codebook_warmup: int = typer.Option(
+            None,
+            "--codebook-warmup",
+            min=0,
+            help="Steps the quantizer passes its input through before the codebook is seeded (small presets; "
+            "default: the preset's, at most a tenth of --steps). At least --steps: codes are never quantized.",
+        ),
         pretrained_vision: Path = typer.Option(
             None, "--pretrained-vision", help="Local safetensors for the image encoder."
         ),
         tensorboard: bool = typer.Option(False, "--tensorboard", help="Also log to OUT/tensorboard (extra)."),
-        device: str = typer.Option("auto", "--device", help="auto | cpu | cuda | cuda:N."),
+        device: str = typer.Option("auto", "--device", help="auto | cpu | cuda | cuda:N.", callback=checks.device),
         no_progress: bool = typer.Option(False, "--no-progress", help="No progress bar."),
     ) -> None:
         from xr1cli.models.presets import get_preset, with_overrides
@@ -66,6 +89,8 @@ def register(app: typer.Typer) -> None:
                 code_dim=code_dim,
                 align=not no_align,
                 align_posterior=align_posterior,
+                align_detach_motion=align_detach_motion,
+                codebook_warmup=codebook_warmup,
                 reseed_dead=reseed_dead,
                 batch_size=batch_size,
                 steps=steps,
@@ -124,6 +149,7 @@ def register(app: typer.Typer) -> None:
         report = analyse_codes(checkpoint, data, camera_slot, batch_size, refresh)
         for table in _report_tables(report):
             console.print(table)
+        console.print(f"codebook {report['codebook_active']['description']}", highlight=False)
         for branch, u in report["codes"].items():
             console.print(
                 f"{branch} codes: {u['usage']:.0%} of {report['codebook_entries']} entries used, perplexity "

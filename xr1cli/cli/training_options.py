@@ -8,6 +8,7 @@ from typing import Any
 
 import typer
 
+from xr1cli.cli import checks
 from xr1cli.cli.common import shared_options
 from xr1cli.errors import DataError, UsageError
 
@@ -78,15 +79,18 @@ _RUN_OPTIONS: dict[str, tuple[Any, typer.models.OptionInfo]] = {
     "language_model": (Path, typer.Option(None, "--language-model", help="Local transformers model (extra: hf).")),
     "steps": (int, typer.Option(None, "--steps", min=1, help="Training steps (default: the preset's).")),
     "batch_size": (int, typer.Option(None, "--batch-size", min=1, help="Global batch (default: the preset's).")),
-    "lr": (float, typer.Option(None, "--lr", help="AdamW peak learning rate (default: the preset's).")),
+    "lr": (
+        float,
+        typer.Option(None, "--lr", help="AdamW peak learning rate (default: the preset's).", callback=checks.positive),
+    ),
     "warmup": (int, typer.Option(100, "--warmup", min=0, help="Linear warmup steps before the cosine decay.")),
-    "seed": (int, typer.Option(0, "--seed")),
+    "seed": (int, typer.Option(0, "--seed", help="Training seed: weights, batches and noise are a function of it.")),
     "save_every": (int, typer.Option(500, "--save-every", min=1, help="Checkpoint period [steps].")),
     "log_every": (int, typer.Option(10, "--log-every", min=1, help="metrics.jsonl period [steps].")),
     "workers": (int, typer.Option(0, "--workers", min=0, help="DataLoader worker processes.")),
     "resume": (bool, typer.Option(False, "--resume", help="Continue the run in --out exactly (its config.json).")),
     "tensorboard": (bool, typer.Option(False, "--tensorboard", help="Also log to OUT/tensorboard (extra).")),
-    "device": (str, typer.Option("auto", "--device", help="auto | cpu | cuda | cuda:N.")),
+    "device": (str, typer.Option("auto", "--device", help="auto | cpu | cuda | cuda:N.", callback=checks.device)),
     "no_progress": (bool, typer.Option(False, "--no-progress", help="No progress bar.")),
 }
 

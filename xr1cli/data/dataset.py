@@ -12,11 +12,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from xr1cli.data import schemas
+from xr1cli.data import rules, schemas
 from xr1cli.data.meta import EpisodeMeta
 from xr1cli.data.reader import decode_jpeg, inspect_episode, read_episode
 from xr1cli.data.writer import PART_SUFFIX
 from xr1cli.errors import DataError, XR1Error
+from xr1cli.robots.description import ROBOT_PATH_HINT
 
 log = logging.getLogger(__name__)
 
@@ -82,31 +83,68 @@ def find_episodes(root: str | Path) -> tuple[list[Path], list[Path]]:
     return files, sorted(p for p in root.rglob(f"*{PART_SUFFIX}") if p.is_file())
 
 
-def known_robots() -> dict[str, int | None]:
-    """Robot name -> action dimension (None where the description does not load) for every robot on the path."""
+@dataclass(frozen=True)
+class RobotLayout:
+    """What an episode of a robot must match: its action (= state) names and the cameras it has."""
+
+    action_names: tuple[str, ...]
+    cameras: tuple[str, ...]
+
+    @property
+    def action_dim(self) -> int:
+        return len(self.action_names)
+
+
+def known_robots() -> dict[str, RobotLayout | None]:
+    """Robot name -> its layout (None where the description does not load) for every robot on the path."""
     from xr1cli.robots.description import load_robot, robot_names
 
-    out: dict[str, int | None] = {}
+    out: dict[str, RobotLayout | None] = {}
     for name in robot_names():
         try:
-            out[name] = load_robot(name).action_dim
+            desc = load_robot(name)
+            out[name] = RobotLayout(tuple(desc.action_names), tuple(c.name for c in desc.cameras))
         except XR1Error:
             out[name] = None
     return out
 
 
-def check_embodiment(meta: EpisodeMeta, where: str, robots: dict[str, int | None] | None = None) -> None:
-    """A robot episode must name a robot that exists, with the robot's action dimension."""
+def check_embodiment(
+    meta: EpisodeMeta, where: str, robots: dict[str, RobotLayout | None] | None = None, *, names: bool = True
+) -> None:
+    """A robot episode names a robot that exists, with the robot's action dimension.
+
+    With ``names`` (``xr1 data validate``), also: its state and action names are the robot's and its cameras are
+    cameras of the robot (a subset: a camera an episode lacks is a masked slot in training). Indexing for
+    training checks the dimension only, so data recorded before this rule still trains.
+    """
     if meta.is_human_video:
         return
     robots = known_robots() if robots is None else robots
     if meta.embodiment not in robots:
         valid = ", ".join(sorted(robots)) or "(none)"
-        raise DataError(f"{where}: unknown embodiment '{meta.embodiment}'. Valid: {valid} (or source human-video)")
-    dim = robots[meta.embodiment]
-    for kind, n in (("state", len(meta.state_names)), ("action", len(meta.action_names))):
-        if dim is not None and n != dim:
-            raise DataError(f"{where}: {kind} has {n} values, robot '{meta.embodiment}' has {dim}")
+        raise DataError(
+            f"{where}: unknown embodiment '{meta.embodiment}'. Valid: {valid} (or source human-video); "
+            f"{ROBOT_PATH_HINT}"
+        )
+    layout = robots[meta.embodiment]
+    if layout is None:
+        raise DataError(f"{where}: robot '{meta.embodiment}' has a description that does not load (`xr1 robots list`)")
+    for kind, values in (("state", meta.state_names), ("action", meta.action_names)):
+        if len(values) != layout.action_dim:
+            raise DataError(
+                f"{where}: {kind} has {len(values)} values, robot '{meta.embodiment}' has {layout.action_dim}"
+            )
+        if names and tuple(values) != layout.action_names:
+            raise DataError(
+                f"{where}: {kind}_names {list(values)} are not robot '{meta.embodiment}'s {list(layout.action_names)}"
+            )
+    unknown = [c for c in meta.cameras if c not in layout.cameras]
+    if names and unknown:
+        raise DataError(
+            f"{where}: camera(s) {', '.join(unknown)} are not cameras of robot '{meta.embodiment}': "
+            f"{', '.join(layout.cameras)}"
+        )
 
 
 def index_dataset(root: str | Path, *, embodiment_check: bool = True, warn: bool = True) -> DatasetIndex:
@@ -118,7 +156,7 @@ def index_dataset(root: str | Path, *, embodiment_check: bool = True, warn: bool
         try:
             meta, counts = inspect_episode(path)
             if embodiment_check:
-                check_embodiment(meta, str(path), robots)
+                check_embodiment(meta, str(path), robots, names=False)
         except DataError as e:
             index.errors.append(str(e))
             continue
@@ -135,7 +173,7 @@ def validate_episode(
     *,
     embodiment_check: bool = True,
     decode_images: bool = True,
-    robots: dict[str, int | None] | None = None,
+    robots: dict[str, RobotLayout | None] | None = None,
 ) -> EpisodeMeta:
     """Read everything in one episode (every stream, every JPEG); raise DataError on the first problem."""
     ep = read_episode(path)
@@ -143,10 +181,32 @@ def validate_episode(
         check_embodiment(ep.meta, str(ep.path), robots)
     if decode_images:
         for cam, frames in ep.jpeg.items():
-            shapes = {decode_jpeg(b, f"{ep.path} {schemas.camera_topic(cam)}").shape for b in frames}
-            if len(shapes) > 1:
-                raise DataError(f"{ep.path}: camera '{cam}' images have mismatched sizes {sorted(shapes)}")
+            _check_images(ep.path, cam, frames)
     return ep.meta
+
+
+def _check_images(path: Path, camera: str, frames: list[bytes]) -> None:
+    """Every image of a camera: a colour (3-component) JPEG of one size that decodes."""
+    where = f"{path}: {schemas.camera_topic(camera)}"
+    first: tuple[int, int] | None = None
+    for i, data in enumerate(frames):
+        try:
+            height, width, components = rules.jpeg_layout(data)
+        except ValueError as e:
+            raise DataError(f"{where} frame {i}: {e}") from None
+        if components != 3:
+            kind = "grayscale" if components == 1 else f"{components}-component"
+            raise DataError(f"{where} frame {i}: a {kind} JPEG; images are RGB (3 components)")
+        first = first or (height, width)
+        if (height, width) != first:
+            raise DataError(
+                f"{where}: images have mismatched sizes {first} (frame 0) and {(height, width)} (frame {i})"
+            )
+        decoded = decode_jpeg(data, f"{where} frame {i}")
+        if decoded.shape[:2] != (height, width):
+            raise DataError(
+                f"{where} frame {i}: the JPEG header says {height}x{width}, it decodes to {decoded.shape[:2]}"
+            )
 
 
 def validate_dataset(root: str | Path, *, embodiment_check: bool = True) -> list[tuple[Path, str | None]]:

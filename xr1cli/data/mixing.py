@@ -1,24 +1,24 @@
-"""Mixing several window datasets with weights (paper Table 4): dataset i is drawn with probability w_i."""
+"""Mixing several window datasets with weights (paper Table 4): dataset i is drawn with probability w_i.
+
+This module knows datasets only as torch ``Dataset``s with a ``dataset_id``; building the window datasets of several
+folders is :func:`xr1cli.data.windows.mix_datasets` (windows imports mixing, never the other way round).
+"""
 
 from __future__ import annotations
 
 import bisect
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from torch.utils.data import Dataset, Sampler
 
 from xr1cli.errors import UsageError
 
-if TYPE_CHECKING:
-    from xr1cli.data.windows import WindowConfig, WindowDataset
-
 
 class MixedWindows(Dataset):
     """Several window datasets, drawn with probabilities ``weights`` through :meth:`sampler` (paper Table 4)."""
 
-    def __init__(self, datasets: list[WindowDataset], weights: list[float]) -> None:
+    def __init__(self, datasets: list[Dataset], weights: list[float]) -> None:
         if len(datasets) != len(weights) or not datasets:
             raise UsageError(f"need one weight per dataset: {len(datasets)} datasets, {len(weights)} weights")
         w = np.asarray(weights, dtype=np.float64)
@@ -58,16 +58,3 @@ class MixtureSampler(Sampler[int]):
         sizes = np.diff(self.mixed.offsets)
         local = (rng.random(self.num_samples) * sizes[which]).astype(np.int64)
         return iter((self.mixed.offsets[which] + local).tolist())
-
-
-def mix_datasets(
-    roots: list[str | Path], weights: list[float], config: WindowConfig | None = None, *, embodiment_check: bool = True
-) -> MixedWindows:
-    """Window datasets for several folders, normalized with their pooled per-embodiment statistics."""
-    from xr1cli.data.dataset import index_dataset
-    from xr1cli.data.stats import DatasetStats, dataset_stats
-    from xr1cli.data.windows import WindowDataset
-
-    indexes = [index_dataset(r, embodiment_check=embodiment_check) for r in roots]
-    stats = DatasetStats.merge([dataset_stats(ix) for ix in indexes if ix.episodes])
-    return MixedWindows([WindowDataset(ix, config, stats=stats) for ix in indexes], weights)

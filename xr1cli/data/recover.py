@@ -94,7 +94,7 @@ def recover_episode(path: str | Path, out: str | Path | None = None) -> Recovery
     # A temporary name: the output must not reuse (and truncate) the .part being salvaged.
     name = f"{out.name.removesuffix('.mcap')}.recovering-{uuid.uuid4().hex[:8]}"
     note = f"recovered from {path.name}: {n} complete frames kept; {reason}; outcome unknown"
-    with EpisodeWriter(out.parent, meta, name=name) as w:
+    with EpisodeWriter(out.parent, meta, name=name, require_robot=False) as w:
         try:
             for i in range(n):
                 images = {c: schemas.decode_image(messages[schemas.camera_topic(c)][i])[1] for c in meta.cameras}

@@ -23,7 +23,7 @@ from mcap_protobuf.schema import build_file_descriptor_set
 
 FORMAT_VERSION = 1
 PROFILE = "xr1"
-SOURCES = ("scripted", "teleop", "policy", "human-video")
+SOURCES = ("scripted", "teleop", "policy", "human-video", "imported")
 HUMAN_VIDEO = "human-video"
 
 META_RECORD = "xr1.episode"
@@ -103,8 +103,37 @@ def encode_vector(frame: int, t_ns: int, position: np.ndarray) -> bytes:
 
 def decode_vector(data: bytes) -> tuple[int, list[float]]:
     """(frame, position) of one ``/state`` or ``/action`` message."""
+    frame, _, position = parse_vector(data)
+    return frame, position
+
+
+def parse_vector(data: bytes) -> tuple[int, int, list[float]]:
+    """(frame, timestamp [ns], position) of one ``/state`` or ``/action`` message, typed as the schema says."""
     msg = json.loads(data)
-    return int(msg["frame"]), [float(v) for v in msg["position"]]
+    position = msg["position"]
+    if not isinstance(position, list) or not all(_is_number(v) for v in position):
+        raise ValueError("position must be a JSON array of numbers")
+    return _frame(msg), _stamp(msg), [float(v) for v in position]
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
+def _frame(msg: Any) -> int:
+    frame = msg["frame"]
+    if not isinstance(frame, int) or isinstance(frame, bool) or frame < 0:
+        raise ValueError(f"frame must be a non-negative integer, got {frame!r}")
+    return frame
+
+
+def _stamp(msg: Any) -> int:
+    """The ``{"sec": s, "nsec": ns}`` timestamp of a JSON message [ns]."""
+    ts = msg["timestamp"]
+    sec, nsec = ts["sec"], ts["nsec"]
+    if not all(isinstance(v, int) and not isinstance(v, bool) for v in (sec, nsec)):
+        raise ValueError("timestamp sec and nsec must be integers")
+    return sec * 1_000_000_000 + nsec
 
 
 def encode_phase(frame: int, t_ns: int, phase: str) -> bytes:
@@ -114,11 +143,17 @@ def encode_phase(frame: int, t_ns: int, phase: str) -> bytes:
 
 def decode_phase(data: bytes) -> tuple[int, str]:
     """(frame, phase) of one ``/phase`` message."""
+    frame, _, phase = parse_phase(data)
+    return frame, phase
+
+
+def parse_phase(data: bytes) -> tuple[int, int, str]:
+    """(frame, timestamp [ns], phase) of one ``/phase`` message."""
     msg = json.loads(data)
     phase = msg["phase"]
     if not isinstance(phase, str):
         raise ValueError(f"phase must be a string, got {type(phase).__name__}")
-    return int(msg["frame"]), phase
+    return _frame(msg), _stamp(msg), phase
 
 
 def encode_image(t_ns: int, camera: str, jpeg: bytes) -> bytes:
@@ -129,10 +164,16 @@ def encode_image(t_ns: int, camera: str, jpeg: bytes) -> bytes:
 
 def decode_image(data: bytes) -> tuple[int, bytes]:
     """(timestamp [ns], JPEG bytes) of one camera message."""
+    t_ns, _, fmt, jpeg = parse_image(data)
+    if fmt.lower() not in ("jpeg", "jpg"):
+        raise ValueError(f"camera image format '{fmt}' is not jpeg")
+    return t_ns, jpeg
+
+
+def parse_image(data: bytes) -> tuple[int, str, str, bytes]:
+    """(timestamp [ns], frame_id, format, image bytes) of one camera message."""
     msg = CompressedImage.FromString(data)
-    if msg.format.lower() not in ("jpeg", "jpg"):
-        raise ValueError(f"camera image format '{msg.format}' is not jpeg")
-    return msg.timestamp.ToNanoseconds(), msg.data
+    return msg.timestamp.ToNanoseconds(), msg.frame_id, msg.format, msg.data
 
 
 def encode_tf(t_ns: int, ee_poses: dict[str, np.ndarray]) -> bytes:
@@ -151,15 +192,20 @@ def encode_tf(t_ns: int, ee_poses: dict[str, np.ndarray]) -> bytes:
 
 def decode_tf(data: bytes) -> tuple[int, dict[str, np.ndarray]]:
     """(timestamp [ns], {arm: (7,) xyz + wxyz}) of one ``/tf`` message."""
-    msg = FrameTransforms.FromString(data)
-    poses: dict[str, np.ndarray] = {}
-    t_ns = 0
-    for tf in msg.transforms:
-        t_ns = tf.timestamp.ToNanoseconds()
-        arm = tf.child_frame_id.removesuffix(EE_SUFFIX)
+    transforms = parse_tf(data)
+    return (transforms[-1][0] if transforms else 0), {
+        child.removesuffix(EE_SUFFIX): pose for _, _, child, pose in transforms
+    }
+
+
+def parse_tf(data: bytes) -> list[tuple[int, str, str, np.ndarray]]:
+    """(timestamp [ns], parent frame, child frame, (7,) xyz + wxyz) of each transform of one ``/tf`` message."""
+    out = []
+    for tf in FrameTransforms.FromString(data).transforms:
         r, p = tf.rotation, tf.translation
-        poses[arm] = np.array([p.x, p.y, p.z, r.w, r.x, r.y, r.z])
-    return t_ns, poses
+        pose = np.array([p.x, p.y, p.z, r.w, r.x, r.y, r.z])
+        out.append((tf.timestamp.ToNanoseconds(), tf.parent_frame_id, tf.child_frame_id, pose))
+    return out
 
 
 # -- metadata encodings (MCAP metadata values are strings) --------------------------------------

@@ -33,6 +33,7 @@ import torch
 from torch.utils.data import Dataset
 
 from xr1cli.data.dataset import DatasetIndex, EpisodeInfo, index_dataset
+from xr1cli.data.mixing import MixedWindows
 from xr1cli.data.reader import decode_jpeg, read_episode, read_jpeg
 from xr1cli.data.stats import DatasetStats, dataset_stats
 from xr1cli.errors import DataError, UsageError, XR1Error
@@ -48,7 +49,7 @@ class WindowConfig:
     image_size: tuple[int, int] = (96, 96)  # (H, W) [px]
     max_dim: int = 32  # state/action padding
     max_cameras: int = 3  # camera slots K
-    cache_bytes: int = 1 << 30  # decoded-frame cache per process [bytes]
+    cache_bytes: int = 4 << 30  # decoded-frame cache per process [bytes]: 150 two-camera 96 px episodes ~ 1 GB
     decode_threads: int = 2  # threads decoding one episode's JPEGs
 
 
@@ -208,13 +209,24 @@ class WindowDataset(Dataset):
         return tasks, phases
 
     def frames(self, e: int) -> np.ndarray:
-        """(T, K, H, W, 3) uint8 frames of episode ``e``, from the cache."""
+        """(T, P, H, W, 3) uint8 frames of episode ``e``'s P present cameras (in slot order), from the cache.
+
+        Only present cameras are kept: empty slots would be a third of the cache for a two-camera robot, and a
+        cache that does not hold the dataset re-decodes whole episodes on most steps."""
         return self.cache.get(e, lambda: self._decode(self.episodes[e]))
+
+    def slot_frames(self, e: int, t: int) -> np.ndarray:
+        """(K, H, W, 3) uint8: frame ``t`` of episode ``e`` in its K camera slots (zeros where none)."""
+        ep, (h, w) = self.episodes[e], self.config.image_size
+        out = np.zeros((self.config.max_cameras, h, w, 3), np.uint8)
+        out[ep.present] = self.frames(e)[t]
+        return out
 
     def _decode(self, ep: _Episode) -> np.ndarray:
         cfg = self.config
         h, w = cfg.image_size
-        out = np.zeros((ep.info.n_frames, cfg.max_cameras, h, w, 3), np.uint8)
+        out = np.zeros((ep.info.n_frames, int(ep.present.sum()), h, w, 3), np.uint8)
+        column = np.cumsum(ep.present) - 1  # slot k -> its column among the present cameras
         jpeg = read_jpeg(ep.info.path, [c for k, c in enumerate(ep.slots) if ep.present[k]])
         for k, cam in enumerate(ep.slots):
             if not ep.present[k]:
@@ -224,7 +236,10 @@ class WindowDataset(Dataset):
                     f"{ep.info.path}: camera '{cam}' has {len(jpeg[cam])} images, expected {ep.info.n_frames}"
                 )
         jobs = [
-            (t, k, cam, data) for k, cam in enumerate(ep.slots) if ep.present[k] for t, data in enumerate(jpeg[cam])
+            (t, int(column[k]), cam, data)
+            for k, cam in enumerate(ep.slots)
+            if ep.present[k]
+            for t, data in enumerate(jpeg[cam])
         ]
 
         def work(part: list[tuple[int, int, str, bytes]]) -> None:
@@ -247,14 +262,13 @@ class WindowDataset(Dataset):
         e, t = (int(v) for v in self.samples[i])
         ep, cfg = self.episodes[e], self.config
         n = ep.info.n_frames
-        frames = self.frames(e)
         steps = np.arange(t, t + cfg.chunk)
         time_mask = steps < n
         has_actions = ep.dim > 0
         actions = np.where(time_mask[:, None], ep.actions[np.minimum(steps, n - 1)], 0.0).astype(np.float32)
         return {
-            "image_t": frames[t],
-            "image_h": frames[min(t + ep.gap, n - 1)],
+            "image_t": self.slot_frames(e, t),
+            "image_h": self.slot_frames(e, min(t + ep.gap, n - 1)),
             "camera_mask": ep.present,
             "camera_is_wrist": ep.wrist,
             "state": ep.state[t],
@@ -290,13 +304,18 @@ def collate_windows(samples: list[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
-# Mixing lives in its own module; these names stay importable from here.
-from xr1cli.data.mixing import MixedWindows, MixtureSampler, mix_datasets  # noqa: E402
+def mix_datasets(
+    roots: list[str | Path], weights: list[float], config: WindowConfig | None = None, *, embodiment_check: bool = True
+) -> MixedWindows:
+    """Window datasets for several folders, normalized with their pooled per-embodiment statistics."""
+    indexes = [index_dataset(r, embodiment_check=embodiment_check) for r in roots]
+    stats = DatasetStats.merge([dataset_stats(ix) for ix in indexes if ix.episodes])
+    return MixedWindows([WindowDataset(ix, config, stats=stats) for ix in indexes], weights)
+
 
 __all__ = [
     "FrameCache",
     "MixedWindows",
-    "MixtureSampler",
     "WindowConfig",
     "WindowDataset",
     "collate_windows",

@@ -3,10 +3,14 @@
 The file is written as ``<name>.mcap.part`` and renamed to ``<name>.mcap`` only by :meth:`EpisodeWriter.finish`.
 Every ``chunk_seconds`` of recording [s] the open MCAP chunk is closed, written, flushed and fsync'ed, so a
 crash (even ``kill -9``) loses at most that much; ``xr1 data recover`` salvages the rest of a ``.part`` file.
+A write that fails (disk full, permission denied, read-only folder, a file in the way) raises a one-line
+:class:`~xr1cli.errors.StorageError`; the ``.part`` keeps every frame up to the last chunk that reached the disk
+(:attr:`EpisodeWriter.durable_frames`), or is removed when it holds none.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import uuid
@@ -23,7 +27,7 @@ from mcap.writer import CompressionType, Writer
 
 from xr1cli.data import schemas
 from xr1cli.data.meta import EpisodeMeta
-from xr1cli.errors import DataError, XR1Error
+from xr1cli.errors import DataError, StorageError, XR1Error, writing
 
 log = logging.getLogger(__name__)
 PART_SUFFIX = ".mcap.part"
@@ -57,8 +61,13 @@ class EpisodeWriter:
         name: str | None = None,
         jpeg_quality: int = 90,
         chunk_seconds: float = 1.0,
+        require_robot: bool = True,
     ) -> None:
+        """``require_robot``: a robot episode's embodiment must be a robot xr1 knows (checked at :meth:`open`, so
+        a typo fails before any frame is recorded, not when training later refuses the data). Off for copies of
+        episodes that exist already (recovery, import) and for tests of how readers treat unknown robots."""
         self.out_dir = Path(out_dir)
+        self.require_robot = require_robot
         if name is None:
             stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
             name = f"{meta.task}-{meta.embodiment}-s{meta.seed}-{stamp}-{uuid.uuid4().hex[:6]}"
@@ -69,6 +78,7 @@ class EpisodeWriter:
         self.partial_path = self.out_dir / (name + PART_SUFFIX)
         self.final_path = self.out_dir / (name + ".mcap")
         self.n_frames = 0
+        self.durable_frames = 0  # frames in chunks fsync'ed to disk: what a crash or a full disk keeps
         self._file = None
         self._mcap: Writer | None = None
         self._channels: dict[str, int] = {}
@@ -79,6 +89,14 @@ class EpisodeWriter:
     def open(self) -> EpisodeWriter:
         if self._file is not None:
             return self
+        if self.require_robot and not self.meta.is_human_video:
+            from xr1cli.robots.description import ROBOT_PATH_HINT, robot_names
+
+            if self.meta.embodiment not in robot_names():
+                raise DataError(
+                    f"{self.partial_path}: unknown embodiment '{self.meta.embodiment}' ({ROBOT_PATH_HINT}; "
+                    "`xr1 robots list` shows them)"
+                )
         if self.final_path.exists():
             raise DataError(f"{self.final_path}: an episode with this name exists already")
         if self.partial_path.exists():  # an earlier crash: never overwrite what could still be recovered
@@ -86,8 +104,19 @@ class EpisodeWriter:
                 f"{self.partial_path}: an unfinished episode with this name exists; "
                 f"`xr1 data recover {self.partial_path}` or delete it"
             )
-        self.out_dir.mkdir(parents=True, exist_ok=True)
-        self._file = open(self.partial_path, "wb")  # noqa: SIM115 - closed by finish/discard/__exit__
+        with writing("creating the episode folder", self.out_dir):
+            self.out_dir.mkdir(parents=True, exist_ok=True)
+        with writing("creating episode", self.partial_path):
+            self._file = open(self.partial_path, "wb")  # noqa: SIM115 - closed by finish/discard/__exit__
+        try:
+            self._start()
+        except BaseException:
+            self._abandon()  # not even the header reached the disk: nothing to recover
+            raise
+        return self
+
+    def _start(self) -> None:
+        assert self._file is not None
         # JPEG does not compress further; the joint streams are small. Chunks stay uncompressed (fast reads).
         self._mcap = Writer(self._file, chunk_size=32 * 2**20, compression=CompressionType.NONE)
         self._mcap.start(profile=schemas.PROFILE, library="xr1")
@@ -106,7 +135,6 @@ class EpisodeWriter:
         self._channels[schemas.TF_TOPIC] = self._mcap.register_channel(schemas.TF_TOPIC, "protobuf", tf_schema)
         self._mcap.add_metadata(schemas.META_RECORD, self.meta.start_record())
         self._sync()
-        return self
 
     def __enter__(self) -> EpisodeWriter:
         return self.open()
@@ -116,9 +144,20 @@ class EpisodeWriter:
     ) -> None:
         if self._done or self._file is None:
             return
-        self._sync()
-        self._file.close()
-        self._done = True
+        try:
+            self._sync()
+        except XR1Error:
+            if exc is None:
+                raise
+            # already failing (the disk is full?): what reached the disk is what there is
+        finally:
+            with contextlib.suppress(OSError):
+                self._file.close()
+            self._done = True
+        if self.durable_frames == 0 and isinstance(exc, StorageError):
+            with contextlib.suppress(OSError):
+                self.partial_path.unlink(missing_ok=True)  # a full disk left a header only: nothing to salvage
+            return
         log.warning(
             "episode not finished (%s frames kept): partial file %s — salvage it with `xr1 data recover %s`",
             self.n_frames,
@@ -133,22 +172,29 @@ class EpisodeWriter:
         if self.n_frames == 0:
             raise DataError(f"{self.partial_path}: no frames recorded; discard() an empty episode instead")
         outcome = replace(self.meta, success=bool(success), n_frames=self.n_frames, note=note)
-        self._mcap.add_metadata(schemas.RESULT_RECORD, outcome.result_record())
-        self._mcap.finish()
-        self._file.flush()
-        os.fsync(self._file.fileno())
-        self._file.close()
-        os.replace(self.partial_path, self.final_path)
-        _fsync_dir(self.out_dir)
+        with writing("finishing episode", self.partial_path):
+            self._mcap.add_metadata(schemas.RESULT_RECORD, outcome.result_record())
+            self._mcap.finish()
+            self._file.flush()
+            os.fsync(self._file.fileno())
+            self._file.close()
+            os.replace(self.partial_path, self.final_path)
+            _fsync_dir(self.out_dir)
         self._done = True
         return self.final_path
 
     def discard(self) -> None:
         """Close and delete the partial file."""
         if self._file is not None and not self._done:
-            self._file.close()
+            with contextlib.suppress(OSError):  # a full disk cannot flush the buffer: the file goes anyway
+                self._file.close()
         self.partial_path.unlink(missing_ok=True)
         self._done = True
+
+    def _abandon(self) -> None:
+        """Opening failed half-way: close and remove the partial file, keeping the error that got here."""
+        with contextlib.suppress(OSError):
+            self.discard()
 
     # -- steps -----------------------------------------------------------------------------------
     def add_step(
@@ -246,8 +292,10 @@ class EpisodeWriter:
     def _sync(self) -> None:
         """Close the open chunk and make everything written so far durable."""
         assert self._mcap is not None and self._file is not None
-        self._mcap.flush()
-        os.fsync(self._file.fileno())
+        with writing("writing episode", self.partial_path):
+            self._mcap.flush()
+            os.fsync(self._file.fileno())
+        self.durable_frames = self.n_frames
 
     def _require_open(self) -> None:
         if self._done:

@@ -15,6 +15,7 @@ Every strategy implements ``reset()`` and ``next_action(step, observation) -> (D
 
 from __future__ import annotations
 
+import math
 import threading
 from collections import deque
 from collections.abc import Callable
@@ -22,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from xr1cli.errors import unknown_choice
+from xr1cli.errors import UsageError, unknown_choice
 
 Predict = Callable[[object], np.ndarray]  # observation -> (H, D) chunk
 
@@ -121,6 +122,9 @@ class AsyncReplan:
         return self._chunk[min(offset, len(self._chunk) - 1)]
 
 
+STRATEGIES = ("replan[:K]", "ensemble[:DECAY]", "async[:K]")
+
+
 @dataclass(frozen=True)
 class ChunkSpec:
     """A strategy by name, as the CLI gives it: ``replan:K``, ``ensemble[:DECAY]``, ``async:K``."""
@@ -130,15 +134,41 @@ class ChunkSpec:
     decay: float = 0.05
 
     @staticmethod
-    def parse(text: str, chunk_len: int) -> ChunkSpec:
-        name, _, arg = text.partition(":")
-        if name == "replan":
-            return ChunkSpec("replan", int(arg) if arg else chunk_len)
+    def check(text: str) -> tuple[str, int | None, float]:
+        """Parse ``text`` without knowing the chunk length: (kind, K or None for "the whole chunk", decay).
+
+        Raises:
+            UsageError: One line naming what is wrong and the valid forms. Needs no checkpoint, so the CLI runs it
+                while parsing the command line, before anything is loaded.
+        """
+        name, colon, arg = text.partition(":")
+        if name not in ("replan", "ensemble", "async"):
+            raise unknown_choice("chunk execution strategy", name, STRATEGIES)
+        if colon and not arg:
+            raise UsageError(f"'{text}': give a value after ':' or leave out the ':' ({', '.join(STRATEGIES)})")
         if name == "ensemble":
-            return ChunkSpec("ensemble", decay=float(arg) if arg else 0.05)
-        if name == "async":
-            return ChunkSpec("async", int(arg) if arg else chunk_len)
-        raise unknown_choice("chunk execution strategy", name, ["replan[:K]", "ensemble[:DECAY]", "async[:K]"])
+            try:
+                decay = float(arg) if arg else 0.05
+            except ValueError:
+                raise UsageError(f"'{text}': DECAY must be a number, e.g. ensemble:0.05") from None
+            if not math.isfinite(decay) or decay < 0:
+                raise UsageError(f"'{text}': DECAY must be a finite number >= 0, e.g. ensemble:0.05")
+            return name, None, decay
+        try:
+            k = int(arg) if arg else None
+        except ValueError:
+            raise UsageError(f"'{text}': K must be a whole number of actions, e.g. {name}:10") from None
+        if k is not None and k < 1:
+            raise UsageError(f"'{text}': K must be at least 1 action, e.g. {name}:10")
+        return name, k, 0.05
+
+    @staticmethod
+    def parse(text: str, chunk_len: int) -> ChunkSpec:
+        """The strategy for a source whose chunks hold ``chunk_len`` actions (K defaults to all of them)."""
+        kind, k, decay = ChunkSpec.check(text)
+        if kind == "ensemble":
+            return ChunkSpec(kind, decay=decay)
+        return ChunkSpec(kind, chunk_len if k is None else k)
 
     def build(self, predict: Predict) -> ReplanEvery | TemporalEnsemble | AsyncReplan:
         if self.kind == "replan":

@@ -15,11 +15,12 @@ import numpy as np
 from xr1cli.data.meta import EpisodeMeta
 from xr1cli.data.writer import EpisodeWriter
 from xr1cli.deploy.chunking import ChunkSpec
-from xr1cli.deploy.loop import StepRecord, run_episode
-from xr1cli.deploy.results import DeployResults, EpisodeResult
+from xr1cli.deploy.loop import EpisodeOutcome, LoopTiming, StepRecord, run_episode
+from xr1cli.deploy.results import DeployResults, EpisodeResult, append_log
 from xr1cli.deploy.safety import ActionFilter
 from xr1cli.deploy.sources import ChunkSource
-from xr1cli.errors import NotAvailableError
+from xr1cli.deploy.video import VIDEO_HEIGHT, RolloutFilm, Scene
+from xr1cli.errors import NotAvailableError, SafetyError
 from xr1cli.robots.interface import Observation, Robot
 
 # Evaluation seeds start here by default; `xr1 record` starts at 0. The two ranges never meet in normal use, and
@@ -38,6 +39,7 @@ class DeployConfig:
     realtime: bool = False
     videos: int = 3  # MP4s of the first episodes
     video_camera: str | None = None  # default: the robot's first external camera
+    video_height: int = VIDEO_HEIGHT  # [px] of a filmed video (4:3), whatever the policy's camera size
     save_rollouts: bool = True
     max_step: float | None = None  # extra per-step joint-change cap [rad]; default: the velocity limits
 
@@ -50,8 +52,15 @@ def evaluate(
     source_label: str,
     backend: str,
     on_episode: Callable[[EpisodeResult], None] | None = None,
+    film: Scene | None = None,
 ) -> DeployResults:
-    """Run ``config.episodes`` episodes on seeds ``config.seed, config.seed + 1, …`` and write results.json."""
+    """Run ``config.episodes`` episodes on seeds ``config.seed, config.seed + 1, …`` and write results.json.
+
+    Args:
+        film: The simulated scene behind ``robot`` (a ``SimRobot``: the robot itself): videos are then filmed from
+            it at ``config.video_height`` (:mod:`xr1cli.deploy.video`). Without it, a video is the rollout's own
+            camera frames, at the policy's camera size.
+    """
     config.out.mkdir(parents=True, exist_ok=True)
     rollouts = config.out / "rollouts"
     description = robot.description
@@ -76,35 +85,63 @@ def evaluate(
         recordable = config.save_rollouts and bool(robot.observation_space.cameras)
         writer = _writer(robot, config, seed, rollouts) if recordable else None
         reach = ReachTracker(robot)
+        max_steps = getattr(robot, "max_steps", int(60 * description.control_hz))
+        filming = _film(film, robot, config, seed, max_steps) if i < config.videos else None
+        steps = [0]
 
-        def record(step: StepRecord, writer: EpisodeWriter | None = writer, reach: ReachTracker = reach) -> None:
+        def record(
+            step: StepRecord,
+            writer: EpisodeWriter | None = writer,
+            reach: ReachTracker = reach,
+            filming: RolloutFilm | None = filming,
+            steps: list[int] = steps,
+        ) -> None:
+            steps[0] += 1
             reach.update(step.observation)
+            if filming is not None:
+                filming.add(step.observation)
             if writer is not None:
                 obs = step.observation
                 writer.add_step(obs.images, obs.state(description), step.action, obs.ee_poses)
 
         success_fn = getattr(robot, "success", None)
-        outcome = run_episode(
-            robot,
-            strategy.next_action,
-            getattr(robot, "max_steps", int(60 * description.control_hz)),
-            first_observation=observation,
-            safety=safety,
-            success=success_fn,
-            on_step=record,
-            realtime=config.realtime,
-        )
+        tripped: SafetyError | None = None
+        try:
+            outcome = run_episode(
+                robot,
+                strategy.next_action,
+                max_steps,
+                first_observation=observation,
+                safety=safety,
+                success=success_fn,
+                on_step=record,
+                realtime=config.realtime,
+            )
+        except SafetyError as e:  # the robot tripped (hardware): record the episode, then stop the evaluation
+            if getattr(robot, "last_trip", None) is None:
+                raise
+            tripped = e
+            outcome = EpisodeOutcome(
+                False, steps[0], LoopTiming(robot.control_period), f"trip: {robot.last_trip.reason}"
+            )
         if hasattr(strategy, "reset"):
             strategy.reset()
         result = EpisodeResult(seed, outcome.success, outcome.steps, outcome.stopped_by, outcome.timing.summary())
         result.reach_mm = reach.closest_mm
+        if filming is not None:
+            result.video = str(filming.finish(outcome.success, outcome.stopped_by).relative_to(config.out))
         if writer is not None:
             path = writer.finish(success=outcome.success, note=outcome.stopped_by or "")
             result.episode = str(path.relative_to(config.out))
-            if i < config.videos:
+            if i < config.videos and filming is None:
                 result.video = _video(path, config, robot)
+        if tripped is not None:
+            result.trip = robot.last_trip.to_json()
+            append_log(config.out, robot.last_trip.line(description.name))
         results.episodes.append(result)
         results.write(config.out)  # after every episode: an interrupted evaluation keeps what it measured
+        if tripped is not None:
+            raise tripped
         if on_episode is not None:
             on_episode(result)
     return results
@@ -151,14 +188,40 @@ def _writer(robot: Robot, config: DeployConfig, seed: int, folder: Path) -> Epis
     return EpisodeWriter(folder, meta, name=f"{config.task}-{d.name}-s{seed}").open()
 
 
+def _film(scene: Scene | None, robot: Robot, config: DeployConfig, seed: int, max_steps: int) -> RolloutFilm | None:
+    """The video of one episode filmed from the scene's viewing camera (None without a scene)."""
+    if scene is None:
+        return None
+    d = robot.description
+    camera = config.video_camera or _external_camera(robot, [c.name for c in d.cameras])
+    if camera is None:
+        return None
+    h = config.video_height
+    return RolloutFilm(
+        scene,
+        config.out / "videos" / f"{config.task}-{d.name}-s{seed}-{camera}.mp4",
+        camera=camera,
+        fps=d.control_hz,
+        instruction=getattr(robot, "instruction", ""),
+        max_steps=max_steps,
+        height=h,
+        width=(h * 4 // 3) // 2 * 2,  # 4:3, even for the codec
+    )
+
+
+def _external_camera(robot: Robot, cameras: list[str]) -> str | None:
+    """The robot's first external camera among ``cameras``, else the first of them."""
+    external = [c.name for c in robot.description.cameras if c.role == "external" and c.name in cameras]
+    return external[0] if external else (cameras[0] if cameras else None)
+
+
 def _video(episode: Path, config: DeployConfig, robot: Robot) -> str | None:
     from xr1cli.data.video import export_video
 
     cameras = list(robot.observation_space.cameras)
     if not cameras:
         return None
-    external = [c.name for c in robot.description.cameras if c.role == "external" and c.name in cameras]
-    camera = config.video_camera or (external[0] if external else cameras[0])
+    camera = config.video_camera or _external_camera(robot, cameras)
     out = config.out / "videos" / f"{episode.stem}-{camera}.mp4"
     export_video(episode, camera, out)
     return str(out.relative_to(config.out))

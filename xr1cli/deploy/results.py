@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import statistics
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
+
+from xr1cli.errors import StorageError, writing
 
 SCHEMA = "xr1.deploy.results/1"
 
@@ -35,6 +38,17 @@ class EpisodeResult:
     # [mm] closest any end-effector came to the task's first keypoint as placed at reset (the object to reach
     # first: button, cube, drawer handle); None where the backend knows no keypoints (hardware)
     reach_mm: float | None = None
+    # the robot tripped (entered its latched safe state) during this episode: reason, motor (None: bus, e-stop,
+    # host), safe_state, cycle; None when it did not. The evaluation stops after such an episode.
+    trip: dict[str, Any] | None = None
+
+
+def append_log(folder: Path, line: str) -> Path:
+    """Append one line to ``folder/deploy.log`` (a robot trip, ...); StorageError if it cannot be written."""
+    path = folder / "deploy.log"
+    with writing("appending to", path), open(path, "a") as f:
+        f.write(line.rstrip("\n") + "\n")
+    return path
 
 
 def median_reach(episodes: list[EpisodeResult]) -> float | None:
@@ -71,6 +85,7 @@ class DeployResults:
             "cycle_p99_ms": max(p99) if p99 else 0.0,
             "missed_deadlines": int(sum(e.timing.get("missed_deadlines", 0) for e in self.episodes)),
             "median_reach_mm": median_reach(self.episodes),
+            "trips": sum(e.trip is not None for e in self.episodes),
         }
 
     def to_json(self) -> dict[str, Any]:
@@ -78,8 +93,21 @@ class DeployResults:
         return {"schema": SCHEMA, **d, "aggregate": self.aggregate()}
 
     def write(self, folder: Path) -> Path:
+        """Write ``folder/results.json`` atomically (tmp + rename).
+
+        Raises:
+            StorageError: it cannot be written; the previous results.json (one episode fewer) is kept.
+        """
         path = folder / "results.json"
         tmp = path.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps(self.to_json(), indent=2))
-        tmp.replace(path)
+        n = len(self.episodes)
+        kept = f"the previous {path.name} (the first {n - 1} episodes) is kept" if path.exists() else ""
+        try:
+            with writing(f"writing the results of episode {n} to", path, kept):
+                tmp.write_text(json.dumps(self.to_json(), indent=2))
+                tmp.replace(path)
+        except StorageError:
+            with contextlib.suppress(OSError):
+                tmp.unlink(missing_ok=True)
+            raise
         return path

@@ -9,10 +9,12 @@ motors' own CAN-timeout watchdogs. Safe states (``docs/hardware.md``):
   measured position. Entered when ``act()`` gets a
   non-finite action (it raises SafetyError), or when no ``act()`` came for ``command_timeout``. Left by the next
   valid ``act()`` (step-capped from the hold position).
-- ``disabled`` (latched): disable frames to every motor. Entered on an e-stop, a motor fault, a motor without
-  fresh feedback for ``feedback_timeout`` (and as many servo cycles), a non-finite feed-forward torque, bus-off, a
-  burst of error frames, a dead bus (sends/reads keep failing), or an internal error. ``act()`` raises SafetyError
-  naming the cause.
+- ``disabled`` (latched): disable frames to every motor. Entered on an e-stop, a motor fault, a silent motor (the
+  silence rule of :func:`~xr1cli.hardware.servo.silence`), a non-finite feed-forward torque, bus-off, a burst of
+  error frames, a dead bus (sends/reads keep failing), or an internal error. A trip prints one line on stderr (and
+  logs it) naming the motor, the fault and the safe state, and is kept in ``last_trip``; ``act()`` raises
+  SafetyError naming the cause; ``observe()`` returns the frozen positions with ``stale=True``. Only an explicit
+  ``rearm()`` (or a reconnect) leaves it.
 Every MIT command carries a feed-forward torque, the robot's gravity at the measured state by default
 (:mod:`xr1cli.hardware.feedforward`), through the torque check.
 Leaving the context (normal end, Ctrl-C, exception) stops the servo thread and disables every motor.
@@ -42,12 +44,12 @@ from xr1cli.hardware.emulated_scene import EmulatedSceneMixin
 from xr1cli.hardware.estop import EStop, triggered
 from xr1cli.hardware.feedforward import FeedForward
 from xr1cli.hardware.motorbus import MotorBus
-from xr1cli.hardware.servo import ERROR_BURST, ERROR_WINDOW, SafeState, ServoMixin
+from xr1cli.hardware.servo import ERROR_BURST, ERROR_WINDOW, SafeState, ServoMixin, Trip
 from xr1cli.hardware.transport import Transport
 from xr1cli.robots.description import RobotDescription
 from xr1cli.robots.interface import Observation, ObservationSpace, Robot
 
-__all__ = ["ERROR_BURST", "ERROR_WINDOW", "CanRobot", "SafeState"]
+__all__ = ["ERROR_BURST", "ERROR_WINDOW", "CanRobot", "SafeState", "Trip"]
 
 _channels = itertools.count()
 
@@ -128,6 +130,7 @@ class CanRobot(ServoMixin, BringUpMixin, EmulatedSceneMixin, Robot):
         self._ff: FeedForward | None = None
         self._silent_cycles = 1
         self.tripped_cycle = -1  # bus.stats.cycles when the robot entered `disabled` (-1: not tripped)
+        self.last_trip: Trip | None = None  # the last trip (kept after rearm(): what deploy results record)
         self.feedforward = np.zeros(len(self.hardware.motors))  # (n_motors,) [N·m] motor side, last sent
 
     # -- lifecycle -------------------------------------------------------------------------------
@@ -240,12 +243,17 @@ class CanRobot(ServoMixin, BringUpMixin, EmulatedSceneMixin, Robot):
             (grippers if m.is_gripper else joints).append(value)
         joint_positions = np.array(joints)
         images = {name: cam.read() for name, cam in self._cameras.items()}
+        now = time.monotonic()
+        assert self.bus is not None
+        oldest = min(s.last_seen for s in self.bus.status)
         return Observation(
             images=images,
             joint_positions=joint_positions,
             gripper=np.clip(grippers, 0.0, 1.0),  # as the simulation reports it; `xr1 hw check` shows raw values
-            timestamp=time.monotonic() - self._t0,
+            timestamp=now - self._t0,
             ee_poses=self._fk.ee_poses(joint_positions),
+            # tripped: positions frozen at the last reading; or a motor without fresh feedback for its timeout
+            stale=self.state is SafeState.DISABLED or now - oldest > self.hardware.feedback_timeout,
         )
 
     def _reset(self, seed: int | None) -> Observation:

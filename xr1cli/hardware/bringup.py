@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
@@ -14,6 +15,7 @@ import numpy as np
 from xr1cli.errors import HardwareError
 from xr1cli.hardware import damiao as dm
 from xr1cli.hardware.cameras import EmulatorCamera, OpenCVCamera
+from xr1cli.hardware.motorbus import TRIES
 from xr1cli.hardware.servo import SafeState
 from xr1cli.robots.description import RobotDescription
 
@@ -27,14 +29,15 @@ class BringUpMixin:
         bus.read_limits()
         for i, m in enumerate(self.hardware.motors):
             bus.write_param(i, dm.Register.TIMEOUT, m.can_timeout)
-        self._require_all(bus.refresh_all(0.05), "refresh")
+        self._retry(lambda idx: bus.refresh(idx, 0.05), "refresh")
         for s in bus.status:
             assert s.feedback is not None
             if s.feedback.state is dm.MotorState.COMMUNICATION_LOST:
                 bus.special_all(dm.Special.CLEAR_FAULT, 0.05)  # left over from an earlier session: benign
             elif s.feedback.state.is_fault:
                 raise HardwareError(f"motor '{s.config.joint}' reports {s.feedback.state.name}; fix it, then clear it")
-        self._require_all(bus.special_all(dm.Special.ENABLE, 0.05), "enable")
+        # every try enables every motor: the ones already enabled are fed again (their CAN watchdogs run)
+        self._retry(lambda idx: bus.special_all(dm.Special.ENABLE, 0.05), "enable")
         for s in bus.status:
             if s.feedback is None or s.feedback.state is not dm.MotorState.ENABLED:
                 raise HardwareError(f"motor '{s.config.joint}' did not enable")
@@ -44,13 +47,28 @@ class BringUpMixin:
         self._from, self._to, self._t_act = self._hold.copy(), self._hold.copy(), time.monotonic()
         self.state, self.reason, self._disables_left = SafeState.HOLD, "connected, no command yet", 0
 
-    def _require_all(self, answered: set[int], what: str) -> None:
+    def _retry(self, exchange: Callable[[list[int]], set[int]], what: str, tries: int = TRIES) -> None:
+        """Send an idempotent frame (``exchange(indices)`` -> who answered) until every motor answered, at most
+        ``tries`` times (a loaded bus or host loses an answer now and then).
+
+        Raises:
+            HardwareError: motors still silent after the last try, named with their ids, and the last bus error.
+        """
         assert self.bus is not None
+        answered: set[int] = set()
+        for _ in range(tries):
+            missing = [i for i in range(len(self.bus.status)) if i not in answered]
+            if not missing:
+                return
+            answered |= exchange(missing)
         missing = [s.config for i, s in enumerate(self.bus.status) if i not in answered]
         if missing:
             ids = ", ".join(f"'{m.joint}' (0x{m.can_id:02X})" for m in missing)
+            health = self._transport.health if self._transport is not None else None
+            last = f"; last bus error: {health.last_error}" if health is not None and health.last_error else ""
             raise HardwareError(
                 f"no answer to {what} from motor(s) {ids} on {self.bus_config.interface}:{self.bus_config.channel}"
+                f" after {tries} tries{last}"
             )
 
     def _open_cameras(self) -> None:

@@ -15,7 +15,7 @@ import random
 import threading
 import time
 from dataclasses import dataclass, field, replace
-from typing import Any, Protocol
+from typing import Any, Protocol, Self
 
 import can
 
@@ -41,6 +41,16 @@ class Faults:
     error_frames: int = 0  # one-shot: emit this many error frames (virtual bus only)
     bus_off: bool = False  # one-shot: emit a bus-off error frame (virtual bus only)
     stop_reading: bool = False  # stop reading the bus: the host's queue to us fills and its sends time out
+    # (can_id, kind) -> how many of the next answers of that kind to lose; kinds: "read", "write", "refresh",
+    # "enable", "disable", "clear", "zero", "command" (a loaded bus at bring-up)
+    drop_first: dict[tuple[int, str], int] = field(default_factory=dict)
+
+    def lose_first(self, can_id: int, kind: str) -> bool:
+        """Count one answer of ``kind`` down; True while it is still one to lose."""
+        left = self.drop_first.get((can_id, kind), 0)
+        if left > 0:
+            self.drop_first[(can_id, kind)] = left - 1
+        return left > 0
 
 
 MAX_STEPS_PER_TURN = 4  # physics steps between two looks at the bus: replies never wait behind a long catch-up
@@ -72,7 +82,57 @@ class VirtualPort:
         self.bus.shutdown()
 
 
-class Emulator:
+class PortServing:
+    """Serving one emulated port from a daemon thread: ``start_slcan`` / ``_start``, ``stop``, a context manager.
+
+    Subclasses set ``thread_name``, implement ``_loop`` and may override ``_on_start`` (called before the thread)."""
+
+    thread_name = "emulator"
+    _port: Port | None
+    _running: bool
+    _thread: threading.Thread | None
+    interface: str | None
+    channel: str | None
+
+    def start_slcan(self, port: int = 0) -> str:
+        """Serve an emulated SLCAN adapter on 127.0.0.1; returns its URL ``socket://127.0.0.1:PORT``."""
+        server = SlcanServer(port)
+        self._start(server)
+        self.interface, self.channel = "slcan", server.url
+        return server.url
+
+    def _on_start(self) -> None:
+        pass
+
+    def _loop(self) -> None:
+        raise NotImplementedError
+
+    def _start(self, port: Port) -> None:
+        if self._running:
+            raise RuntimeError("the emulator is already running")
+        self._port, self._running = port, True
+        self._on_start()
+        self._thread = threading.Thread(target=self._loop, name=self.thread_name, daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._running = False
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+            self._thread = None
+        if self._port is not None:
+            self._port.close()
+            self._port = None
+        self.interface = self.channel = None
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.stop()
+
+
+class Emulator(PortServing):
     """Emulated motors + physics. Use as a context manager, or ``start_*`` then :meth:`stop`.
 
     Args:
@@ -119,36 +179,10 @@ class Emulator:
         self.interface, self.channel = "virtual", channel
         return channel
 
-    def start_slcan(self, port: int = 0) -> str:
-        """Serve an emulated SLCAN adapter on 127.0.0.1; returns its URL ``socket://127.0.0.1:PORT``."""
-        server = SlcanServer(port)
-        self._start(server)
-        self.interface, self.channel = "slcan", server.url
-        return server.url
+    thread_name = "motor-emulator"
 
-    def _start(self, port: Port) -> None:
-        if self._running:
-            raise RuntimeError("the emulator is already running")
-        self._port, self._running = port, True
+    def _on_start(self) -> None:
         self._t0 = time.monotonic() - self.plant.time
-        self._thread = threading.Thread(target=self._loop, name="motor-emulator", daemon=True)
-        self._thread.start()
-
-    def stop(self) -> None:
-        self._running = False
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
-            self._thread = None
-        if self._port is not None:
-            self._port.close()
-            self._port = None
-        self.interface = self.channel = None
-
-    def __enter__(self) -> Emulator:
-        return self
-
-    def __exit__(self, *exc: Any) -> None:
-        self.stop()
 
     def now(self) -> float:
         return time.monotonic() - self._t0
@@ -223,8 +257,11 @@ class Emulator:
             if can_id in self.faults.silent:
                 return
             if op is dm.ParamOp.REFRESH:
-                self._reply(i, motor)
-            elif (payload := motor.on_param(op, register, raw)) is not None:
+                if not self.faults.lose_first(can_id, "refresh"):
+                    self._reply(i, motor)
+            elif (payload := motor.on_param(op, register, raw)) is not None and not self.faults.lose_first(
+                can_id, op.name.lower()
+            ):
                 self._queue(motor, payload)
             return
         if msg.arbitration_id not in self._by_id:
@@ -235,7 +272,13 @@ class Emulator:
         with self.plant.lock:
             raw_q = self.plant.motor_state(i)[0]
             answers = motor.on_command(data, time.monotonic(), raw_q)
-        if answers:
+        special = dm.parse_special(data)
+        kind = (
+            "command"
+            if special is None
+            else {"set_zero": "zero", "clear_fault": "clear"}.get(special.name.lower(), special.name.lower())
+        )
+        if answers and not self.faults.lose_first(msg.arbitration_id, kind):
             self._reply(i, motor)
         if self.faults.garbage and self._rng.random() < self.faults.garbage:
             junk = bytes(self._rng.randrange(256) for _ in range(self._rng.randrange(9)))

@@ -3,13 +3,22 @@
 A cycle sends one MIT frame per motor and then collects replies for at most ``reply_timeout``. Damiao motors
 answer every frame once, but replies carry no sequence number; so each motor keeps the send times of its
 unanswered frames, and a reply answers the oldest of them (FIFO; entries older than ``max_reply_age`` are written
-off as lost). Feedback is *fresh* — used, and counted as "seen" — only when it answers the newest frame sent;
-anything else is a late answer (``stale``, ignored). A lost reply would leave every later reply one frame behind
-(stale forever): after a stale reply with frames still waiting, the motor is *resynchronized* — command cycles skip
-it until its unanswered frames are answered (stale) or older than ``max_reply_age``, then matching starts clean.
-A motor whose replies are really late stays stale through that (and its robot disables). Replies are matched by master id *and* the id nibble in the
-frame; a mismatch is counted as ``wrong_id`` and ignored, as are frames on unknown ids and positions that moved
-faster than VMAX since the last reply (``garbage``).
+off as lost). Feedback is *fresh* — used, and counted as "seen" — when it answers the newest frame sent;
+anything else is a late answer (``stale``, ignored). Two rules keep a lossy bus from blinding a motor:
+
+- *Lost replies*: a reply that finds older frames unanswered, each one's exchange having passed without any reply
+  from the motor, and none of them older than ``max_reply_age``, takes them as lost (``assumed_lost``) and answers
+  the newest frame. If it was in fact a late answer, the reading is younger than ``max_reply_age`` all the same.
+- *Resynchronization* after a stale reply with frames still waiting (more lost in a row than ``max_reply_age``
+  spans, or replies later than that): command cycles skip the motor until nothing was sent to it and nothing
+  arrived from it for ``max_reply_age``; then nothing of it is in flight, its unanswered frames are written off and
+  matching starts clean. A motor whose replies are really late keeps answering while it is skipped, so it never
+  becomes fresh (and its robot disables).
+
+Each motor counts ``silent_cycles`` (exchanges without its fresh feedback) and ``quiet_cycles`` (exchanges in
+which nothing valid at all came from it): the servo thread's silence rule (:mod:`xr1cli.hardware.servo`) uses both.
+Replies are matched by master id *and* the id nibble in the frame; a mismatch is counted as ``wrong_id`` and
+ignored, as are frames on unknown ids and positions that moved faster than VMAX since the last reply (``garbage``).
 """
 
 from __future__ import annotations
@@ -17,7 +26,7 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
 from xr1cli.errors import HardwareError
@@ -26,6 +35,7 @@ from xr1cli.hardware.config import MotorConfig
 from xr1cli.hardware.transport import Transport
 
 JUMP_SLACK = 0.05  # [rad] feedback may move VMAX * elapsed plus this between two replies
+TRIES = 3  # idempotent bring-up frames (parameter reads/writes, refresh, enable) are sent up to this many times
 
 
 @dataclass
@@ -33,11 +43,14 @@ class MotorStatus:
     config: MotorConfig
     limits: dm.MotorLimits
     feedback: dm.Feedback | None = None
-    last_seen: float = 0.0  # [s] time.monotonic() of the last accepted feedback
-    answered_sent: float = 0.0  # [s] time.monotonic() when the frame that feedback answers was sent
+    last_seen: float = 0.0  # [s] clock time of the last accepted (fresh) feedback
+    last_heard: float = 0.0  # [s] clock time of the last valid reply, fresh or stale
+    answered_sent: float = 0.0  # [s] clock time when the frame that feedback answers was sent
     accept_jump: bool = False  # accept the next reply however far it moved (after an emulated scene reset)
-    resync: bool = False  # one frame behind (a lost reply?): command cycles skip it until nothing is unanswered
+    resync: bool = False  # behind (lost replies, or late ones): command cycles skip it until nothing is in flight
+    last_sent: float = 0.0  # [s] clock time of the last frame sent to it
     silent_cycles: int = 0  # exchanges in a row (sent to it, or skipped in resync) without its fresh feedback
+    quiet_cycles: int = 0  # frames in a row sent to it during whose exchange nothing valid arrived from it
 
 
 @dataclass
@@ -46,21 +59,34 @@ class BusStats:
     stale: int = 0
     wrong_id: int = 0
     garbage: int = 0
+    assumed_lost: int = 0  # replies taken as lost by the one-lost-reply rule
+    resyncs: int = 0  # times a motor entered resynchronization
     missed: dict[int, int] = field(default_factory=dict)  # can_id -> cycles without a reply
 
 
 class MotorBus:
-    def __init__(self, transport: Transport, motors: tuple[MotorConfig, ...], max_reply_age: float = 0.025) -> None:
+    def __init__(
+        self,
+        transport: Transport,
+        motors: tuple[MotorConfig, ...],
+        max_reply_age: float = 0.025,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.transport = transport
         self.max_reply_age = max_reply_age  # [s]
+        self.clock = clock  # [s] monotonic; a test's simulated bus passes its own
         self.status = [MotorStatus(m, m.expected_limits) for m in motors]
         self._unanswered: list[deque[float]] = [deque() for _ in motors]  # send times [s], oldest first
         self._by_master = {m.master_id: i for i, m in enumerate(motors)}
         self.stats = BusStats()
 
     # -- parameters --------------------------------------------------------------------------------
-    def read_param(self, i: int, register: int, timeout: float = 0.1, tries: int = 3) -> float | int:
-        """Read a register of motor ``i``; HardwareError when it never answers."""
+    def read_param(self, i: int, register: int, timeout: float = 0.1, tries: int = TRIES) -> float | int:
+        """Read a register of motor ``i`` (idempotent: asked up to ``tries`` times, ``timeout`` [s] each).
+
+        Raises:
+            HardwareError: no answer to any try; says how many and the last send error, if any.
+        """
         m = self.status[i].config
         for _ in range(tries):
             self.transport.drain()
@@ -69,20 +95,32 @@ class MotorBus:
             reply = self._await(m, dm.ParamOp.READ, register, timeout)
             if reply is not None:
                 return reply.value
-        raise HardwareError(f"motor '{m.joint}' (CAN id 0x{m.can_id:02X}) does not answer a parameter read")
+        raise HardwareError(
+            f"motor '{m.joint}' (CAN id 0x{m.can_id:02X}) does not answer a parameter read of register {register}"
+            f" ({tries} tries, {timeout * 1000:.0f} ms each{self._last_send_error()})"
+        )
 
-    def write_param(self, i: int, register: int, value: float | int, timeout: float = 0.1) -> None:
+    def write_param(self, i: int, register: int, value: float | int, timeout: float = 0.1, tries: int = TRIES) -> None:
+        """Write a register (the same value again is harmless: retried up to ``tries`` times)."""
         m = self.status[i].config
-        for _ in range(3):
+        for _ in range(tries):
             self.transport.drain()
             sent = self.transport.send(dm.PARAM_ID, dm.write_param(m.can_id, register, value))
             if sent and self._await(m, dm.ParamOp.WRITE, register, timeout) is not None:
                 return
-        raise HardwareError(f"motor '{m.joint}' (CAN id 0x{m.can_id:02X}) does not acknowledge a parameter write")
+        raise HardwareError(
+            f"motor '{m.joint}' (CAN id 0x{m.can_id:02X}) does not acknowledge a parameter write of register"
+            f" {register} ({tries} tries, {timeout * 1000:.0f} ms each{self._last_send_error()})"
+        )
+
+    def _last_send_error(self) -> str:
+        health = getattr(self.transport, "health", None)
+        last = getattr(health, "last_error", "")
+        return f"; last bus error: {last}" if last else ""
 
     def _await(self, m: MotorConfig, op: dm.ParamOp, register: int, timeout: float) -> dm.ParamReply | None:
-        deadline = time.monotonic() + timeout
-        while (left := deadline - time.monotonic()) > 0:
+        deadline = self.clock() + timeout
+        while (left := deadline - self.clock()) > 0:
             msg = self.transport.recv(left)
             if msg is None or msg.arbitration_id != m.master_id:
                 continue
@@ -103,6 +141,13 @@ class MotorBus:
             raise HardwareError(f"motor '{s.config.joint}' reports invalid PMAX/VMAX/TMAX ({p}, {v}, {t})")
         s.limits = dm.MotorLimits(p, v, t)
 
+    def forget_pending(self) -> None:
+        """Start matching afresh (a re-arm after the bus sat idle): no frame is awaited, nothing counts as silent."""
+        self.transport.drain()
+        for pending, s in zip(self._unanswered, self.status, strict=True):
+            pending.clear()
+            s.resync, s.silent_cycles, s.quiet_cycles = False, 0, 0
+
     # -- control frames ----------------------------------------------------------------------------
     def special_all(self, kind: dm.Special, timeout: float | None = None) -> set[int]:
         """Send a control frame to every motor; returns the indices that answered with feedback."""
@@ -117,7 +162,11 @@ class MotorBus:
         return self._exchange([(i, self.status[i].config.can_id, payload) for i in indices], timeout)
 
     def refresh_all(self, timeout: float | None = None) -> set[int]:
-        frames = [(i, dm.PARAM_ID, dm.refresh(s.config.can_id)) for i, s in enumerate(self.status)]
+        return self.refresh(range(len(self.status)), timeout)
+
+    def refresh(self, indices: Iterable[int], timeout: float | None = None) -> set[int]:
+        """A refresh frame (feedback, nothing else changes) to each motor of ``indices``; returns who answered."""
+        frames = [(i, dm.PARAM_ID, dm.refresh(self.status[i].config.can_id)) for i in indices]
         return self._exchange(frames, timeout)
 
     def command(self, commands: list[dm.MitCommand], timeout: float | None = None) -> set[int]:
@@ -136,6 +185,7 @@ class MotorBus:
         """Send (motor index, arbitration id, data) frames, each answered by one feedback; collect the answers.
         With ``resync`` (command cycles), motors being resynchronized are skipped (never control frames)."""
         self.stats.cycles += 1
+        start = self.clock()
         while (msg := self.transport.recv(0)) is not None:
             self._accept(msg)  # answers that came after the last window: they still consume their frames
         skip = self._resyncing() if resync else set()
@@ -145,14 +195,17 @@ class MotorBus:
                 continue
             if self.transport.send(arb, data):
                 expected.add(i)
-                self._unanswered[i].append(time.monotonic())
+                self.status[i].last_sent = self.clock()
+                self._unanswered[i].append(self.status[i].last_sent)
         answered: set[int] = set()
-        deadline = time.monotonic() + (self.transport.config.reply_timeout if timeout is None else timeout)
-        while answered != expected and (left := deadline - time.monotonic()) > 0:
+        deadline = self.clock() + (self.transport.config.reply_timeout if timeout is None else timeout)
+        while answered != expected and (left := deadline - self.clock()) > 0:
             msg = self.transport.recv(left)
             if msg is not None and (i := self._accept(msg)) is not None and i in expected:
                 answered.add(i)
         for i, _, _ in frames:
+            if i in expected and self.status[i].last_heard < start:
+                self.status[i].quiet_cycles += 1  # sent to, nothing came: one more frame left unanswered
             if i not in answered:
                 self.status[i].silent_cycles += 1
                 if i not in skip:
@@ -161,18 +214,18 @@ class MotorBus:
         return answered
 
     def _resyncing(self) -> set[int]:
-        """Motors to skip this cycle: resynchronizing, with frames still unanswered and younger than max age."""
-        now, skip = time.monotonic(), set()
+        """Motors to skip this cycle: resynchronizing, and something of theirs may still be in flight. Nothing sent
+        to it and nothing heard from it for ``max_reply_age`` ends the resynchronization (any later reply is too
+        late to count anyway)."""
+        now, skip = self.clock(), set()
         for i, s in enumerate(self.status):
             if not s.resync:
                 continue
-            pending = self._unanswered[i]
-            while pending and pending[0] < now - self.max_reply_age:
-                pending.popleft()
-            if pending:
-                skip.add(i)
-            else:
+            if now - max(s.last_sent, s.last_heard) >= self.max_reply_age:
+                self._unanswered[i].clear()
                 s.resync = False
+            else:
+                skip.add(i)
         return skip
 
     def _accept(self, msg) -> int | None:  # noqa: ANN001 - can.Message
@@ -196,21 +249,30 @@ class MotorBus:
         if fb.motor_id != s.config.can_id & 0xF:
             self.stats.wrong_id += 1
             return None
-        now = time.monotonic()
+        now = self.clock()
         jump = abs(fb.q - s.feedback.q) if s.feedback is not None and not s.accept_jump else 0.0
         if jump > s.limits.vmax * (now - s.last_seen) + JUMP_SLACK:
             self.stats.garbage += 1  # faster than the motor can move: not this motor's reply
             return None
+        quiet = s.quiet_cycles  # exchanges in a row that passed without any reply from it (each left a frame)
+        s.last_heard, s.quiet_cycles = now, 0  # a valid reply of this motor: it is alive, whatever it answers
         pending = self._unanswered[i]
         while pending and pending[0] < now - self.max_reply_age:
             pending.popleft()
         if not pending:
             self.stats.stale += 1  # answers nothing we still wait for
             return None
+        if 1 < len(pending) == quiet + 1 and not s.resync:
+            # lost replies, none written off by age: this one answers the newest frame (see the module docstring)
+            self.stats.assumed_lost += len(pending) - 1
+            while len(pending) > 1:
+                pending.popleft()
         sent = pending.popleft()
         if pending or s.resync:
             self.stats.stale += 1  # answers an older frame than the newest one
-            s.resync = True  # or every later reply is one behind after a lost one: stop sending until clear
+            if not s.resync:
+                self.stats.resyncs += 1
+            s.resync = True  # or every later reply is behind after lost ones: probe until nothing is in flight
             return None
         s.feedback, s.last_seen, s.answered_sent, s.accept_jump = fb, now, sent, False
         s.silent_cycles = 0

@@ -9,7 +9,10 @@ from __future__ import annotations
 
 import contextlib
 import enum
+import logging
+import sys
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -17,8 +20,49 @@ from xr1cli.errors import SafetyError
 from xr1cli.hardware import damiao as dm
 from xr1cli.hardware.estop import triggered
 from xr1cli.hardware.feedforward import limit_torques
+from xr1cli.hardware.motorbus import MotorStatus
 
 ERROR_BURST, ERROR_WINDOW = 10, 0.1  # this many error frames within this many [s] disable the robot
+log = logging.getLogger(__name__)
+log.addHandler(
+    logging.NullHandler()
+)  # the trip line goes to stderr once, explicitly; handlers (a deploy log) get it too
+
+
+@dataclass(frozen=True)
+class Trip:
+    """What disabled the robot: the motor (None: the bus, the e-stop, the host), the fault, the safe state."""
+
+    reason: str
+    motor: str | None
+    safe_state: str  # a SafeState value: "disabled"
+    cycle: int  # bus cycle count when it happened
+    time: float  # [s] time.monotonic()
+
+    def line(self, robot: str) -> str:
+        who = f"motor '{self.motor}'" if self.motor is not None else "the robot"
+        return (
+            f"robot '{robot}' tripped: {self.reason} — {who}; safe state: {self.safe_state} (every motor disabled); "
+            "re-arm with rearm() or reconnect"
+        )
+
+    def to_json(self) -> dict[str, object]:
+        return {"reason": self.reason, "motor": self.motor, "safe_state": self.safe_state, "cycle": self.cycle}
+
+
+def silence(s: MotorStatus, now: float, feedback_timeout: float, cycles: int) -> str | None:
+    """Why motor ``s`` counts as silent at ``now`` [s], or None: the silence rule (docs/hardware.md).
+
+    Silent is ``feedback_timeout`` [s] *and* ``cycles`` servo cycles (a stall of this process is not a motor's
+    silence) without any valid reply to the frames sent to it. A motor that does answer, but whose replies are late
+    or being resynchronized after a burst of lost ones, gets ``2 * cycles - 1`` cycles without fresh feedback
+    (9 at the defaults: inside the 100 ms bound): lost replies on a busy bus are not a broken motor.
+    """
+    if s.quiet_cycles >= cycles and now - s.last_heard > feedback_timeout:
+        return "no reply at all"
+    if s.silent_cycles >= 2 * cycles - 1 and now - s.last_seen > feedback_timeout:
+        return "its replies are late or lost"
+    return None
 
 
 class SafeState(enum.StrEnum):
@@ -31,12 +75,47 @@ class ServoMixin:
     """Safe-state transitions and the servo thread of a CanRobot."""
 
     # -- safe states -----------------------------------------------------------------------------
-    def trip(self, reason: str) -> None:
-        """Enter the latched ``disabled`` state (the servo thread sends the disable frames)."""
+    def trip(self, reason: str, motor: str | None = None) -> None:
+        """Enter the latched ``disabled`` state (the servo thread sends the disable frames) and say so: one line on
+        stderr and on this module's logger (a deploy log), kept in :attr:`last_trip`. Left only by ``rearm()``."""
         with self._lock:
-            if self.state is not SafeState.DISABLED:
-                self.state, self.reason, self._disables_left = SafeState.DISABLED, reason, 3
-                self.tripped_cycle = self.bus.stats.cycles if self.bus is not None else -1
+            if self.state is SafeState.DISABLED:
+                return
+            self.state, self.reason, self._disables_left = SafeState.DISABLED, reason, 3
+            self.tripped_cycle = self.bus.stats.cycles if self.bus is not None else -1
+            self.last_trip = Trip(reason, motor, SafeState.DISABLED.value, self.tripped_cycle, time.monotonic())
+        line = self.last_trip.line(self.description.name)
+        with contextlib.suppress(Exception):  # a closed stderr must not keep the robot from its safe state
+            print(line, file=sys.stderr, flush=True)
+        log.error(line)
+
+    def rearm(self) -> None:
+        """Leave the latched ``disabled`` state on purpose: clear the motors' faults, enable them again and hold
+        the measured position (``hold``, as after connect). Nothing re-arms by itself.
+
+        Raises:
+            SafetyError: the e-stop still says stop, or the servo thread ended (an internal error): reconnect.
+            HardwareError: a motor does not answer, still reports a fault, or does not enable (it stays disabled).
+        """
+        if self.state is not SafeState.DISABLED:
+            return
+        if self.bus is None or self._thread is None or not self._thread.is_alive():
+            raise SafetyError(f"robot '{self.description.name}' cannot be re-armed ({self.reason}): reconnect it")
+        if triggered(self.estop):
+            raise SafetyError(f"robot '{self.description.name}': the e-stop still says stop; release it first")
+        with self._cycle_lock:  # no servo cycle while the motors are brought up again
+            self._transport.reset_health()  # type: ignore[union-attr]
+            self.bus.special_all(dm.Special.CLEAR_FAULT, 0.05)
+            self.bus.forget_pending()  # frames sent while it was disabled (or silent) answer nothing now
+            try:
+                self._bring_up()  # refresh, fault check, enable, hold the measured position
+            except BaseException:
+                with contextlib.suppress(Exception):
+                    self.bus.special_all(dm.Special.DISABLE, 0.02)
+                self.state = SafeState.DISABLED
+                raise
+            self.tripped_cycle = -1
+        log.warning("robot '%s' re-armed after: %s", self.description.name, self.last_trip and self.last_trip.reason)
 
     def _enter_hold(self, reason: str) -> None:
         """Stop the ramp where it is now and hold that commanded position (no jump on the bus)."""
@@ -121,13 +200,15 @@ class ServoMixin:
         for s in bus.status:
             fb = s.feedback
             if fb is not None and fb.state.is_fault:
-                self.trip(f"motor '{s.config.joint}' reports {fb.state.name}")
+                self.trip(f"motor '{s.config.joint}' reports {fb.state.name}", s.config.joint)
             elif fb is not None and fb.state is dm.MotorState.DISABLED:
-                self.trip(f"motor '{s.config.joint}' is disabled (power loss or reset?)")
-            elif now - s.last_seen > self.hardware.feedback_timeout and s.silent_cycles >= self._silent_cycles:
+                self.trip(f"motor '{s.config.joint}' is disabled (power loss or reset?)", s.config.joint)
+            elif (why := silence(s, now, self.hardware.feedback_timeout, self._silent_cycles)) is not None:
                 silent = (now - s.last_seen) * 1000
                 self.trip(
-                    f"no fresh feedback from motor '{s.config.joint}' for {silent:.0f} ms ({s.silent_cycles} cycles)"
+                    f"no fresh feedback from motor '{s.config.joint}' for {silent:.0f} ms "
+                    f"({s.silent_cycles} cycles; {why})",
+                    s.config.joint,
                 )
 
     def _feedforward_torques(self) -> np.ndarray:

@@ -50,11 +50,16 @@ def flow_loss_terms(
 
 
 @torch.no_grad()
-def euler_sample(velocity: VelocityFn, noise: torch.Tensor, steps: int = 10) -> torch.Tensor:
-    """Integrate from t = 1 (noise (B, T, D)) to t = 0 with ``steps`` Euler steps; returns actions (B, T, D)."""
-    x = noise
+def euler_sample(
+    velocity: VelocityFn, noise: torch.Tensor, steps: int = 10, dims: torch.Tensor | float = 1.0
+) -> torch.Tensor:
+    """Integrate from t = 1 (noise (B, T, D)) to t = 0 with ``steps`` Euler steps; returns actions (B, T, D).
+
+    ``dims`` (B, 1, D) 0/1: padded dims are held at zero at every step, as ``flow_loss_terms`` holds them in
+    training (noise and actions zeroed there), so the valid outputs never depend on padded noise."""
+    x = noise * dims
     dt = -1.0 / steps
     for i in range(steps):
         t = torch.full((x.shape[0],), 1.0 + i * dt, dtype=x.dtype, device=x.device)
-        x = x + dt * velocity(x, t)
+        x = (x + dt * velocity(x, t)) * dims
     return x

@@ -73,11 +73,13 @@ class ExpertConfig:
 class QuantizerConfig:
     entries: int = 256
     dim: int = 256
-    beta: float = 0.25  # commitment weight
+    beta: float = 0.25  # weight of both VQ terms, codebook and commitment, as in the paper's Eq. (1)
     codebook: str = "shared"  # shared | separate (one codebook per branch)
     init: str = "uniform"  # uniform (reference) | data: entries = random encoder outputs of the first batch
     normalize: bool = False  # l2-normalized lookup (cosine VQ) scaled to radius sqrt(dim); reference: False
-    warmup_steps: int = 0  # train as a plain autoencoder this long, then (init = data) seed the codebook
+    # train as a plain autoencoder this long, then (init = data) seed the codebook; `with_overrides` caps it at
+    # MAX_WARMUP_FRACTION of the run, so the codebook is active for most of every run whatever --steps is
+    warmup_steps: int = 0
     reseed_dead: bool = False  # re-seed entries unused for `reseed_every` steps with encoder outputs
     reseed_every: int = 200
 
@@ -88,7 +90,7 @@ class AlignConfig:
     weight: float = 10.0
     enabled: bool = True
     temperature: float = 1.0  # distance posterior only
-    detach_motion: bool = True  # motion codes are the target (no alignment gradient into the motion branch)
+    detach_motion: bool = False  # True: motion codes are a fixed target (no alignment gradient into the motion branch)
 
 
 @dataclass(frozen=True)
@@ -172,6 +174,9 @@ def checked_fields(cls: type, d: dict[str, Any], where: str) -> dict[str, Any]:
     return dict(d)
 
 
+MAX_WARMUP_FRACTION = 0.1  # of a run's steps: the codebook is active for at least 90 % of them
+
+
 def vit(width: int, depth: int, heads: int, mlp_ratio: float = 4.0) -> ViTConfig:
     return ViTConfig(width, depth, heads, int(width * mlp_ratio))
 
@@ -205,6 +210,17 @@ PRESETS: tuple[Stage1Config, ...] = (
         batch_size=960,
         steps=275_000,
     ),
+    Stage1Config(
+        name="xr1-light",
+        # XR-1-Light (Table 8): the same vision and motion branches at ViT-B/16 size, and the 6 x 768 action
+        # decoder the Light policy uses, so stage 2 initialises its decoder from this motion decoder.
+        vision=VisionConfig(224, 16, vit(768, 12, 12), vit(768, 4, 12), vit(768, 12, 12)),
+        motion=MotionConfig(576, vit(576, 8, 8)),
+        expert=ExpertConfig(vit(768, 6, 12)),
+        quantizer=QuantizerConfig(entries=256, dim=256),
+        batch_size=160,
+        steps=50_000,
+    ),
 )
 
 _names = [p.name for p in PRESETS]
@@ -230,6 +246,8 @@ def with_overrides(
     code_dim: int | None = None,
     align: bool | None = None,
     align_posterior: str | None = None,
+    align_detach_motion: bool | None = None,
+    codebook_warmup: int | None = None,
     reseed_dead: bool | None = None,
     batch_size: int | None = None,
     steps: int | None = None,
@@ -245,8 +263,17 @@ def with_overrides(
         reseed_dead=q.reseed_dead if reseed_dead is None else reseed_dead,
     )
     a = cfg.align
-    a = dataclasses.replace(a, enabled=a.enabled if align is None else align, posterior=align_posterior or a.posterior)
+    a = dataclasses.replace(
+        a,
+        enabled=a.enabled if align is None else align,
+        posterior=align_posterior or a.posterior,
+        detach_motion=a.detach_motion if align_detach_motion is None else align_detach_motion,
+    )
     v = cfg.vision if pretrained_vision is None else dataclasses.replace(cfg.vision, pretrained=pretrained_vision)
+    steps = steps or cfg.steps
+    # the preset's warm-up is capped at a fraction of the run; one the user gives is taken as it is
+    warmup = min(q.warmup_steps, int(MAX_WARMUP_FRACTION * steps)) if codebook_warmup is None else codebook_warmup
+    q = dataclasses.replace(q, warmup_steps=warmup)
     out = dataclasses.replace(
         cfg,
         quantizer=q,
@@ -254,6 +281,6 @@ def with_overrides(
         vision=v,
         uvmc=uvmc or cfg.uvmc,
         batch_size=batch_size or cfg.batch_size,
-        steps=steps or cfg.steps,
+        steps=steps,
     )
     return out.validate()

@@ -118,6 +118,27 @@ class VectorQuantizer(nn.Module):
         return n
 
 
+@dataclass(frozen=True)
+class CodebookStatus:
+    """Whether a run's quantizer ever quantized: during its warm-up it passes its input through."""
+
+    active_from: int  # first training step with quantized codes
+    steps: int  # training steps the weights have seen
+
+    @property
+    def active(self) -> bool:
+        return self.steps > self.active_from
+
+    @property
+    def active_fraction(self) -> float:
+        return max(0, self.steps - self.active_from) / max(1, self.steps)
+
+    def describe(self) -> str:
+        if not self.active:
+            return f"never active: quantizes from step {self.active_from}, trained {self.steps} steps"
+        return f"active from step {self.active_from} of {self.steps} ({100 * self.active_fraction:.0f} % of the run)"
+
+
 def code_statistics(indices: torch.Tensor, valid: torch.Tensor, entries: int) -> tuple[float, float]:
     """(usage, perplexity) of the valid indices: fraction of entries used, exp(entropy of their histogram)."""
     idx = indices[valid]

@@ -23,7 +23,7 @@ from xr1cli.models.flow import euler_sample, flow_loss_terms, valid_action_mask
 from xr1cli.models.layers import init_weights
 from xr1cli.models.motion import MotionEncoder
 from xr1cli.models.presets import Stage1Config
-from xr1cli.models.quantizer import Quantized, VectorQuantizer, code_statistics
+from xr1cli.models.quantizer import CodebookStatus, Quantized, VectorQuantizer, code_statistics
 from xr1cli.models.vision import VisionDecoder, VisionEncoder, load_image_encoder, reconstruction_loss
 
 Batch = dict[str, object]
@@ -61,6 +61,9 @@ class UVMCModel(nn.Module):
                 init_weights(m)
         if cfg.vision.pretrained and self.vision_encoder is not None:
             load_image_encoder(self.vision_encoder.image, Path(cfg.vision.pretrained))
+
+    def codebook_status(self) -> CodebookStatus:
+        return CodebookStatus(self.cfg.quantizer.warmup_steps, int(self.steps_seen))
 
     @property
     def vq_vision(self) -> VectorQuantizer:
@@ -122,11 +125,17 @@ class UVMCModel(nn.Module):
         return out
 
     @torch.no_grad()
-    def decode_actions(self, codes: torch.Tensor, state: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
-        """Reconstruct an action chunk (B, T, D) from quantized motion codes (B, N, C) by Euler integration."""
+    def decode_actions(
+        self, codes: torch.Tensor, state: torch.Tensor, noise: torch.Tensor, dim_mask: torch.Tensor
+    ) -> torch.Tensor:
+        """Reconstruct an action chunk (B, T, D) from quantized motion codes (B, N, C) by Euler integration.
+
+        ``dim_mask`` (B, D): padded dims stay zero, as they always are in training, so they cannot move the valid
+        ones."""
         assert self.motion_decoder is not None
         dec = self.motion_decoder
-        return euler_sample(lambda x, t: dec(x, t, state, codes), noise, self.cfg.expert.flow_steps)
+        dims = dim_mask[:, None, :].to(noise.dtype)
+        return euler_sample(lambda x, t: dec(x, t, state, codes), noise, self.cfg.expert.flow_steps, dims)
 
     # -- training -------------------------------------------------------------------------------------------
 
@@ -144,6 +153,7 @@ class UVMCModel(nn.Module):
         z_v = self.vision_codes(batch) if self.vision_encoder is not None else None
         z_m = self.motion_codes(batch) if self.motion_encoder is not None else None
         warm = self.training and int(self.steps_seen) < cfg.quantizer.warmup_steps
+        out.metrics["codebook_active"] = float(not warm)
         if self.training:
             self.steps_seen += 1
             if cfg.quantizer.init == "data" and not warm:
@@ -156,7 +166,7 @@ class UVMCModel(nn.Module):
             cam = batch["camera_mask"]  # (B, K)
             rec = reconstruction_loss(pred, img_t, img_h, batch["camera_is_wrist"].flatten(), cfg.vision)
             rec = torch.where(cam.flatten(), rec, torch.zeros_like(rec))
-            vq = (q_v.codebook_loss + beta * q_v.commit_loss).sum(-1)  # (B, K)
+            vq = beta * (q_v.codebook_loss + q_v.commit_loss).sum(-1)  # (B, K); the paper's Eq. (1): beta on both
             vq = torch.where(cam, vq, torch.zeros_like(vq))
             out.terms["vision_recon"] = (rec.sum(), cam.sum(), 1.0)
             out.terms["vision_vq"] = (vq.sum(), cam.sum() * cfg.n_codes, 1.0)
@@ -168,7 +178,7 @@ class UVMCModel(nn.Module):
             valid = valid_action_mask(batch["action_time_mask"], batch["dim_mask"], has_actions)
             dec, state = self.motion_decoder, batch["state"]
             err, count = flow_loss_terms(lambda x, t: dec(x, t, state, q_m.z_q), batch["actions"], valid, noise, time)
-            vq = (q_m.codebook_loss + beta * q_m.commit_loss).sum(-1)  # (B,)
+            vq = beta * (q_m.codebook_loss + q_m.commit_loss).sum(-1)  # (B,)
             vq = torch.where(has_actions, vq, torch.zeros_like(vq))
             out.terms["motion_flow"] = (err, count, 1.0)
             out.terms["motion_vq"] = (vq.sum(), has_actions.sum() * cfg.n_codes, 1.0)
@@ -186,8 +196,11 @@ class UVMCModel(nn.Module):
                 self.quantizer.entries_vectors,
                 cfg.align.temperature,
             )
-            b = torch.tensor(has_actions.shape[0], device=kl.device)
-            out.terms["align"] = (kl.sum(), b, cfg.align.weight)
+            # As the reference: the mean over a row's valid cameras, then over the rows that have any (robot
+            # samples with a valid camera); human-video rows and masked cameras neither add nor dilute.
+            cams = pair.sum(1)
+            per_row = kl.sum(1) / cams.clamp_min(1)
+            out.terms["align"] = (per_row.sum(), (cams > 0).sum(), cfg.align.weight)
         return out
 
     @torch.no_grad()

@@ -2,6 +2,11 @@
 
 Adding a robot is adding a folder: an MJCF and a ``robot.toml`` beside it (format: ``docs/robots.md``).
 Robots are searched in ``$XR1_ROBOT_PATH`` (``:``-separated folders) and then in the project's ``robots/``.
+
+A **data-only** robot has no ``mjcf``: its ``[action]`` table names the values (per arm its values, then its
+gripper), their units and the action space, and its ``[[cameras]]`` the cameras. Everything that needs only
+data works with it (datasets, training, policies); what needs a model (simulation, IK, the physics of a
+deploy) meets :attr:`RobotDescription.mjcf`, which says in one line that there is none.
 """
 
 from __future__ import annotations
@@ -16,7 +21,10 @@ from xr1cli.errors import RobotDescriptionError, unknown_choice
 from xr1cli.tomlfields import Fields, read_toml
 
 PROJECT_ROBOTS = Path(__file__).resolve().parents[2] / "robots"
+ROBOT_PATH_HINT = "robots are searched in $XR1_ROBOT_PATH, then the project's robots/"
 CAMERA_ROLES = ("external", "wrist")
+# What an action vector means. MJCF robots command absolute joint targets [rad] and grippers in [0, 1].
+ACTION_SPACES = ("joint_positions", "joint_deltas", "ee_deltas", "ee_poses", "unknown")
 
 
 @dataclass(frozen=True)
@@ -85,21 +93,55 @@ class RobotDescription:
     name: str
     title: str
     folder: Path
-    mjcf: Path
+    model_path: Path | None  # the MJCF; None for a data-only embodiment
     control_hz: float  # control (action) rate [Hz]
     home_keyframe: str
     arms: tuple[Arm, ...]
     cameras: tuple[Camera, ...]
-    workspace: Workspace
+    workspace_box: Workspace | None  # None for a data-only embodiment
     kinematics_source: str  # where the kinematic parameters come from (or how they were approximated)
+    action_space: str = "joint_positions"  # one of ACTION_SPACES
+    declared_names: tuple[str, ...] = ()  # a data-only robot's action (= state) names, in order
+    units: tuple[str, ...] = ()  # one per action value, e.g. "rad", "m", "1" (a normalized gripper)
+
+    @property
+    def data_only(self) -> bool:
+        return self.model_path is None
+
+    def _no_model(self, what: str) -> RobotDescriptionError:
+        return RobotDescriptionError(
+            f"robot '{self.name}' is data-only (no mjcf in {self.folder / 'robot.toml'}): it has no model for "
+            f"{what}; datasets, training and policies work without one"
+        )
+
+    @property
+    def mjcf(self) -> Path:
+        """The MJCF file. Raises RobotDescriptionError (one line) for a data-only embodiment."""
+        if self.model_path is None:
+            raise self._no_model("simulation, IK teleoperation or the hardware backends")
+        return self.model_path
+
+    @property
+    def workspace(self) -> Workspace:
+        if self.workspace_box is None:
+            raise self._no_model("a task scene (no workspace box)")
+        return self.workspace_box
+
+    @property
+    def action_units(self) -> tuple[str, ...]:
+        if self.units:
+            return self.units
+        return tuple(u for arm in self.arms for u in ("rad",) * arm.dof + ("1",))
 
     @property
     def action_dim(self) -> int:
-        """Per arm: its joint targets then its gripper command."""
-        return sum(arm.dof + 1 for arm in self.arms)
+        """Per arm: its joint targets (or other values) then its gripper command."""
+        return len(self.action_names)
 
     @property
     def action_names(self) -> tuple[str, ...]:
+        if self.declared_names:
+            return self.declared_names
         names: list[str] = []
         for arm in self.arms:
             names += arm.joints
@@ -169,6 +211,13 @@ def _load_folder(folder: Path) -> RobotDescription:
 
 def _parse(raw: dict[str, Any], folder: Path, toml_path: Path) -> RobotDescription:
     top = Fields(raw, str(toml_path), RobotDescriptionError)
+    if "mjcf" not in raw and "arms" in raw:
+        raise RobotDescriptionError(
+            f"{toml_path}: missing field 'mjcf' (a robot with [[arms]] needs its model; a data-only robot has an "
+            "[action] table and no [[arms]])"
+        )
+    if "mjcf" not in raw:
+        return _parse_data_only(top, folder, toml_path)
     mjcf = folder / top.get("mjcf", str)
     if not mjcf.is_file():
         raise RobotDescriptionError(f"{toml_path}: mjcf file '{mjcf.name}' does not exist")
@@ -207,13 +256,7 @@ def _parse(raw: dict[str, Any], folder: Path, toml_path: Path) -> RobotDescripti
     if len({a.name for a in arms}) != len(arms):
         raise RobotDescriptionError(f"{toml_path}: arm names must be unique")
 
-    cameras = []
-    for i, cam_raw in enumerate(top.get("cameras", list)):
-        f = Fields(cam_raw, f"{toml_path} cameras[{i}]", RobotDescriptionError)
-        role = f.get("role", str)
-        if role not in CAMERA_ROLES:
-            raise RobotDescriptionError(f"{f.where}: role '{role}' is not one of {', '.join(CAMERA_ROLES)}")
-        cameras.append(Camera(name=f.get("name", str), role=role))
+    cameras = _cameras(top, toml_path)
     names = [c.name for c in cameras]
     for arm in arms:
         if arm.wrist_camera is not None and arm.wrist_camera not in names:
@@ -226,18 +269,156 @@ def _parse(raw: dict[str, Any], folder: Path, toml_path: Path) -> RobotDescripti
         reach_center=w.floats("reach_center", 2),  # type: ignore[arg-type]
         reach_half_extent=w.floats("reach_half_extent", 2),  # type: ignore[arg-type]
     )
-    control_hz = top.get("control_hz", float)
-    if control_hz <= 0:
-        raise RobotDescriptionError(f"{toml_path}: control_hz must be positive")
+    space = Fields(top.get("action", dict, {}), f"{toml_path} action", RobotDescriptionError).get(
+        "space", str, "joint_positions"
+    )
     return RobotDescription(
         name=top.get("name", str),
         title=top.get("title", str),
         folder=folder,
-        mjcf=mjcf,
-        control_hz=control_hz,
+        model_path=mjcf,
+        control_hz=_rate(top, toml_path),
         home_keyframe=top.get("home_keyframe", str, "home"),
         arms=tuple(arms),
         cameras=tuple(cameras),
-        workspace=workspace,
+        workspace_box=workspace,
         kinematics_source=top.get("kinematics_source", str),
+        action_space=_space(space, toml_path),
     )
+
+
+def _rate(top: Fields, toml_path: Path) -> float:
+    control_hz = top.get("control_hz", float)
+    if control_hz <= 0:
+        raise RobotDescriptionError(f"{toml_path}: control_hz must be positive")
+    return control_hz
+
+
+def _space(space: str, toml_path: Path) -> str:
+    if space not in ACTION_SPACES:
+        raise RobotDescriptionError(f"{toml_path}: action space '{space}' is not one of {', '.join(ACTION_SPACES)}")
+    return space
+
+
+def _cameras(top: Fields, toml_path: Path) -> list[Camera]:
+    cameras = []
+    for i, cam_raw in enumerate(top.get("cameras", list)):
+        f = Fields(cam_raw, f"{toml_path} cameras[{i}]", RobotDescriptionError)
+        role = f.get("role", str)
+        if role not in CAMERA_ROLES:
+            raise RobotDescriptionError(f"{f.where}: role '{role}' is not one of {', '.join(CAMERA_ROLES)}")
+        cameras.append(Camera(name=f.get("name", str), role=role))
+    if len({c.name for c in cameras}) != len(cameras):
+        raise RobotDescriptionError(f"{toml_path}: camera names must be unique")
+    return cameras
+
+
+def _parse_data_only(top: Fields, folder: Path, toml_path: Path) -> RobotDescription:
+    """A robot.toml without mjcf: ``[action]`` names (per arm its values, then its gripper), units, space."""
+    act = Fields(top.get("action", dict), f"{toml_path} action", RobotDescriptionError)
+    names = act.strings("names")
+    units = act.strings("units")
+    grippers = act.strings("grippers")
+    if not names or len(set(names)) != len(names):
+        raise RobotDescriptionError(f"{act.where}: names must be a non-empty list of unique value names")
+    if len(units) != len(names):
+        raise RobotDescriptionError(f"{act.where}: units needs one unit per value ({len(names)}), has {len(units)}")
+    if unknown := [g for g in grippers if g not in names]:
+        raise RobotDescriptionError(f"{act.where}: grippers {unknown} are not among the names")
+    # xr1's layout: per arm its values, then its gripper. Each gripper value closes an arm.
+    arms: list[Arm] = []
+    start = 0
+    for i, name in enumerate(names):
+        if name in grippers:
+            arms.append(_data_arm(f"arm{len(arms)}" if len(grippers) > 1 else "arm", names[start:i], name))
+            start = i + 1
+    if start != len(names):
+        raise RobotDescriptionError(
+            f"{act.where}: values {list(names[start:])} follow the last gripper; xr1 lays out each arm as its "
+            "values, then its gripper (list the gripper value last in grippers)"
+        )
+    cameras = _cameras(top, toml_path)
+    if not cameras:
+        raise RobotDescriptionError(f"{toml_path}: a data-only robot needs its [[cameras]] (name and role)")
+    return RobotDescription(
+        name=top.get("name", str),
+        title=top.get("title", str, "data-only embodiment"),
+        folder=folder,
+        model_path=None,
+        control_hz=_rate(top, toml_path),
+        home_keyframe="",
+        arms=tuple(arms),
+        cameras=tuple(cameras),
+        workspace_box=None,
+        kinematics_source=top.get("kinematics_source", str, "none: data-only"),
+        action_space=_space(act.get("space", str), toml_path),
+        declared_names=names,
+        units=units,
+    )
+
+
+def _data_arm(name: str, values: tuple[str, ...], gripper: str) -> Arm:
+    """An arm of a data-only robot: value names and its gripper; no model, so no limits to clamp to."""
+    inf = float("inf")
+    return Arm(
+        name=name,
+        base_body="",
+        joints=values,
+        actuators=values,
+        position_limits=tuple((-inf, inf) for _ in values),
+        velocity_limits=tuple(inf for _ in values),
+        ee_site="",
+        gripper=Gripper(actuator=gripper, joint=gripper, open=0.0, closed=1.0),
+    )
+
+
+def write_data_only(
+    root: Path,
+    name: str,
+    *,
+    names: tuple[str, ...],
+    grippers: tuple[str, ...],
+    cameras: tuple[Camera, ...],
+    control_hz: float,
+    action_space: str = "unknown",
+    units: tuple[str, ...] | None = None,
+    title: str = "",
+) -> Path:
+    """Write ``root/<name>/robot.toml`` for a data-only embodiment and return the folder (validated by loading).
+
+    Raises:
+        RobotDescriptionError: the layout is not xr1's (each arm's values, then its gripper), or the folder
+            has a robot.toml already.
+    """
+    import json
+
+    folder = root / name
+    if (folder / "robot.toml").exists():
+        raise RobotDescriptionError(f"{folder / 'robot.toml'}: exists already")
+    units = units or tuple("1" if n in grippers else "unknown" for n in names)
+    lines = [
+        "# A data-only embodiment (no MJCF): docs/robots.md. Check the action space and units: the source of",
+        "# the data may not state them, and training assumes what they say.",
+        f"name = {json.dumps(name)}",
+        f"title = {json.dumps(title or f'{name} (data-only)')}",
+        f"control_hz = {float(control_hz)!r}",
+        "",
+        "[action]",
+        f"space = {json.dumps(action_space)}  # {' | '.join(ACTION_SPACES)}",
+        f"names = {json.dumps(list(names))}",
+        f"units = {json.dumps(list(units))}",
+        f"grippers = {json.dumps(list(grippers))}  # 0 open .. 1 closed",
+    ]
+    for cam in cameras:
+        lines += ["", "[[cameras]]", f"name = {json.dumps(cam.name)}", f"role = {json.dumps(cam.role)}"]
+    tmp_root = folder.with_name(f".{name}.new")
+    tmp_root.mkdir(parents=True, exist_ok=True)
+    (tmp_root / "robot.toml").write_text("\n".join(lines) + "\n")
+    try:
+        _parse(read_toml(tmp_root / "robot.toml", RobotDescriptionError, ""), folder, folder / "robot.toml")
+    except RobotDescriptionError:
+        (tmp_root / "robot.toml").unlink()
+        tmp_root.rmdir()
+        raise
+    tmp_root.rename(folder)
+    return folder

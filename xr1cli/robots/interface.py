@@ -31,15 +31,22 @@ class Observation:
     gripper: np.ndarray  # (n_arms,) normalized opening, 0 open .. 1 closed
     timestamp: float  # [s] since reset (simulation) or since connect (hardware)
     ee_poses: dict[str, np.ndarray] = field(default_factory=dict)  # arm -> (7,) world_T_ee: xyz [m], quat wxyz
+    # hardware: the measurements are not fresh — the robot tripped (its motors are disabled and positions frozen at
+    # their last reading) or a motor's last fresh feedback is older than its feedback timeout. Sim: always False.
+    stale: bool = False
 
     def state(self, description: RobotDescription) -> np.ndarray:
         """The proprio state vector, laid out like the action: per arm its joints, then its gripper."""
+        return self.state_of_arms([arm.dof for arm in description.arms])
+
+    def state_of_arms(self, arm_dofs: list[int] | tuple[int, ...]) -> np.ndarray:
+        """:meth:`state` from the joints per arm alone (what a checkpoint stores: no robot folder needed)."""
         parts: list[np.ndarray] = []
         start = 0
-        for i, arm in enumerate(description.arms):
-            parts.append(self.joint_positions[start : start + arm.dof])
+        for i, dof in enumerate(arm_dofs):
+            parts.append(self.joint_positions[start : start + dof])
             parts.append(self.gripper[i : i + 1])
-            start += arm.dof
+            start += dof
         return np.concatenate(parts).astype(np.float64)
 
 
@@ -124,7 +131,13 @@ class Robot(abc.ABC):
     def act(self, action: np.ndarray) -> None:
         """Command joint targets for the next control period. ``action`` has shape (action_dim,)."""
         self._require_connected()
-        action = np.asarray(action, dtype=np.float64)
+        try:
+            action = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError) as e:  # strings, ragged lists, objects: nothing is sent
+            raise UsageError(
+                f"robot '{self.description.name}' takes a numeric action of shape ({self.description.action_dim},);"
+                f" got {type(action).__name__} that is not numbers ({e})"
+            ) from None
         if action.shape != (self.description.action_dim,):
             raise UsageError(
                 f"robot '{self.description.name}' takes actions of shape ({self.description.action_dim},), "

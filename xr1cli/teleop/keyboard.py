@@ -21,8 +21,8 @@ from xr1cli.data.episode import EpisodeWriter
 from xr1cli.robots.interface import Observation, action_space
 from xr1cli.teleop.ik import DiffIK
 from xr1cli.teleop.poses import quat_to_mat, rotate_world
-from xr1cli.teleop.recorder import Outcome
 from xr1cli.teleop.terminal import RawTerminal
+from xr1cli.teleop.trial import Outcome
 
 if TYPE_CHECKING:
     from xr1cli.sim.backend import SimRobot

@@ -7,6 +7,9 @@ until the operator saves, discards or quits.
 
 Interrupting (Ctrl-C) never loses a completed episode: those are renamed into place as each one finishes. The
 episode in progress is kept or discarded as ``on_interrupt`` decides (asks on a TTY; keeps it otherwise).
+
+A write that fails (disk full, permission denied, ...) ends the session with one StorageError line that says
+what was kept: the complete episodes, and the partial one with the command that recovers it.
 """
 
 from __future__ import annotations
@@ -17,8 +20,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from xr1cli.data.episode import EpisodeMeta, EpisodeWriter
-from xr1cli.errors import UsageError, unknown_choice
+from xr1cli.errors import StorageError, UsageError, unknown_choice
 from xr1cli.robots.description import RobotDescription, load_robot
+from xr1cli.teleop.trial import Outcome
 
 if TYPE_CHECKING:
     from xr1cli.sim.backend import SimRobot
@@ -52,18 +56,6 @@ class RecordSummary:
     interrupted: bool = False
 
 
-@dataclass(frozen=True)
-class Outcome:
-    """How a trial ended: whether the task succeeded, whether to keep its episode, whether to stop the session."""
-
-    success: bool
-    keep: bool
-    quit: bool = False
-    note: str = ""
-
-
-# A trial runs one episode from the reset state, writing its steps. (writer, seed) -> Outcome.
-Trial = Callable[[EpisodeWriter, int], Outcome]
 # Progress callback: (trials done, episodes kept, trials asked for).
 Progress = Callable[[int, int, int], None]
 # Asked when Ctrl-C hits a trial in progress: True = keep (finish) it, False = discard it.
@@ -140,6 +132,7 @@ def record(
     with sim:
         for i in range(config.episodes):
             seed = config.seed + i
+            writer: EpisodeWriter | None = None
             try:
                 sim.reset(seed)
                 writer = EpisodeWriter(config.out, make_meta(description, sim, config.task, seed, _source(config)))
@@ -156,11 +149,26 @@ def record(
             except KeyboardInterrupt:  # between trials: nothing in progress to keep
                 summary.interrupted = True
                 break
+            except StorageError as e:
+                raise StorageError(f"{e}; {_kept(summary, config.out, writer)}") from None
             if progress is not None:
                 progress(summary.trials, len(summary.kept), config.episodes)
             if outcome.quit:
                 break
     return summary
+
+
+def _kept(summary: RecordSummary, out: Path, writer: EpisodeWriter | None) -> str:
+    """What a failed write left: '3 complete episodes kept in OUT; the partial one is ...; recover it with ...'."""
+    n = len(summary.kept)
+    text = f"{n} complete episode{'' if n == 1 else 's'} kept in {out}"
+    if writer is not None and writer.durable_frames > 0 and writer.partial_path.is_file():
+        part = writer.partial_path
+        text += (
+            f"; the partial one is {part} ({writer.durable_frames} frames on disk);"
+            f" recover it with `xr1 data recover {part}`"
+        )
+    return text
 
 
 def _source(config: RecordConfig) -> str:

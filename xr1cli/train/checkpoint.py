@@ -14,21 +14,30 @@ Crash safety: a snapshot is written in full to ``RUN/.training_state.tmp`` and t
 directory renames; a crash between them leaves ``RUN/.training_state.old``, which :func:`training_state_dir`
 recovers. ``model.safetensors`` is replaced by an atomic rename. So kill -9 at any instant leaves the last good
 snapshot readable.
+
+A write that fails (disk full, permission denied, read-only folder, a file in the way) raises one
+:class:`~xr1cli.errors.StorageError` line naming the operation, the path and what is kept; the temporary files
+and ``.training_state.tmp`` are removed, and the previous snapshot stays resumable.
 """
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import os
+import pickle
 import shutil
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import torch
+from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 
-from xr1cli.errors import CheckpointError
+from xr1cli.errors import CheckpointError, storage_error, writing
 
 FORMAT = "xr1-checkpoint"
 VERSION = 1
@@ -46,27 +55,72 @@ def _fsync_dir(path: Path) -> None:
         os.close(fd)
 
 
-def write_atomic(path: Path, data: bytes | str) -> None:
-    """Write a file via tmp + fsync + rename: readers see the old or the new file, never half of one."""
+def _remove(path: Path) -> None:
+    """Best-effort removal of a temporary file or folder after a failed write (the write's error is the news)."""
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path, ignore_errors=True)
+    else:
+        with contextlib.suppress(OSError):
+            path.unlink(missing_ok=True)
+
+
+def _write_file(path: Path, data: bytes | str) -> None:
     tmp = path.with_name(f".{path.name}.tmp")
-    with open(tmp, "wb") as f:
-        f.write(data.encode() if isinstance(data, str) else data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data.encode() if isinstance(data, str) else data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        _remove(tmp)
+        raise
+
+
+def _save_safetensors(path: Path, state: dict[str, torch.Tensor], metadata: dict[str, str] | None) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        save_file({k: v.detach().contiguous().cpu() for k, v in state.items()}, str(tmp), metadata=metadata)
+        with open(tmp, "rb") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        _remove(tmp)
+        raise
+
+
+def write_atomic(path: Path, data: bytes | str) -> None:
+    """Write a file via tmp + fsync + rename: readers see the old or the new file, never half of one.
+
+    Raises:
+        StorageError: the file could not be written (the old one, if any, is kept).
+    """
+    with writing("writing", path, "its previous version, if any, is kept" if path.exists() else ""):
+        _write_file(path, data)
 
 
 def write_json(path: Path, obj: Any) -> None:
     write_atomic(path, json.dumps(obj, indent=2, sort_keys=True) + "\n")
 
 
+def append_jsonl(path: Path, obj: Any) -> None:
+    """Append one JSON object as a line (``metrics.jsonl``); StorageError if it cannot be written."""
+    with writing("appending to", path, "the lines written before are kept"), open(path, "a") as f:
+        f.write(json.dumps(obj) + "\n")
+        f.flush()
+
+
 def save_weights(path: Path, state: dict[str, torch.Tensor], metadata: dict[str, str] | None = None) -> None:
-    """safetensors, written atomically."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    save_file({k: v.detach().contiguous().cpu() for k, v in state.items()}, str(tmp), metadata=metadata)
-    with open(tmp, "rb") as f:
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    """safetensors, written atomically.
+
+    Raises:
+        StorageError: the file could not be written (the old one, if any, is kept; no temporary file is left).
+    """
+    try:
+        _save_safetensors(path, state, metadata)
+    except (OSError, SafetensorError) as e:
+        kept = "its previous version is kept" if path.exists() else ""
+        raise storage_error(e, "writing", path, kept) from None
 
 
 def training_state_dir(run: Path) -> Path | None:
@@ -83,16 +137,46 @@ def training_state_dir(run: Path) -> Path | None:
 def save_training_state(
     run: Path, model_state: dict[str, torch.Tensor], state: dict[str, Any], info: dict[str, Any]
 ) -> None:
-    """Write a complete snapshot, then swap it in; also refresh ``RUN/model.safetensors``."""
+    """Write a complete snapshot, then swap it in; also refresh ``RUN/model.safetensors``.
+
+    Raises:
+        StorageError: the snapshot could not be written; ``.training_state.tmp`` is removed and the previous
+            snapshot (if any) is what ``--resume`` continues from.
+    """
+    try:
+        _save_training_state(run, model_state, state, info)
+    except (OSError, SafetensorError) as e:
+        for leftover in (run / f".{STATE_DIR}.tmp", run / ".model.safetensors.link"):
+            _remove(leftover)
+        d = training_state_dir(run)  # also puts a snapshot half-way through the swap back in place
+        try:
+            step = json.loads((d / "state.json").read_text())["step"] if d is not None else None
+        except (OSError, ValueError, KeyError):
+            step = "?"
+        if d is None:
+            kept = "no earlier snapshot to resume from"
+        elif step == info["step"]:
+            kept = f"the snapshot of step {step} is complete; only {run / 'model.safetensors'} may be older"
+        else:
+            kept = f"the previous snapshot (step {step}) is kept: --resume continues from it"
+        raise storage_error(e, f"saving the training state (step {info['step']}) to", run, kept) from None
+
+
+def _save_training_state(
+    run: Path, model_state: dict[str, torch.Tensor], state: dict[str, Any], info: dict[str, Any]
+) -> None:
     tmp, cur, old = run / f".{STATE_DIR}.tmp", run / STATE_DIR, run / f".{STATE_DIR}.old"
     if tmp.exists():
         shutil.rmtree(tmp)  # a crash during an earlier write: never complete, never used
     tmp.mkdir(parents=True)
-    save_weights(tmp / "model.safetensors", model_state, {"step": str(info["step"])})
-    torch.save(state, tmp / "state.pt")
-    with open(tmp / "state.pt", "rb") as f:
+    _save_safetensors(tmp / "model.safetensors", model_state, {"step": str(info["step"])})
+    buf = io.BytesIO()
+    torch.save(state, buf)  # in memory: torch's own file writer reports a full disk as a bare RuntimeError
+    with open(tmp / "state.pt", "wb") as f:
+        f.write(buf.getbuffer())
+        f.flush()
         os.fsync(f.fileno())
-    write_json(tmp / "state.json", info)  # last: its presence marks the snapshot complete
+    _write_file(tmp / "state.json", json.dumps(info, indent=2, sort_keys=True) + "\n")  # last: marks it complete
     _fsync_dir(tmp)
     if cur.exists():
         if old.exists():
@@ -113,12 +197,58 @@ def save_training_state(
 
 
 def load_training_state(run: Path) -> tuple[dict[str, torch.Tensor], dict[str, Any], dict[str, Any]]:
-    """(model state, optimizer/scheduler/RNG state, info) of the last snapshot."""
+    """(model state, optimizer/scheduler/RNG state, info) of the last snapshot.
+
+    ``state.pt`` is loaded with ``weights_only=True``: tensors and plain Python only, a pickle that would run code
+    is refused. Raises CheckpointError (one line) for a snapshot that cannot be read.
+    """
     d = training_state_dir(run)
     if d is None:
         raise CheckpointError(f"no training state to resume in {run} (nothing was saved yet)")
-    state = torch.load(d / "state.pt", map_location="cpu", weights_only=True)
-    return load_file(str(d / "model.safetensors")), state, json.loads((d / "state.json").read_text())
+    with loading(d, "training state"):
+        state = torch.load(d / "state.pt", map_location="cpu", weights_only=True)
+        info = json.loads((d / "state.json").read_text())
+        if not isinstance(state, dict) or not isinstance(info, dict) or not isinstance(info.get("step"), int):
+            raise ValueError("state.pt or state.json does not hold what a snapshot holds")
+        return _load_safetensors(d / "model.safetensors"), state, info
+
+
+# What a damaged checkpoint raises while it is read and turned into a model: each becomes one CheckpointError line.
+_LOAD_ERRORS = (
+    SafetensorError,
+    pickle.UnpicklingError,
+    EOFError,
+    json.JSONDecodeError,
+    UnicodeDecodeError,
+    KeyError,
+    IndexError,
+    TypeError,
+    ValueError,
+    AttributeError,
+    RuntimeError,  # torch: size mismatches, a truncated zip
+    OSError,
+)
+
+
+@contextlib.contextmanager
+def loading(path: str | Path, what: str = "checkpoint") -> Iterator[None]:
+    """Turn the errors of reading a damaged checkpoint (and building a model from it) into one CheckpointError
+    naming the folder: its files are data, and data that does not fit is a user's problem, not a bug."""
+    try:
+        yield
+    except CheckpointError:
+        raise
+    except _LOAD_ERRORS as e:
+        detail = str(e).strip().splitlines()[0][:200] if str(e).strip() else ""
+        raise CheckpointError(
+            f"{path}: the {what} is damaged or incompatible ({type(e).__name__}{': ' + detail if detail else ''})"
+        ) from None
+
+
+def _load_safetensors(path: Path) -> dict[str, torch.Tensor]:
+    """safetensors only: loading weights never runs code from the file."""
+    with loading(path.parent, f"weights file {path.name}"):
+        return load_file(str(path))
 
 
 @dataclass(frozen=True)
@@ -134,7 +264,8 @@ class Checkpoint:
         return self.config["stage"]
 
     def weights(self) -> dict[str, torch.Tensor]:
-        return load_file(str(self.path / "model.safetensors"))
+        """The weights (safetensors: no code runs); CheckpointError if the file is damaged."""
+        return _load_safetensors(self.path / "model.safetensors")
 
 
 def open_checkpoint(path: str | Path, stage: str | None = None) -> Checkpoint:
@@ -149,12 +280,19 @@ def open_checkpoint(path: str | Path, stage: str | None = None) -> Checkpoint:
         config = json.loads(cfg_path.read_text())
     except json.JSONDecodeError as e:
         raise CheckpointError(f"{cfg_path} is not valid JSON ({e.msg} at line {e.lineno})") from None
-    if config.get("format") != FORMAT:
+    except UnicodeDecodeError:
+        raise CheckpointError(f"{cfg_path} is not text (UTF-8 JSON)") from None
+    if not isinstance(config, dict) or config.get("format") != FORMAT:
         raise CheckpointError(f"{p} is not an xr1 checkpoint (config.json has no format '{FORMAT}')")
+    if not isinstance(config.get("stage"), str) or not isinstance(config.get("model", {}), dict):
+        raise CheckpointError(f"{cfg_path} is damaged: it needs a 'stage' name (and 'model' is a table)")
     if stage is not None and config.get("stage") != stage:
         raise CheckpointError(f"{p} is a {config.get('stage')} checkpoint, not a {stage} one")
     if not (p / "model.safetensors").is_file():
         raise CheckpointError(f"{p} has no model.safetensors yet (training has not saved a step)")
     stats_path = p / "stats.json"
-    stats = json.loads(stats_path.read_text()) if stats_path.is_file() else {}
+    with loading(p, "stats.json"):
+        stats = json.loads(stats_path.read_text()) if stats_path.is_file() else {}
+        if not isinstance(stats, dict):
+            raise ValueError("stats.json is not a JSON object")
     return Checkpoint(p, config, stats)

@@ -104,6 +104,7 @@ def analyse_codes(
         "unlabelled_episodes": skipped,
         "codes_cached": all(cached),
         "codebook_entries": entries,
+        "codebook_active": _codebook(model.codebook_status()),
         "codes": usage,
         "phases": {name: sorted(set(np.asarray(phases)[task_arr == name].tolist())) for name in per_task},
         "retrieval": {"overall": hits.summary().to_dict(), "per_task": per_task},
@@ -129,6 +130,15 @@ def analyse_codes(
     if len(per_task) == 1 and report["table12"] is not None:
         report["notes"].append("one task only: Table 12 has no different-task (SE.DT.) entry")
     return report
+
+
+def _codebook(status: Any) -> dict[str, Any]:
+    return {
+        "active": status.active,
+        "active_from_step": status.active_from,
+        "steps": status.steps,
+        "description": status.describe(),
+    }
 
 
 def _action_chunks(ds: Any, samples: np.ndarray) -> torch.Tensor:

@@ -18,7 +18,9 @@ from typing import Any
 import torch
 from safetensors.torch import load_file
 
+from xr1cli.errors import CheckpointError
 from xr1cli.models.presets import Stage1Config
+from xr1cli.models.quantizer import CodebookStatus
 from xr1cli.models.uvmc import UVMCModel
 from xr1cli.train.checkpoint import open_checkpoint, save_weights
 from xr1cli.train.stage1 import STAGE
@@ -30,6 +32,26 @@ def load_stage1_model(checkpoint: str | Path) -> tuple[UVMCModel, Any]:
     model = UVMCModel(Stage1Config.from_dict(ck.config["model"]))
     model.load_state_dict(ck.weights())
     return model.eval(), ck
+
+
+def codebook_status(model_config: dict[str, Any], weights: dict[str, torch.Tensor]) -> CodebookStatus:
+    """The codebook status of stage-1 weights (their ``steps_seen`` buffer) under their model config."""
+    cfg = Stage1Config.from_dict(model_config)
+    return CodebookStatus(cfg.quantizer.warmup_steps, int(weights["steps_seen"]))
+
+
+def require_active_codebook(checkpoint: str | Path, allow_inactive: bool = False) -> CodebookStatus:
+    """The status of a stage-1 checkpoint; CheckpointError if its codes were never quantized (unless allowed).
+
+    Regressing the latents of a codebook the decoders never saw trains stage 2 towards nothing learned."""
+    ck = open_checkpoint(checkpoint, STAGE)
+    status = codebook_status(ck.config["model"], ck.weights())
+    if not status.active and not allow_inactive:
+        raise CheckpointError(
+            f"{checkpoint}: the stage-1 codebook was {status.describe()}; train it longer "
+            f"(xr1 learn-codes --out {checkpoint} --resume --steps N) or pass --allow-inactive-codes"
+        )
+    return status
 
 
 def default_codes_path(checkpoint: str | Path, data_dir: str | Path) -> Path:

@@ -19,18 +19,20 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import torch
 from torch import nn
 
 from xr1cli.errors import CheckpointError, NotAvailableError, UsageError
+from xr1cli.progress import TrainProgress as _Progress
 from xr1cli.train import checkpoint as ckpt
 from xr1cli.train.distributed import DistInfo, all_reduce_sum, barrier, init_distributed, pick_device
 from xr1cli.train.sampler import StepSampler
 
 Batch = dict[str, Any]
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -158,6 +160,21 @@ def lr_factor(step: int, cfg: TrainConfig) -> float:
     return cfg.min_lr_ratio + (1 - cfg.min_lr_ratio) * 0.5 * (1 + math.cos(math.pi * progress))
 
 
+def seeded(seed: int, build: Callable[[], T]) -> T:
+    """``build()`` with torch's global RNG seeded from ``seed`` (restored afterwards): initial weights are a
+    function of the training seed alone, so two runs of one command give the same model."""
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        return build()
+
+
+def seed_everything(seed: int) -> None:
+    """Seed the global RNGs (torch, numpy, random) at the start of a fresh run; a resume restores them instead."""
+    torch.manual_seed(seed)
+    np.random.seed(seed % 2**32)
+    random.seed(seed)
+
+
 def rng_state() -> dict[str, Any]:
     np_state = np.random.get_state()
     return {
@@ -242,7 +259,9 @@ def train(
         start = int(meta["step"])
         if state["sampler"]["seed"] != cfg.seed:
             raise CheckpointError(f"{out}: resume with seed {cfg.seed}, but the run used {state['sampler']['seed']}")
-    elif info.is_main:
+    else:
+        seed_everything(cfg.seed)
+    if not resume and info.is_main:
         out.mkdir(parents=True, exist_ok=True)
         ckpt.write_json(out / "config.json", full_config(stage, cfg))
         ckpt.write_json(out / "stats.json", stage.stats)
@@ -281,7 +300,9 @@ def train(
                 ckpt.write_atomic(out / "summary.md", "\n".join(stage.summary(model, metrics)) + "\n")
         barrier()
 
-    bar = _Progress(enabled=progress and info.is_main, total=cfg.steps, start=start, name=stage.name)
+    bar = _Progress(
+        enabled=progress and info.is_main, total=cfg.steps, start=start, name=stage.name, batch_size=cfg.batch_size
+    )
     with bar:
         model.train()
         for batch in loader:
@@ -308,8 +329,7 @@ def train(
                 }
                 t_last, n_last = now, 0
                 if info.is_main:
-                    with open(out / "metrics.jsonl", "a") as f:
-                        f.write(json.dumps(metrics) + "\n")
+                    ckpt.append_jsonl(out / "metrics.jsonl", metrics)
                     if writer is not None:
                         for k, v in metrics.items():
                             writer.add_scalar(k, v, step)
@@ -327,35 +347,3 @@ def _truncate_metrics(path: Path, step: int) -> None:
         return
     keep = [ln for ln in path.read_text().splitlines() if ln.strip() and json.loads(ln).get("step", 0) <= step]
     ckpt.write_atomic(path, "".join(ln + "\n" for ln in keep))
-
-
-class _Progress:
-    """A rich progress bar with the live losses; silent when disabled."""
-
-    def __init__(self, enabled: bool, total: int, start: int, name: str) -> None:
-        self.enabled = enabled
-        if enabled:
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
-            self.p = Progress(
-                TextColumn(f"[bold]{name}"),
-                BarColumn(),
-                MofNCompleteColumn(),
-                TimeRemainingColumn(),
-                TextColumn("{task.fields[losses]}"),
-            )
-            self.task = self.p.add_task(name, total=total, completed=start, losses="")
-
-    def __enter__(self) -> _Progress:
-        if self.enabled:
-            self.p.__enter__()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        if self.enabled:
-            self.p.__exit__(*exc)
-
-    def update(self, step: int, loss: float, terms: dict[str, float]) -> None:
-        if self.enabled:
-            shown = " ".join(f"{k}={v:.3g}" for k, v in list(terms.items())[:6])
-            self.p.update(self.task, completed=step, losses=f"loss={loss:.4g} {shown}")

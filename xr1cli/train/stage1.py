@@ -15,7 +15,7 @@ from xr1cli.errors import CheckpointError, UsageError
 from xr1cli.models.presets import Stage1Config
 from xr1cli.models.uvmc import UVMCModel
 from xr1cli.train.flow_stage import flow_draws, metrics_lines, weighted_total
-from xr1cli.train.loop import Batch, Stage, StepContext, TrainConfig, TrainResult, train
+from xr1cli.train.loop import Batch, Stage, StepContext, TrainConfig, TrainResult, seeded, train
 
 STAGE = "stage1"
 
@@ -59,8 +59,20 @@ def summary_lines(model: nn.Module, metrics: dict[str, float], config: dict[str,
         f"- codebook: {q.entries} x {q.dim}, {q.codebook}; {cfg.n_codes} codes per branch (per camera for vision)",
         f"- alignment: {'off' if not cfg.align.enabled else f'{cfg.align.posterior} posterior, weight {cfg.align.weight:g}'}",
         f"- data: {', '.join(config.get('data', {}).get('dirs', [])) or '(in-memory)'}",
+        f"- codebook {_codebook_line(m, metrics)}",
     ]
     return lines + metrics_lines(metrics)
+
+
+def _codebook_line(model: UVMCModel, metrics: dict[str, float]) -> str:
+    """When the codebook became active, and its usage and perplexity at the last logged step."""
+    status = model.codebook_status()
+    stats = [
+        f"{branch} usage {metrics[f'{branch}_usage']:.0%}, perplexity {metrics[f'{branch}_perplexity']:.1f}"
+        for branch in ("motion", "vision")
+        if f"{branch}_usage" in metrics
+    ]
+    return status.describe() + (f"; last logged batch: {'; '.join(stats)}" if stats else "")
 
 
 def build_stage(
@@ -72,12 +84,14 @@ def build_stage(
     robots: dict[str, Any] | None = None,
     sample_weights: Sequence[float] | None = None,
     model: UVMCModel | None = None,
+    seed: int = 0,
 ) -> Stage:
+    """The stage-1 training stage; a fresh model's weights are drawn from ``seed`` (the run's training seed)."""
     config = {"model": cfg.to_dict(), "data": data_config, "robots": robots or {}}
     loss = Stage1Loss()
     return Stage(
         name=STAGE,
-        model=model if model is not None else UVMCModel(cfg),
+        model=model if model is not None else seeded(seed, lambda: UVMCModel(cfg)),
         loss=loss,
         dataset=dataset,
         collate=collate,
@@ -159,7 +173,7 @@ def learn_codes(
         window = window_config(cfg)
     dataset, weights, stats, robots = load_windows(data, window)
     data_config = {"dirs": list(data.dirs), "weights": list(data.weights), "window": asdict(window)}
-    stage = build_stage(cfg, dataset, collate_windows, data_config, stats, robots, weights)
+    stage = build_stage(cfg, dataset, collate_windows, data_config, stats, robots, weights, seed=train_cfg.seed)
     return train(stage, train_cfg, out, resume=resume, progress=progress)
 
 

@@ -22,8 +22,9 @@ from xr1cli.models.policy.language import build_vocabulary
 from xr1cli.models.policy.model import XR1Policy
 from xr1cli.models.policy.targets import IndexedWindows, Stage1Targets, collate_indexed
 from xr1cli.train.checkpoint import open_checkpoint
+from xr1cli.train.codes import require_active_codebook
 from xr1cli.train.flow_stage import flow_draws, metrics_lines, weighted_total
-from xr1cli.train.loop import Batch, Stage, StepContext, TrainConfig, TrainResult, train
+from xr1cli.train.loop import Batch, Stage, StepContext, TrainConfig, TrainResult, seeded, train
 from xr1cli.train.stage1 import STAGE as STAGE1
 from xr1cli.train.stage1 import DataSpec, load_windows, read_run_config
 
@@ -154,15 +155,42 @@ def _robots(mixed: Any) -> dict[str, Any]:
                 "cameras": [c for c, _ in layout],
                 "camera_is_wrist": [w for _, w in layout],
                 "fps": meta.fps,
+                **_arm_layout(meta.embodiment),
             }
     return robots
 
 
+def _check_relative_actions(robots: dict[str, Any]) -> None:
+    """``--actions relative`` subtracts the joint state from joint-position targets: wrong for any other space."""
+    from xr1cli.errors import XR1Error
+    from xr1cli.robots.description import load_robot
+
+    for name in robots:
+        try:
+            space = load_robot(name).action_space
+        except XR1Error:
+            continue  # no description: nothing declared to check against
+        if space != "joint_positions":
+            raise UsageError(
+                f"--actions relative needs joint-position actions, but embodiment '{name}' declares '{space}' "
+                "(use --actions absolute)"
+            )
+
+
+def _arm_layout(embodiment: str) -> dict[str, Any]:
+    """The joints per arm (the state's layout), so inference needs no robot folder; {} where none is found."""
+    from xr1cli.errors import XR1Error
+    from xr1cli.robots.description import load_robot
+
+    try:
+        return {"arm_dofs": [arm.dof for arm in load_robot(embodiment).arms]}
+    except XR1Error:
+        return {}
+
+
 def initial_model(spec: RunSpec, seed: int, load: bool = True) -> tuple[XR1Policy, list[str]]:
     """The policy a run starts from: seeded fresh weights, then what ``spec.init_from`` provides."""
-    with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(seed)
-        model = XR1Policy(spec.model, spec.vocabulary)
+    model = seeded(seed, lambda: XR1Policy(spec.model, spec.vocabulary))
     parts: list[str] = []
     if load and spec.init_from is not None:
         ck = open_checkpoint(spec.init_from)
@@ -185,6 +213,8 @@ def run(
     window = window_config(spec.model, spec.stage1 if spec.uvmc_loss else None)  # image_h matters for targets only
     mixed, weights, stats, _ = load_windows(spec.data, window)
     robots = _robots(mixed)
+    if spec.model.actions == "relative":
+        _check_relative_actions(robots)
     model, parts = initial_model(spec, train_cfg.seed, load=not resume)
     targets = Stage1Targets(spec.stage1, stats, mixed) if spec.uvmc_loss else None
     if not spec.uvmc_loss:  # heads without a loss: frozen, so DDP does not wait for their gradients
@@ -238,11 +268,14 @@ def data_instructions(spec: DataSpec) -> list[str]:
     return [e.meta.instruction for d in spec.dirs for e in index_dataset(d, warn=False).episodes]
 
 
-def pretrain_spec(cfg: PolicyConfig, data: DataSpec, codes: str | None) -> RunSpec:
-    """Stage 2: a fresh policy (expert from the stage-1 motion decoder when ``codes`` is given)."""
+def pretrain_spec(cfg: PolicyConfig, data: DataSpec, codes: str | None, allow_inactive: bool = False) -> RunSpec:
+    """Stage 2: a fresh policy (expert from the stage-1 motion decoder when ``codes`` is given).
+
+    ``allow_inactive``: accept a stage-1 checkpoint whose codebook never quantized (refused by default)."""
     if codes is None and cfg.uvmc != "none":
         raise UsageError(f"pretrain --uvmc {cfg.uvmc} needs the stage-1 checkpoint: --codes CKPT")
     if codes is not None:
+        require_active_codebook(codes, allow_inactive)
         cfg = adopt_stage1(cfg, open_checkpoint(codes, STAGE1).config["model"])
     vocab = tuple(build_vocabulary(data_instructions(data)))
     return RunSpec(PRETRAIN, cfg, vocab, data, cfg.uvmc != "none", codes, codes)
@@ -254,17 +287,21 @@ def finetune_spec(
     keep_uvmc: bool,
     cfg: PolicyConfig | None,
     overrides: dict[str, Any] | None = None,
+    allow_inactive: bool = False,
 ) -> RunSpec:
-    """Stage 3 from a stage-2/3 checkpoint (all weights), or from a stage-1 one ("DT": fresh backbone, ``cfg``).
+    """Stage 3 from a stage-2/3 checkpoint (all weights, L_act; ``keep_uvmc``: + L_uvmc), or from a stage-1 one.
 
-    ``overrides`` (PolicyConfig fields the user gave) replace a policy checkpoint's training-only options
-    (state_noise, image_shift: no weight depends on them); its action frame can only be confirmed, not changed."""
+    From stage 1 it is the paper's "DT" (Table 5): a fresh ``cfg`` backbone, the expert from the motion decoder,
+    trained on the task data with L_uvmc + L_act (the stage-1 codes are what DT is about; ``--uvmc none`` turns
+    L_uvmc off). ``overrides`` (PolicyConfig fields the user gave) replace a policy checkpoint's training-only
+    options (state_noise, image_shift: no weight depends on them); its action frame can only be confirmed."""
     ck = open_checkpoint(source)
     if ck.stage == STAGE1:
         assert cfg is not None
+        require_active_codebook(source, allow_inactive)
         cfg = adopt_stage1(cfg, ck.config["model"])
         vocab = tuple(build_vocabulary(data_instructions(data)))
-        return RunSpec(FINETUNE, cfg, vocab, data, keep_uvmc, str(source), str(source))
+        return RunSpec(FINETUNE, cfg, vocab, data, cfg.uvmc != "none", str(source), str(source))
     if ck.stage not in POLICY_STAGES:
         raise CheckpointError(f"{source} is a {ck.stage} checkpoint; finetune starts from stage1, stage2 or stage3")
     model = PolicyConfig.from_dict(ck.config["model"])

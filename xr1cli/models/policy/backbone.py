@@ -100,6 +100,23 @@ class ObservationBackbone(nn.Module):
         self.zvis = nn.Parameter(torch.randn(1, k, cfg.n_codes, w) * 0.02) if cfg.has_vision else None
         self.transformer = Transformer(cfg.backbone)
 
+    def _image_tokens(self, flat: torch.Tensor, present: torch.Tensor) -> torch.Tensor:
+        """(N, 3, H, W) images -> (N, tokens (+ 1), W); only present cameras are encoded.
+
+        A masked slot's tokens are never attended to, so computing them was wasted work (a third of the image
+        encoder for a two-camera robot in three slots); they stay zero."""
+
+        def encode(x: torch.Tensor) -> torch.Tensor:
+            tokens = self.resampler(self.image(x))
+            return torch.cat([tokens, self.keypoints(x)], dim=1) if self.keypoints is not None else tokens
+
+        if bool(present.all()):
+            return encode(flat)
+        out = encode(flat[present])
+        full = out.new_zeros(flat.shape[0], *out.shape[1:])
+        full[present] = out
+        return full
+
     def forward(
         self,
         images: torch.Tensor,
@@ -110,10 +127,7 @@ class ObservationBackbone(nn.Module):
         """Args: images (B, K, 3, H, W) in [-1, 1], K <= max_cameras slots; camera_mask (B, K); state (B, D)."""
         b, k = camera_mask.shape
         dev = images.device
-        flat = images.flatten(0, 1)
-        img = self.resampler(self.image(flat))  # (B K, tokens, W)
-        if self.keypoints is not None:
-            img = torch.cat([img, self.keypoints(flat)], dim=1)  # (B K, tokens + 1, W)
+        img = self._image_tokens(images.flatten(0, 1), camera_mask.flatten())  # (B K, tokens (+ 1), W)
         img = img.unflatten(0, (b, k)) + self.camera[:, :k]  # (B, K, tokens (+ 1), W)
         n_img = img.shape[2]
         lang, lang_mask = self.language(instructions, dev)

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from xr1cli.errors import UsageError, unknown_choice
-from xr1cli.models.presets import ExpertConfig, ViTConfig, checked_fields, vit
+from xr1cli.models.presets import ExpertConfig, ViTConfig, checked_fields, get_preset, vit
 from xr1cli.models.vision import IMAGE_STEMS
 
 POLICY_UVMC_MODES = ("both", "none", "motion-only", "vision-only")
@@ -144,27 +144,34 @@ class PolicyConfig:
         return self
 
 
+def _stage1(name: str) -> dict[str, Any]:
+    """The sizes a policy preset shares with the stage-1 preset of the same name: one source of truth.
+
+    The action expert IS the stage-1 motion decoder (stage 2 starts from its weights), and the [ZMO]/[ZVIS] heads
+    regress that preset's codes, so XR-1 and ``--uvmc none`` get the same expert at every preset."""
+    s1 = get_preset(name)
+    return {"expert": s1.expert, "code_dim": s1.quantizer.dim, "n_codes": s1.n_codes, "chunk": s1.chunk}
+
+
 PRESETS: tuple[PolicyConfig, ...] = (
     PolicyConfig(
         name="tiny",
+        **_stage1("tiny"),
         layout="decoder-only",
         image=ImageConfig(32, 8, vit(32, 1, 2)),
         backbone=vit(32, 2, 2),
-        expert=ExpertConfig(vit(32, 2, 2)),
         language=LanguageConfig(layers=1, max_tokens=16, ngram_buckets=64),
-        code_dim=16,
         batch_size=4,
         steps=20,
         lr=1e-3,
     ),
     PolicyConfig(
         name="cpu",
+        **_stage1("cpu"),
         layout="decoder-only",
         image=ImageConfig(96, 12, vit(96, 2, 4), tokens=16, pool="grid", stem="conv"),
         backbone=vit(128, 3, 4),
-        expert=ExpertConfig(vit(128, 3, 4)),  # the stage-1 cpu motion decoder
         language=LanguageConfig(layers=2),
-        code_dim=64,
         batch_size=16,
         steps=3000,
         lr=3e-4,
@@ -172,26 +179,24 @@ PRESETS: tuple[PolicyConfig, ...] = (
     ),
     PolicyConfig(
         name="paper",
+        **_stage1("paper"),
         layout="decoder-only",
         # SigLIP-So400m/14 at 224 px; Gemma-2B-shaped backbone (its embeddings are the language encoder).
         image=ImageConfig(224, 14, ViTConfig(1152, 27, 16, 4304), tokens=9),
         backbone=ViTConfig(2048, 18, 8, 16384),
-        expert=ExpertConfig(ViTConfig(1024, 18, 8, 4096)),  # Gemma-300M-shaped
         language=LanguageConfig(layers=0, max_tokens=48),
-        code_dim=256,
         batch_size=640,
         steps=300_000,
         lr=1e-4,
     ),
     PolicyConfig(
         name="xr1-light",
+        **_stage1("xr1-light"),
         layout="encoder-decoder",
         # Florence-2-base-like: a ViT-B/16 image encoder, 6-layer 768-wide encoder and decoder, 12 heads.
         image=ImageConfig(224, 16, vit(768, 12, 12), tokens=9),
         backbone=vit(768, 6, 12),
-        expert=ExpertConfig(vit(768, 6, 12)),
         language=LanguageConfig(layers=0, max_tokens=48),
-        code_dim=256,
         batch_size=160,
         steps=50_000,
         lr=5e-5,

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import torch
 from torch import nn
 
-from xr1cli.models.flow import flow_loss_terms, valid_action_mask
+from xr1cli.models.flow import euler_sample, flow_loss_terms, valid_action_mask
 from xr1cli.models.layers import init_weights
 from xr1cli.models.policy.backbone import BackboneOutput, ObservationBackbone
 from xr1cli.models.policy.config import PolicyConfig
@@ -98,12 +98,10 @@ class XR1Policy(nn.Module):
         out, kv = self.prefix(batch)
         steps = steps or self.cfg.expert.flow_steps
         dims = batch["dim_mask"][:, None, :].to(noise.dtype) if "dim_mask" in batch else 1.0
-        x = noise * dims
         mask = self.expert.attention_mask(out.valid)
-        dt = -1.0 / steps
-        for i in range(steps):
-            t = torch.full((x.shape[0],), 1.0 + i * dt, dtype=x.dtype, device=x.device)
-            x = x + dt * self.expert.velocity(x, t, batch["state"], kv, out.valid, mask)
+        x = euler_sample(
+            lambda x, t: self.expert.velocity(x, t, batch["state"], kv, out.valid, mask), noise, steps, dims
+        )
         return (x + self._anchor(batch)) * dims
 
     def _anchor(self, batch: Batch) -> torch.Tensor | float:
@@ -111,15 +109,3 @@ class XR1Policy(nn.Module):
         if self.cfg.actions == "absolute":
             return 0.0
         return batch["action_anchor"][:, None, :]  # type: ignore[index]
-
-    @torch.no_grad()
-    def predict_codes(self, batch: Batch) -> dict[str, torch.Tensor]:
-        """The [ZMO] / [ZVIS] predictions (for analysis)."""
-        out = self.backbone(batch["image_t"], batch["camera_mask"], batch["instruction"], batch["state"])
-        res: dict[str, torch.Tensor] = {}
-        if self.motion_head is not None:
-            res["motion"] = self.motion_head(out.final[:, out.motion])
-        if self.vision_head is not None:
-            b, k = batch["camera_mask"].shape
-            res["vision"] = self.vision_head(out.final[:, out.vision]).view(b, k, self.cfg.n_codes, -1)
-        return res

@@ -1,0 +1,141 @@
+"""No import circles among xr1cli's modules.
+
+The graph is read with ``ast`` from every ``xr1cli/**/*.py``. What counts as an edge A -> B:
+
+- every ``import B`` / ``from B import x`` in A, at module level *and* inside functions (a function-level import
+  hides a circle from Python's import machinery, not from a reader);
+- ``from P import m`` where ``P.m`` is a module counts as A -> P.m; any other name counts as A -> P;
+- relative imports are resolved against A's package.
+
+Not counted: imports under ``if TYPE_CHECKING:`` (never executed), and the implicit import of a module's parent
+packages (``import a.b.c`` runs ``a/__init__`` and ``a/b/__init__`` first; that is Python's doing, not a design
+dependency).
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import xr1cli
+
+ROOT = Path(xr1cli.__file__).parent
+
+# Circles that run through xr1cli/models or xr1cli/train, whose files are edited elsewhere (issue 14): each entry
+# is the set of modules of one circle, sorted. An allowed circle that disappears fails the test too, so that this
+# list only shrinks.
+ALLOWED: set[tuple[str, ...]] = set()
+
+
+def module_names() -> dict[Path, str]:
+    names = {}
+    for path in sorted(ROOT.rglob("*.py")):
+        parts = path.relative_to(ROOT.parent).with_suffix("").parts
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        names[path] = ".".join(parts)
+    return names
+
+
+def _is_type_checking(test: ast.expr) -> bool:
+    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
+    )
+
+
+def _imports(tree: ast.AST) -> list[ast.Import | ast.ImportFrom]:
+    """Every import statement, skipping the bodies of ``if TYPE_CHECKING:``."""
+    found: list[ast.Import | ast.ImportFrom] = []
+
+    def visit(node: ast.AST) -> None:
+        if isinstance(node, ast.If) and _is_type_checking(node.test):
+            for child in node.orelse:
+                visit(child)
+            return
+        if isinstance(node, ast.Import | ast.ImportFrom):
+            found.append(node)
+        for child in ast.iter_child_nodes(node):
+            visit(child)
+
+    visit(tree)
+    return found
+
+
+def import_graph() -> dict[str, set[str]]:
+    """Module -> the xr1cli modules it imports."""
+    names = module_names()
+    known = set(names.values())
+    graph: dict[str, set[str]] = {name: set() for name in known}
+    for path, name in names.items():
+        package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        for node in _imports(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Import):
+                targets = [alias.name for alias in node.names]
+            else:
+                base = node.module or ""
+                if node.level:
+                    anchor = package.split(".")
+                    anchor = anchor[: len(anchor) - (node.level - 1)]
+                    base = ".".join([*anchor, base] if base else anchor)
+                targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in known else base for a in node.names]
+            for target in targets:
+                # `import a.b.c` where only a.b exists: the longest known prefix
+                while target and target not in known:
+                    target = target.rpartition(".")[0]
+                if target and target != name:
+                    graph[name].add(target)
+    return graph
+
+
+def circles(graph: dict[str, set[str]]) -> list[tuple[str, ...]]:
+    """The strongly connected components with more than one module (Tarjan), each sorted."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found: list[tuple[str, ...]] = []
+
+    def connect(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                connect(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                found.append(tuple(sorted(component)))
+
+    for v in sorted(graph):
+        if v not in index:
+            connect(v)
+    return sorted(found)
+
+
+def test_the_graph_sees_module_and_function_level_imports():
+    graph = import_graph()
+    assert "xr1cli.errors" in graph["xr1cli.cli.main"]  # module level
+    assert "xr1cli.cli.registry" in graph["xr1cli.cli.main"]  # inside _register()
+
+
+def test_the_circle_finder_finds_a_circle():
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
+    assert circles(graph) == [("a", "b", "c")]
+
+
+def test_no_import_circles():
+    found = set(circles(import_graph()))
+    new = sorted(found - ALLOWED)
+    assert not new, "import circles:\n" + "\n".join(" <-> ".join(c) for c in new)
+    gone = sorted(ALLOWED - found)
+    assert not gone, "allowed circles that no longer exist (remove them from ALLOWED):\n" + "\n".join(map(str, gone))

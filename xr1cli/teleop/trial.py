@@ -1,0 +1,29 @@
+"""What a recording trial is: a callable that runs one episode and says how it ended.
+
+Both the session that drives trials (:mod:`xr1cli.teleop.recorder`) and the trials themselves (the keyboard's,
+:mod:`xr1cli.teleop.keyboard`; the scripted expert's) use these; keeping them here means neither imports the other
+for them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from xr1cli.data.episode import EpisodeWriter
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """How a trial ended: whether the task succeeded, whether to keep its episode, whether to stop the session."""
+
+    success: bool
+    keep: bool
+    quit: bool = False
+    note: str = ""
+
+
+# A trial runs one episode from the reset state, writing its steps. (writer, seed) -> Outcome.
+Trial = Callable[[EpisodeWriter, int], Outcome]
+
+__all__ = ["Outcome", "Trial"]
