@@ -73,13 +73,13 @@ def _resume(out: Path, stage: str, run: RunOptions):
     spec, tc = spec_from_run(out, stage)
     if run.steps is not None:
         tc = dataclasses.replace(tc, steps=run.steps)
-    return train(spec, tc, out, resume=True, progress=not run.no_progress)
+    return train(spec, tc, out, resume=True, progress=not run.no_progress, stop_at=run.stop_at)
 
 
 def _train(spec, out: Path, run: RunOptions):
     from xr1cli.train.stage2 import run as train
 
-    return train(spec, run.train_config(spec.model), out, progress=not run.no_progress)
+    return train(spec, run.train_config(spec.model), out, progress=not run.no_progress, stop_at=run.stop_at)
 
 
 def register(app: typer.Typer) -> None:

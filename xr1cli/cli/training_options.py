@@ -50,11 +50,13 @@ class RunOptions:
     batch_size: int | None = None
     lr: float | None = None
     warmup: int = 100
+    ema: float = 0.0
     seed: int = 0
     save_every: int = 500
     log_every: int = 10
     workers: int = 0
     resume: bool = False
+    stop_at: int | None = None
     tensorboard: bool = False
     device: str = "auto"
     no_progress: bool = False
@@ -66,6 +68,7 @@ class RunOptions:
             self.batch_size or cfg.batch_size,
             self.lr or cfg.lr,
             self.warmup,
+            ema_decay=self.ema,
             seed=self.seed,
             log_every=self.log_every,
             save_every=self.save_every,
@@ -84,11 +87,29 @@ _RUN_OPTIONS: dict[str, tuple[Any, typer.models.OptionInfo]] = {
         typer.Option(None, "--lr", help="AdamW peak learning rate (default: the preset's).", callback=checks.positive),
     ),
     "warmup": (int, typer.Option(100, "--warmup", min=0, help="Linear warmup steps before the cosine decay.")),
+    "ema": (
+        float,
+        typer.Option(
+            0.0,
+            "--ema",
+            callback=checks.decay,
+            help="Publish a moving average of the weights with this decay (e.g. 0.995) instead of the last ones.",
+        ),
+    ),
     "seed": (int, typer.Option(0, "--seed", help="Training seed: weights, batches and noise are a function of it.")),
     "save_every": (int, typer.Option(500, "--save-every", min=1, help="Checkpoint period [steps].")),
     "log_every": (int, typer.Option(10, "--log-every", min=1, help="metrics.jsonl period [steps].")),
     "workers": (int, typer.Option(0, "--workers", min=0, help="DataLoader worker processes.")),
     "resume": (bool, typer.Option(False, "--resume", help="Continue the run in --out exactly (its config.json).")),
+    "stop_at": (
+        int,
+        typer.Option(
+            None,
+            "--stop-at",
+            min=1,
+            help="Stop after this step with a snapshot; --resume continues on the same schedule.",
+        ),
+    ),
     "tensorboard": (bool, typer.Option(False, "--tensorboard", help="Also log to OUT/tensorboard (extra).")),
     "device": (str, typer.Option("auto", "--device", help="auto | cpu | cuda | cuda:N.", callback=checks.device)),
     "no_progress": (bool, typer.Option(False, "--no-progress", help="No progress bar.")),

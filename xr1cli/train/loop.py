@@ -28,6 +28,7 @@ from torch import nn
 from xr1cli.errors import CheckpointError, NotAvailableError, UsageError
 from xr1cli.progress import TrainProgress as _Progress
 from xr1cli.train import checkpoint as ckpt
+from xr1cli.train.average import WeightAverage
 from xr1cli.train.distributed import DistInfo, all_reduce_sum, barrier, init_distributed, pick_device
 from xr1cli.train.sampler import StepSampler
 
@@ -48,6 +49,9 @@ class TrainConfig:
     seed: int = 0
     log_every: int = 10
     save_every: int = 500
+    # > 0: model.safetensors holds an exponential moving average of the weights with this decay
+    # (train/average.py); the training weights stay in training_state/ for --resume
+    ema_decay: float = 0.0
     num_workers: int = 0
     tensorboard: bool = False
     device: str = "auto"
@@ -253,6 +257,10 @@ def train(
     if resume:
         weights, state, meta = ckpt.load_training_state(out)
         model.load_state_dict(weights)
+    average = WeightAverage(model, cfg.ema_decay) if cfg.ema_decay > 0 else None
+    if resume:
+        if average is not None:
+            average.load(ckpt.load_average(out), int(state["average_updates"]))
         opt.load_state_dict(state["optimizer"])
         sched.load_state_dict(state["scheduler"])
         set_rng_state(state["rng"])
@@ -295,7 +303,12 @@ def train(
                 "rng": rng_state(),
                 "sampler": {"seed": cfg.seed, "step": step, "batch_size": cfg.batch_size},
             }
-            ckpt.save_training_state(out, model.state_dict(), state, {"step": step, "time": time.time()})
+            published = None
+            if average is not None:
+                state["average_updates"] = average.updates
+                published = average.state_dict()
+            when = {"step": step, "time": time.time()}
+            ckpt.save_training_state(out, model.state_dict(), state, when, published=published)
             if stage.summary is not None:
                 ckpt.write_atomic(out / "summary.md", "\n".join(stage.summary(model, metrics)) + "\n")
         barrier()
@@ -313,6 +326,8 @@ def train(
             grad_norm = torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
             opt.step()
             sched.step()
+            if average is not None:
+                average.update(model)
             if stage.after_step is not None:
                 terms.update(stage.after_step(model, ctx))
             step += 1

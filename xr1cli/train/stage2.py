@@ -203,9 +203,15 @@ def initial_model(spec: RunSpec, seed: int, load: bool = True) -> tuple[XR1Polic
 
 
 def run(
-    spec: RunSpec, train_cfg: TrainConfig, out: Path, *, resume: bool = False, progress: bool = True
+    spec: RunSpec,
+    train_cfg: TrainConfig,
+    out: Path,
+    *,
+    resume: bool = False,
+    progress: bool = True,
+    stop_at: int | None = None,
 ) -> TrainResult:
-    """Build the stage from ``spec`` and train it (or resume the run in ``out``)."""
+    """Build the stage from ``spec`` and train it (or resume the run in ``out``); ``stop_at``: see ``loop.train``."""
     if not spec.uvmc_loss or spec.model.uvmc == "none":
         spec = dataclasses.replace(spec, uvmc_loss=False)
     if spec.uvmc_loss and spec.stage1 is None:
@@ -242,7 +248,7 @@ def run(
         sample_weights=weights,
         summary=lambda m, metrics: summary_lines(m, metrics, summary_cfg),
     )
-    return train(stage, train_cfg, out, resume=resume, progress=progress)
+    return train(stage, train_cfg, out, resume=resume, progress=progress, stop_at=stop_at)
 
 
 def spec_from_run(out: Path, stage: str) -> tuple[RunSpec, TrainConfig]:
