@@ -138,12 +138,23 @@ def plot(rows: list[dict], path: Path, title: str) -> None:
             ax.plot([r["cpu_minutes"] for r in line], [100 * r["successes"] / r["episodes"] for r in line],
                     "o-", color=colours.get(method, "grey"), alpha=0.35, lw=1)  # fmt: skip
         steps = sorted({r["step"] for r in pts})
-        mean_x = [sum(r["cpu_minutes"] for r in pts if r["step"] == s) / len([r for r in pts if r["step"] == s]) for s in steps]
-        pooled = [sum(r["successes"] for r in pts if r["step"] == s) / sum(r["episodes"] for r in pts if r["step"] == s) for s in steps]
+        mean_x = [
+            sum(r["cpu_minutes"] for r in pts if r["step"] == s) / len([r for r in pts if r["step"] == s])
+            for s in steps
+        ]
+        pooled = [
+            sum(r["successes"] for r in pts if r["step"] == s) / sum(r["episodes"] for r in pts if r["step"] == s)
+            for s in steps
+        ]
         ax.plot(mean_x, [100 * v for v in pooled], "o-", color=colours.get(method, "grey"), lw=2.5,
                 label=f"{LABELS.get(method, method)}: pooled over {len({r['seed'] for r in pts})} seeds")  # fmt: skip
     ax.axhline(80, color="grey", ls=":", lw=1)
-    ax.set(xlabel="training CPU time, stages 1-3 [min] (one thread)", ylabel="success on unseen seeds [%]", ylim=(0, 100), title=title)
+    ax.set(
+        xlabel="training CPU time, stages 1-3 [min] (one thread)",
+        ylabel="success on unseen seeds [%]",
+        ylim=(0, 100),
+        title=title,
+    )
     ax.legend(loc="upper left", fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
@@ -152,7 +163,10 @@ def plot(rows: list[dict], path: Path, title: str) -> None:
 
 
 def table(rows: list[dict]) -> str:
-    lines = ["| method | seed | stage-3 step | weights | CPU min | success | 95 % CI |", "|---|---|---|---|---|---|---|"]
+    lines = [
+        "| method | seed | stage-3 step | weights | CPU min | success | 95 % CI |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         lo, hi = wilson_interval(r["successes"], r["episodes"])
         lines.append(

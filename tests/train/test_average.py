@@ -6,9 +6,9 @@ import pytest
 import torch
 from safetensors.torch import load_file
 
+from tests.train.test_resume import _assert_same, _cfg, _stage
 from xr1cli.train.average import WeightAverage
 from xr1cli.train.loop import train
-from tests.train.test_resume import _assert_same, _cfg, _stage
 
 
 def _published(run):
