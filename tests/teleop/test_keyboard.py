@@ -49,7 +49,9 @@ class Pty:
                 except OSError:  # the child closed the terminal
                     return
 
-    def wait_for(self, text: str, timeout: float = 60.0) -> None:
+    def wait_for(self, text: str, timeout: float = 180.0) -> None:
+        # A hang guard, not a timing assertion: on a loaded 2-core host the child's start (torch, MuJoCo, the IK
+        # model, the first render) has taken over 60 s before its first line.
         end = time.monotonic() + timeout
         while text.encode() not in self.screen:
             if time.monotonic() > end or self.proc.poll() is not None:
