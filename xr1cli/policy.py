@@ -6,10 +6,11 @@
     chunk = policy.predict_chunk(robot.observe(), "put the red cube on the green pad", "ur5e", seed=0)
     # chunk: (policy.chunk, action_dim) float64 in robot units ([rad] joints, [0, 1] grippers)
 
-Everything the network needs is done here: camera images are placed in the checkpoint's camera slots and resized
-to the trained size, the state comes from ``observation.state(description)`` and is normalized with the
-checkpoint's statistics, and the predicted chunk is un-normalized back to robot units. The backbone runs once per
-chunk; its prefix keys/values are cached across the Euler steps.
+The network input is built by :func:`xr1cli.data.preprocess.observation_inputs`, the preprocessing training
+windows use, from what the checkpoint stores: each embodiment's camera slots and state layout (``robots``), the
+image size and padding (``model``) and the normalization statistics (``stats.json``); no robot folder is read.
+The predicted chunk is un-normalized back to robot units. The backbone runs once per chunk; its prefix
+keys/values are cached across the Euler steps. Nothing here imports the training stack (``xr1cli.train``).
 """
 
 from __future__ import annotations
@@ -17,11 +18,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 import torch
 
-from xr1cli.errors import CheckpointError, UsageError, unknown_choice
+from xr1cli.checkpoints import POLICY_STAGES, loading, open_checkpoint
+from xr1cli.data.preprocess import InputLayout, observation_inputs
+from xr1cli.errors import CheckpointError, unknown_choice
 from xr1cli.robots.interface import Observation
 
 
@@ -31,7 +33,7 @@ class Policy:
     def __init__(self, model: Any, config: dict[str, Any], stats: Any, device: torch.device, path: Path) -> None:
         self.model, self.config, self.stats, self.device, self.path = model, config, stats, device, path
         self.robots: dict[str, dict[str, Any]] = config["robots"]
-        self._descriptions: dict[str, Any] = {}
+        self._layouts: dict[str, InputLayout] = {}
 
     @classmethod
     def from_checkpoint(cls, path: str | Path, device: str = "cpu") -> Policy:
@@ -43,8 +45,6 @@ class Policy:
         from xr1cli.data.stats import DatasetStats
         from xr1cli.models.policy.config import PolicyConfig
         from xr1cli.models.policy.model import XR1Policy
-        from xr1cli.train.checkpoint import loading, open_checkpoint
-        from xr1cli.train.stage2 import POLICY_STAGES
 
         ck = open_checkpoint(path)
         if ck.stage not in POLICY_STAGES:
@@ -75,51 +75,19 @@ class Policy:
             raise unknown_choice("embodiment for this policy", embodiment, self.robots)
         return self.robots[embodiment]
 
-    def _description(self, embodiment: str) -> Any:
-        if embodiment not in self._descriptions:
-            from xr1cli.robots.description import load_robot
-
-            self._descriptions[embodiment] = load_robot(embodiment)
-        return self._descriptions[embodiment]
+    def layout(self, embodiment: str) -> InputLayout:
+        """How this embodiment's observations become network inputs (stored in the checkpoint)."""
+        if embodiment not in self._layouts:
+            with loading(self.path):  # a config.json whose robots entry lacks a field: one CheckpointError line
+                self._layouts[embodiment] = InputLayout.from_config(embodiment, self._robot(embodiment))
+        return self._layouts[embodiment]
 
     def batch(self, observation: Observation, instruction: str, embodiment: str) -> dict[str, Any]:
         """The one-sample network input for an observation (exposed for tests and analysis)."""
         cfg = self.model.cfg
-        robot = self._robot(embodiment)
         size = cfg.image.image_size
-        k = len(robot["cameras"])  # slots past the embodiment's are always masked: leaving them out is exact
-        images = torch.zeros(1, k, 3, size, size)
-        mask = torch.zeros(1, k, dtype=torch.bool)
-        for slot, cam in enumerate(robot["cameras"]):
-            img = observation.images.get(cam)
-            if img is None:
-                continue  # a missing camera: zero image, masked, as in training
-            if img.shape[:2] != (size, size):
-                img = cv2.resize(img, (size, size), interpolation=cv2.INTER_AREA)
-            images[0, slot] = torch.from_numpy(np.ascontiguousarray(img)).permute(2, 0, 1).float() / 127.5 - 1.0
-            mask[0, slot] = True
-        if "arm_dofs" in robot:  # the checkpoint knows the layout: no robot folder needed
-            raw = observation.state_of_arms(robot["arm_dofs"])
-        else:  # checkpoints written before the layout was stored
-            raw = observation.state(self._description(embodiment))
-        dim = robot["action_dim"]
-        if raw.shape != (len(robot["state_names"]),):
-            raise UsageError(f"observation state has {raw.shape[0]} values, '{embodiment}' has {dim}")
-        state = torch.zeros(1, cfg.max_dim)
-        state[0, : raw.shape[0]] = torch.from_numpy(self.stats.normalize(embodiment, "state", raw).astype(np.float32))
-        dim_mask = torch.zeros(1, cfg.max_dim, dtype=torch.bool)
-        dim_mask[0, :dim] = True
-        anchor = torch.zeros(1, cfg.max_dim)
-        names = (tuple(robot["state_names"]), tuple(robot["action_names"]))
-        anchor[0, :dim] = torch.from_numpy(self.stats.action_anchor(embodiment, *names, raw).astype(np.float32))
-        return {
-            "action_anchor": anchor.to(self.device),
-            "image_t": images.to(self.device),
-            "camera_mask": mask.to(self.device),
-            "instruction": [instruction],
-            "state": state.to(self.device),
-            "dim_mask": dim_mask.to(self.device),
-        }
+        inputs = observation_inputs(observation, self.layout(embodiment), self.stats, (size, size), cfg.max_dim)
+        return {**{k: v.to(self.device) for k, v in inputs.items()}, "instruction": [instruction]}
 
     @torch.inference_mode()
     def predict_chunk(

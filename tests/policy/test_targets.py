@@ -5,9 +5,9 @@ import shutil
 import torch
 
 from tests.cli.helpers import run_cli
+from xr1cli.checkpoints import open_checkpoint
 from xr1cli.models.policy.config import get_policy_preset
 from xr1cli.models.policy.targets import IndexedWindows, Stage1Targets, collate_indexed
-from xr1cli.train.checkpoint import open_checkpoint
 from xr1cli.train.stage1 import DataSpec, load_windows
 from xr1cli.train.stage2 import adopt_stage1, window_config
 

@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from tests.cli.helpers import run_cli
-from xr1cli.train.checkpoint import open_checkpoint
+from xr1cli.checkpoints import open_checkpoint
 
 
 def _metrics(run: Path) -> list[dict]:

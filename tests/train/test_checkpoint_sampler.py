@@ -5,7 +5,6 @@ import json
 import pytest
 import torch
 
-from xr1cli.errors import CheckpointError
 from xr1cli.train import checkpoint as ckpt
 from xr1cli.train.sampler import StepSampler
 
@@ -46,19 +45,6 @@ def test_state_is_loaded_without_pickle_code(tmp_path):
     torch.save({"x": Evil()}, tmp_path / "training_state" / "state.pt")
     with pytest.raises(Exception, match="[Ww]eights only"):
         ckpt.load_training_state(tmp_path)
-
-
-def test_open_checkpoint_errors_are_one_line(tmp_path):
-    with pytest.raises(CheckpointError, match="not found"):
-        ckpt.open_checkpoint(tmp_path / "nope")
-    with pytest.raises(CheckpointError, match="no config.json"):
-        ckpt.open_checkpoint(tmp_path)
-    ckpt.write_json(tmp_path / "config.json", {"format": ckpt.FORMAT, "stage": "stage2"})
-    with pytest.raises(CheckpointError, match="is a stage2 checkpoint, not a stage1 one"):
-        ckpt.open_checkpoint(tmp_path, "stage1")
-    (tmp_path / "config.json").write_text("{")
-    with pytest.raises(CheckpointError, match="not valid JSON"):
-        ckpt.open_checkpoint(tmp_path)
 
 
 def test_atomic_write_never_leaves_a_partial_file(tmp_path):

@@ -111,7 +111,8 @@ def register(app: typer.Typer) -> None:
         allow_inactive_codes: bool = ALLOW_INACTIVE,
         run: RunOptions = RunOptions(),
     ) -> None:
-        from xr1cli.train.stage2 import PRETRAIN, pretrain_spec
+        from xr1cli.checkpoints import PRETRAIN
+        from xr1cli.train.stage2 import pretrain_spec
 
         if run.resume:
             _report("stage 2", _resume(out, PRETRAIN, run))
@@ -150,7 +151,8 @@ def register(app: typer.Typer) -> None:
         allow_inactive_codes: bool = ALLOW_INACTIVE,
         run: RunOptions = RunOptions(),
     ) -> None:
-        from xr1cli.train.stage2 import FINETUNE, finetune_spec
+        from xr1cli.checkpoints import FINETUNE
+        from xr1cli.train.stage2 import finetune_spec
 
         if run.resume:
             _report("stage 3", _resume(out, FINETUNE, run))

@@ -15,7 +15,9 @@ Batch (from :func:`collate_windows`), with B samples, K = ``max_cameras`` slots,
 - ``instruction`` list[str]; ``embodiment`` list[str]; ``dataset`` (B,) int64: index of the mixed dataset.
 
 Images are decoded once per episode (every frame, every camera, resized to ``image_size``) and kept as uint8 in
-an LRU cache bounded by ``cache_bytes``; each DataLoader worker process holds its own cache.
+an LRU cache bounded by ``cache_bytes``; each DataLoader worker process holds its own cache. Resizing, camera
+slots and masks, image conversion, state normalization and padding are :mod:`xr1cli.data.preprocess`, which
+inference (``xr1cli/policy.py``) uses too; :meth:`WindowDataset.robots` is the layout a checkpoint stores for it.
 """
 
 from __future__ import annotations
@@ -27,13 +29,23 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 import torch
 from torch.utils.data import Dataset
 
 from xr1cli.data.dataset import DatasetIndex, EpisodeInfo, index_dataset
 from xr1cli.data.mixing import MixedWindows
+from xr1cli.data.preprocess import (
+    InputLayout,
+    anchor_features,
+    camera_mask,
+    dim_mask,
+    fit_frame,
+    image_tensor,
+    slot_frames,
+    state_features,
+    wrist_mask,
+)
 from xr1cli.data.reader import decode_jpeg, read_episode, read_jpeg
 from xr1cli.data.stats import DatasetStats, dataset_stats
 from xr1cli.errors import DataError, UsageError, XR1Error
@@ -170,14 +182,13 @@ class WindowDataset(Dataset):
         lengths = [e.info.n_frames for e in self.episodes]
         # (N, 2) int: sample i is (episode index, frame t)
         self.samples = np.concatenate([np.stack([np.full(n, i), np.arange(n)], 1) for i, n in enumerate(lengths)])
-        self._samples = self.samples  # the name of the first version, still used by callers
 
     def _load(self, info: EpisodeInfo) -> _Episode:
         cfg = self.config
         layout = self.slots[info.meta.embodiment]
         slots = tuple(c for c, _ in layout)
-        present = np.array([c in info.meta.cameras for c in slots] + [False] * (cfg.max_cameras - len(slots)))
-        wrist = np.array([w for _, w in layout] + [False] * (cfg.max_cameras - len(layout)), dtype=bool)
+        present = camera_mask(slots, info.meta.cameras, cfg.max_cameras)
+        wrist = wrist_mask([w for _, w in layout], cfg.max_cameras)
         t = info.n_frames
         state = np.zeros((t, cfg.max_dim), np.float32)
         actions = np.zeros((t, cfg.max_dim), np.float32)
@@ -190,16 +201,29 @@ class WindowDataset(Dataset):
             dim = ep.actions.shape[1]
             if max(dim, ep.states.shape[1]) > cfg.max_dim:
                 raise UsageError(f"{info.path}: dimension {dim} exceeds max_dim {cfg.max_dim}")
-            emb = info.meta.embodiment
-            state[:, : ep.states.shape[1]] = self.stats.normalize(emb, "state", ep.states)
+            emb, meta = info.meta.embodiment, info.meta
+            state = state_features(self.stats, emb, ep.states, cfg.max_dim)
             actions[:, :dim] = self.stats.normalize(emb, "action", ep.actions)
-            meta = info.meta
-            anchor[:, :dim] = self.stats.action_anchor(emb, meta.state_names, meta.action_names, ep.states)
+            anchor = anchor_features(self.stats, emb, meta.state_names, meta.action_names, ep.states, cfg.max_dim)
         gap = cfg.human_frame_gap if info.meta.is_human_video else cfg.frame_gap
         return _Episode(info, slots, present, wrist, state, actions, anchor, dim, gap, phases)
 
     def __len__(self) -> int:
         return int(self.samples.shape[0])
+
+    def robots(self) -> dict[str, dict[str, Any]]:
+        """A checkpoint's ``robots`` section: per embodiment its :class:`InputLayout` (from its first episode),
+        ``fps`` and ``human_video``. The arm layout comes from the robot description, where there is one."""
+        out: dict[str, dict[str, Any]] = {}
+        for ep in self.episodes:
+            meta = ep.info.meta
+            if meta.embodiment in out:
+                continue
+            wrist = tuple(bool(w) for w in ep.wrist[: len(ep.slots)])
+            dofs = None if meta.is_human_video else _arm_dofs(meta.embodiment)
+            layout = InputLayout(meta.embodiment, ep.slots, wrist, meta.state_names, meta.action_names, ep.dim, dofs)
+            out[meta.embodiment] = {**layout.to_config(), "fps": meta.fps, "human_video": meta.is_human_video}
+        return out
 
     def labels(self) -> tuple[list[str], list[str]]:
         """(task, phase) of every window, in sample order: the episode's task and the ``/phase`` label of the
@@ -217,10 +241,7 @@ class WindowDataset(Dataset):
 
     def slot_frames(self, e: int, t: int) -> np.ndarray:
         """(K, H, W, 3) uint8: frame ``t`` of episode ``e`` in its K camera slots (zeros where none)."""
-        ep, (h, w) = self.episodes[e], self.config.image_size
-        out = np.zeros((self.config.max_cameras, h, w, 3), np.uint8)
-        out[ep.present] = self.frames(e)[t]
-        return out
+        return slot_frames(self.frames(e)[t], self.episodes[e].present)
 
     def _decode(self, ep: _Episode) -> np.ndarray:
         cfg = self.config
@@ -244,10 +265,7 @@ class WindowDataset(Dataset):
 
         def work(part: list[tuple[int, int, str, bytes]]) -> None:
             for t, k, cam, data in part:
-                img = decode_jpeg(data, f"{ep.info.path} /camera/{cam}")
-                if img.shape[:2] != (h, w):
-                    img = cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA)
-                out[t, k] = img
+                out[t, k] = fit_frame(decode_jpeg(data, f"{ep.info.path} /camera/{cam}"), (h, w))
 
         # cv2 releases the GIL while decoding: a few threads use the cores even without DataLoader workers.
         n = max(1, min(cfg.decode_threads, len(jobs) // 64))
@@ -275,7 +293,7 @@ class WindowDataset(Dataset):
             "actions": actions,
             "action_anchor": ep.anchor[t],
             "action_time_mask": time_mask & has_actions,
-            "dim_mask": np.arange(cfg.max_dim) < ep.dim,
+            "dim_mask": dim_mask(ep.dim, cfg.max_dim),
             "has_actions": has_actions,
             "instruction": ep.info.meta.instruction,
             "embodiment": ep.info.meta.embodiment,
@@ -288,12 +306,7 @@ def collate_windows(samples: list[dict[str, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     mask = torch.from_numpy(np.stack([s["camera_mask"] for s in samples]))
     for key in ("image_t", "image_h"):
-        # Transpose while still uint8 (a quarter of the bytes), then convert in place: measured 1.1-1.5x
-        # faster than converting the permuted float view.
-        u8 = np.ascontiguousarray(np.stack([s[key] for s in samples]).transpose(0, 1, 4, 2, 3))  # (B, K, 3, H, W)
-        img = torch.from_numpy(u8).float().div_(127.5).sub_(1.0)
-        img[~mask] = 0.0  # a missing camera is an all-zero image
-        out[key] = img
+        out[key] = image_tensor(np.stack([s[key] for s in samples]), mask)
     out["camera_mask"] = mask
     for key in ("camera_is_wrist", "state", "actions", "action_anchor", "action_time_mask", "dim_mask"):
         out[key] = torch.from_numpy(np.stack([s[key] for s in samples]))
@@ -302,6 +315,16 @@ def collate_windows(samples: list[dict[str, Any]]) -> dict[str, Any]:
     out["embodiment"] = [s["embodiment"] for s in samples]
     out["dataset"] = torch.tensor([s["dataset"] for s in samples], dtype=torch.int64)
     return out
+
+
+def _arm_dofs(embodiment: str) -> tuple[int, ...] | None:
+    """The joints per arm of a described robot (how an observation becomes the state); None where none is found."""
+    from xr1cli.robots.description import load_robot
+
+    try:
+        return tuple(arm.dof for arm in load_robot(embodiment).arms)
+    except XR1Error:
+        return None
 
 
 def mix_datasets(

@@ -18,17 +18,17 @@ from typing import Any
 import torch
 from safetensors.torch import load_file
 
+from xr1cli.checkpoints import STAGE1, open_checkpoint
 from xr1cli.errors import CheckpointError
 from xr1cli.models.presets import Stage1Config
 from xr1cli.models.quantizer import CodebookStatus
 from xr1cli.models.uvmc import UVMCModel
-from xr1cli.train.checkpoint import open_checkpoint, save_weights
-from xr1cli.train.stage1 import STAGE
+from xr1cli.train.checkpoint import save_weights
 
 
 def load_stage1_model(checkpoint: str | Path) -> tuple[UVMCModel, Any]:
     """(model in eval mode, Checkpoint) of a stage-1 checkpoint folder."""
-    ck = open_checkpoint(checkpoint, STAGE)
+    ck = open_checkpoint(checkpoint, STAGE1)
     model = UVMCModel(Stage1Config.from_dict(ck.config["model"]))
     model.load_state_dict(ck.weights())
     return model.eval(), ck
@@ -44,7 +44,7 @@ def require_active_codebook(checkpoint: str | Path, allow_inactive: bool = False
     """The status of a stage-1 checkpoint; CheckpointError if its codes were never quantized (unless allowed).
 
     Regressing the latents of a codebook the decoders never saw trains stage 2 towards nothing learned."""
-    ck = open_checkpoint(checkpoint, STAGE)
+    ck = open_checkpoint(checkpoint, STAGE1)
     status = codebook_status(ck.config["model"], ck.weights())
     if not status.active and not allow_inactive:
         raise CheckpointError(

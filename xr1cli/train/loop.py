@@ -25,6 +25,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from xr1cli.checkpoints import FORMAT, VERSION
 from xr1cli.errors import CheckpointError, NotAvailableError, UsageError
 from xr1cli.progress import TrainProgress as _Progress
 from xr1cli.train import checkpoint as ckpt
@@ -210,8 +211,8 @@ def full_config(stage: Stage, cfg: TrainConfig) -> dict[str, Any]:
     from xr1cli import __version__
 
     return {
-        "format": ckpt.FORMAT,
-        "version": ckpt.VERSION,
+        "format": FORMAT,
+        "version": VERSION,
         "stage": stage.name,
         "xr1_version": __version__,
         "train": asdict(cfg),

@@ -11,13 +11,12 @@ from typing import Any
 import torch
 from torch import nn
 
+from xr1cli.checkpoints import STAGE1
 from xr1cli.errors import CheckpointError, UsageError
 from xr1cli.models.presets import Stage1Config
 from xr1cli.models.uvmc import UVMCModel
 from xr1cli.train.flow_stage import flow_draws, metrics_lines, weighted_total
 from xr1cli.train.loop import Batch, Stage, StepContext, TrainConfig, TrainResult, seeded, train
-
-STAGE = "stage1"
 
 
 def _unwrap(model: nn.Module) -> UVMCModel:
@@ -90,7 +89,7 @@ def build_stage(
     config = {"model": cfg.to_dict(), "data": data_config, "robots": robots or {}}
     loss = Stage1Loss()
     return Stage(
-        name=STAGE,
+        name=STAGE1,
         model=model if model is not None else seeded(seed, lambda: UVMCModel(cfg)),
         loss=loss,
         dataset=dataset,
@@ -126,20 +125,8 @@ def load_windows(spec: DataSpec, window: Any) -> tuple[Any, list[float], dict[st
         item_weights += [float(w) / len(d)] * len(d)
     robots: dict[str, Any] = {}
     for d in mixed.datasets:
-        for ep in d.episodes:
-            meta = ep.info.meta
-            robots.setdefault(
-                meta.embodiment,
-                {
-                    "action_dim": ep.dim,
-                    "action_names": list(meta.action_names),
-                    "state_names": list(meta.state_names),
-                    "cameras": list(ep.slots),
-                    "camera_is_wrist": [bool(x) for x in ep.wrist[: len(ep.slots)]],
-                    "fps": meta.fps,
-                    "human_video": meta.is_human_video,
-                },
-            )
+        for name, robot in d.robots().items():
+            robots.setdefault(name, robot)
     return mixed, item_weights, mixed.datasets[0].stats.to_json(), robots
 
 
@@ -177,7 +164,7 @@ def learn_codes(
     return train(stage, train_cfg, out, resume=resume, progress=progress)
 
 
-def read_run_config(out: Path, stage: str = STAGE) -> dict[str, Any]:
+def read_run_config(out: Path, stage: str = STAGE1) -> dict[str, Any]:
     """The config.json of the ``stage`` run in folder ``out`` (for --resume); CheckpointError if it is not one."""
     path = Path(out) / "config.json"
     if not path.is_file():

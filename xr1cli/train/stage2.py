@@ -15,21 +15,17 @@ from typing import Any
 import torch
 from torch import nn
 
+from xr1cli.checkpoints import FINETUNE, POLICY_STAGES, PRETRAIN, STAGE1, open_checkpoint
 from xr1cli.errors import CheckpointError, UsageError
 from xr1cli.models.policy.config import PolicyConfig
 from xr1cli.models.policy.expert import init_from_motion_decoder
 from xr1cli.models.policy.language import build_vocabulary
 from xr1cli.models.policy.model import XR1Policy
 from xr1cli.models.policy.targets import IndexedWindows, Stage1Targets, collate_indexed
-from xr1cli.train.checkpoint import open_checkpoint
 from xr1cli.train.codes import require_active_codebook
 from xr1cli.train.flow_stage import flow_draws, metrics_lines, weighted_total
 from xr1cli.train.loop import Batch, Stage, StepContext, TrainConfig, TrainResult, seeded, train
-from xr1cli.train.stage1 import STAGE as STAGE1
 from xr1cli.train.stage1 import DataSpec, load_windows, read_run_config
-
-PRETRAIN, FINETUNE = "stage2", "stage3"
-POLICY_STAGES = (PRETRAIN, FINETUNE)
 
 
 def _unwrap(model: nn.Module) -> XR1Policy:
@@ -141,22 +137,12 @@ def window_config(cfg: PolicyConfig, stage1: str | None) -> Any:
 
 
 def _robots(mixed: Any) -> dict[str, Any]:
+    """The embodiments the policy can drive (human video has no actions) and their input layouts."""
     robots: dict[str, Any] = {}
     for d in mixed.datasets:
-        for ep in d.episodes:
-            meta = ep.info.meta
-            if meta.is_human_video or meta.embodiment in robots:
-                continue
-            layout = d.slots[meta.embodiment]
-            robots[meta.embodiment] = {
-                "action_dim": ep.dim,
-                "action_names": list(meta.action_names),
-                "state_names": list(meta.state_names),
-                "cameras": [c for c, _ in layout],
-                "camera_is_wrist": [w for _, w in layout],
-                "fps": meta.fps,
-                **_arm_layout(meta.embodiment),
-            }
+        for name, robot in d.robots().items():
+            if not robot["human_video"]:
+                robots.setdefault(name, robot)
     return robots
 
 
@@ -175,17 +161,6 @@ def _check_relative_actions(robots: dict[str, Any]) -> None:
                 f"--actions relative needs joint-position actions, but embodiment '{name}' declares '{space}' "
                 "(use --actions absolute)"
             )
-
-
-def _arm_layout(embodiment: str) -> dict[str, Any]:
-    """The joints per arm (the state's layout), so inference needs no robot folder; {} where none is found."""
-    from xr1cli.errors import XR1Error
-    from xr1cli.robots.description import load_robot
-
-    try:
-        return {"arm_dofs": [arm.dof for arm in load_robot(embodiment).arms]}
-    except XR1Error:
-        return {}
 
 
 def initial_model(spec: RunSpec, seed: int, load: bool = True) -> tuple[XR1Policy, list[str]]:
