@@ -15,6 +15,9 @@ dependency).
 from __future__ import annotations
 
 import ast
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import xr1cli
@@ -139,3 +142,33 @@ def test_no_import_circles():
     assert not new, "import circles:\n" + "\n".join(" <-> ".join(c) for c in new)
     gone = sorted(ALLOWED - found)
     assert not gone, "allowed circles that no longer exist (remove them from ALLOWED):\n" + "\n".join(map(str, gone))
+
+
+def reachable(graph: dict[str, set[str]], start: str) -> set[str]:
+    """Every module ``start`` imports, directly or through others (function-level imports included)."""
+    seen: set[str] = set()
+    todo = [start]
+    while todo:
+        for w in graph[todo.pop()] - seen:
+            seen.add(w)
+            todo.append(w)
+    return seen
+
+
+def test_inference_reaches_no_training_module():
+    """The inference API loads checkpoints and builds its inputs without the training stack (issue 14)."""
+    graph = import_graph()
+    assert "xr1cli.train.loop" in reachable(graph, "xr1cli.cli.policy_train")  # the walk finds training where it is
+    training = sorted(m for m in reachable(graph, "xr1cli.policy") if m.split(".")[:2] == ["xr1cli", "train"])
+    assert not training, f"xr1cli.policy imports training modules: {training}"
+
+
+def test_importing_the_inference_api_imports_no_training_module():
+    code = "import sys, xr1cli.policy; print(sorted(m for m in sys.modules if m.startswith('xr1cli.train')))"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=_env(), timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "[]"
+
+
+def _env() -> dict[str, str]:
+    return {**os.environ, "PYTHONPATH": str(ROOT.parent)}

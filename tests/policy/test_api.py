@@ -1,11 +1,17 @@
 """The inference API deploy uses: Policy.from_checkpoint / predict_chunk in robot units."""
 
+import json
+import os
 import shutil
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 
+from tests.train.episodes import write_square_episode
 from xr1cli.errors import CheckpointError, UsageError
 from xr1cli.policy import Policy
 from xr1cli.robots.interface import Observation
@@ -73,29 +79,67 @@ def test_one_line_errors(run, stage1):
     p = Policy.from_checkpoint(run)
     with pytest.raises(UsageError, match="Did you mean 'ur5e'"):
         p.predict_chunk(_obs(1, ("front",)), "x", "ur5", seed=0)
+    with pytest.raises(UsageError, match="observation has 12 joints and 2 gripper\\(s\\), 'ur5e' has 6 joints"):
+        p.predict_chunk(_obs(2, ("front",)), "x", "ur5e", seed=0)
     with pytest.raises(CheckpointError, match="stage1 checkpoint, not a policy"):
         Policy.from_checkpoint(stage1)
 
 
-def test_an_observation_becomes_exactly_the_training_input(run, single):
-    """The inference path (robot Observation) and the training path (MCAP window) build the same tensors."""
+def test_the_same_frame_gives_identical_tensors_through_training_and_inference(run, tmp_path):
+    """One recorded frame through WindowDataset + collate_windows (training) and Policy.batch (inference)."""
     from xr1cli.data.reader import decode_jpeg, read_episode
     from xr1cli.data.windows import WindowConfig, WindowDataset, collate_windows
 
     p = Policy.from_checkpoint(run)
-    ds = WindowDataset(single, WindowConfig(image_size=(32, 32)), stats=p.stats)
-    e, t = 1, 17
-    i = int(np.flatnonzero((ds.samples[:, 0] == e) & (ds.samples[:, 1] == t))[0])
-    window = collate_windows([ds[i]])
-    ep = read_episode(ds.episodes[e].info.path)
+    window = {**p.config["data"]["window"], "image_size": tuple(p.config["data"]["window"]["image_size"])}
+    # 48 px frames: both paths must resize them to the checkpoint's 32 px, with the same interpolation
+    path = write_square_episode(tmp_path / "ur5e", seed=5, n=30, size=48)
+    ds = WindowDataset(path.parent, WindowConfig(**window), stats=p.stats)
+    t = 17
+    window_batch = collate_windows([ds[t]])
+    ep = read_episode(path)
+    # Training decodes the episode's JPEGs, while a deployed robot hands over raw camera pixels: the observation
+    # gets the decoded JPEG pixels, so that what is compared is the preprocessing, not the JPEG codec's loss.
     images = {c: decode_jpeg(ep.jpeg[c][t]) for c in ep.jpeg}
+    assert images["front"].shape == (48, 48, 3)
     obs = Observation(images, ep.states[t, :6], ep.states[t, 6:], 0.0)
     batch = p.batch(obs, ep.meta.instruction, "ur5e")
-    k = batch["image_t"].shape[1]
-    assert torch.allclose(batch["image_t"], window["image_t"][:, :k])
-    assert torch.equal(batch["camera_mask"], window["camera_mask"][:, :k])
-    assert torch.allclose(batch["state"], window["state"], atol=1e-6)
-    assert torch.equal(batch["dim_mask"], window["dim_mask"])
+    k = len(p.robots["ur5e"]["cameras"])
+    assert ds.slots["ur5e"] == tuple(zip(p.robots["ur5e"]["cameras"], p.robots["ur5e"]["camera_is_wrist"], strict=True))
+    for key in ("image_t", "camera_mask", "camera_is_wrist"):
+        assert torch.equal(batch[key], window_batch[key][:, :k]), key
+    # the slots training has past the embodiment's are masked zero images: inference leaves them out
+    assert not window_batch["camera_mask"][:, k:].any() and not window_batch["image_t"][:, k:].any()
+    for key in ("state", "dim_mask", "action_anchor"):
+        assert torch.equal(batch[key], window_batch[key]), key
+    assert batch["image_t"].shape == (1, k, 3, 32, 32) and batch["camera_mask"].all()
+
+
+def test_a_checkpoint_without_a_state_layout_is_refused_in_one_line(run, tmp_path):
+    """No arm layout stored (no robot description at training): inference does not guess one from robots/."""
+    copy = tmp_path / "copy"
+    shutil.copytree(run, copy)
+    config = json.loads((copy / "config.json").read_text())
+    del config["robots"]["ur5e"]["arm_dofs"]
+    (copy / "config.json").write_text(json.dumps(config))
+    p = Policy.from_checkpoint(copy)
+    with pytest.raises(CheckpointError, match="no state layout \\(arm_dofs\\) for embodiment 'ur5e'"):
+        p.predict_chunk(_obs(1, ("front", "wrist")), "x", "ur5e", seed=0)
+
+
+def test_inference_imports_no_training_code(run):
+    """Loading a checkpoint and predicting a chunk never imports xr1cli.train (checked in a fresh interpreter)."""
+    code = (
+        "import sys, numpy as np; from xr1cli.policy import Policy; from xr1cli.robots.interface import Observation;"
+        f"p = Policy.from_checkpoint({str(run)!r});"
+        "obs = Observation({'front': np.zeros((64, 64, 3), np.uint8)}, np.zeros(6), np.zeros(1), 0.0);"
+        "assert p.predict_chunk(obs, 'move the square', 'ur5e', seed=0).shape == (50, 7);"
+        "print(sorted(m for m in sys.modules if m.startswith('xr1cli.train')))"
+    )
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parents[2])}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "[]"
 
 
 def test_a_checkpoint_predicts_without_any_robot_folder(run, monkeypatch):
