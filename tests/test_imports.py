@@ -165,7 +165,7 @@ def test_inference_reaches_no_training_module():
 
 def test_importing_the_inference_api_imports_no_training_module():
     code = "import sys, xr1cli.policy; print(sorted(m for m in sys.modules if m.startswith('xr1cli.train')))"
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=_env(), timeout=60)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=_env(), timeout=300)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "[]"
 

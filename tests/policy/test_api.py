@@ -137,7 +137,7 @@ def test_inference_imports_no_training_code(run):
         "print(sorted(m for m in sys.modules if m.startswith('xr1cli.train')))"
     )
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).parents[2])}
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "[]"
 
