@@ -215,7 +215,7 @@ def load_average(run: Path) -> dict[str, torch.Tensor]:
     if d is None or not (d / AVERAGE_FILE).is_file():
         raise CheckpointError(f"{run}: the snapshot has no {AVERAGE_FILE} (was the run started without --ema?)")
     with loading(d, "training state"):
-        return _load_safetensors(d / AVERAGE_FILE)
+        return load_weights(d / AVERAGE_FILE)
 
 
 def load_training_state(run: Path) -> tuple[dict[str, torch.Tensor], dict[str, Any], dict[str, Any]]:
