@@ -101,7 +101,7 @@ def train_and_evaluate(curve: Curve, data: Path, out: Path, method: str, seed: i
     cpu += xr1("pretrain", *common, "--out", str(run / "pretrain"), "--preset", p.preset_policy,
                "--steps", str(p.pretrain_steps), "--uvmc", method, *codes)  # fmt: skip
     rows, fine = [], run / "finetune"
-    ema = ["--ema", str(curve.ema)] if curve.ema > 0 else []
+    ema = ["--ema-decay", str(curve.ema)] if curve.ema > 0 else []
     for i, step in enumerate(curve.at):
         if i == 0:
             cpu += xr1("finetune", *common, "--from", str(run / "pretrain"), "--out", str(fine),
@@ -201,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--methods", nargs="+", default=["both", "none"], choices=["both", "none"])
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     p.add_argument("--at", type=int, nargs="+", default=[500, 1000, 1500], help="stage-3 steps to evaluate")
-    p.add_argument("--ema", type=float, default=0.999, help="finetune --ema (0: off)")
+    p.add_argument("--ema", type=float, default=0.999, help="finetune --ema-decay (0: off)")
     p.add_argument("--curve-episodes", type=int, default=25, help="evaluation episodes before the last checkpoint")
     p.add_argument("--jobs", type=int, default=1, help="(method, seed) runs side by side (one thread each)")
     p.add_argument("--smoke", action="store_true", help="tiny models, a few steps, a temporary folder")

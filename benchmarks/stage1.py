@@ -30,7 +30,8 @@ from xr1cli.models.analysis import retrieval_stats  # noqa: E402
 from xr1cli.models.flow import sample_time  # noqa: E402
 from xr1cli.models.presets import get_preset, with_overrides  # noqa: E402
 from xr1cli.models.uvmc import UVMCModel  # noqa: E402
-from xr1cli.train.loop import TrainConfig, train  # noqa: E402
+from xr1cli.train.config import TrainConfig  # noqa: E402
+from xr1cli.train.loop import train  # noqa: E402
 from xr1cli.train.stage1 import build_stage  # noqa: E402
 from xr1cli.train.synthetic import SyntheticWindows, collate  # noqa: E402
 
@@ -105,14 +106,7 @@ def learn(
     torch.manual_seed(seed)
     stage = build_stage(cfg, train_ds, collate, {"synthetic": True})
     with tempfile.TemporaryDirectory() as tmp:
-        tc = TrainConfig(
-            steps=steps,
-            batch_size=cfg.batch_size,
-            lr=lr,
-            warmup_steps=min(100, steps // 10),
-            save_every=10**9,
-            log_every=50,
-        )
+        tc = TrainConfig.for_run(cfg, steps=steps, lr=lr, save_every=10**9, log_every=50)
         t0 = time.perf_counter()
         res = train(stage, tc, Path(tmp) / "run", progress=False)
         dt = time.perf_counter() - t0

@@ -25,7 +25,8 @@ class TTY(io.StringIO):
 
 def test_a_tiny_training_run_prints_plain_lines_to_a_pipe(tmp_path, monkeypatch):
     from xr1cli.models.presets import get_preset
-    from xr1cli.train.loop import TrainConfig, train
+    from xr1cli.train.config import TrainConfig
+    from xr1cli.train.loop import train
     from xr1cli.train.stage1 import build_stage
     from xr1cli.train.synthetic import SyntheticWindows, collate
 

@@ -8,7 +8,8 @@ import torch
 from xr1cli.models.flow import sample_time
 from xr1cli.models.presets import get_preset, with_overrides
 from xr1cli.models.uvmc import UVMCModel
-from xr1cli.train.loop import TrainConfig, train
+from xr1cli.train.config import TrainConfig
+from xr1cli.train.loop import train
 from xr1cli.train.stage1 import build_stage
 from xr1cli.train.synthetic import SyntheticWindows, collate, synthetic_batch
 

@@ -33,7 +33,7 @@ def _one_thread():
 
 def train_stage1(data: list[Path], out: Path, steps: int = 4) -> Path:
     from xr1cli.models.presets import get_preset, with_overrides
-    from xr1cli.train.loop import TrainConfig
+    from xr1cli.train.config import TrainConfig
     from xr1cli.train.stage1 import DataSpec, learn_codes
 
     cfg = with_overrides(get_preset("tiny"), steps=steps)

@@ -91,7 +91,7 @@ def test_a_stage1_run_reports_when_its_codebook_became_active(tmp_path, single):
 
 def test_stage2_refuses_a_codebook_that_never_quantized(tmp_path, single):
     """An interrupted stage-1 run that stopped inside its warm-up: its latents were never quantized."""
-    from xr1cli.train.loop import TrainConfig
+    from xr1cli.train.config import TrainConfig
     from xr1cli.train.stage1 import DataSpec, learn_codes
 
     cfg = with_overrides(get_preset("tiny"), steps=200)  # warm-up 10 (the tiny preset's cap)

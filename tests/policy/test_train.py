@@ -50,7 +50,7 @@ def pretrained(tmp_path_factory, stage1, single, dual) -> Path:
     r = run_cli(
         *("pretrain", "--codes", str(stage1), "--data", str(single), "--data", str(dual)),
         *("--weight", "1", "--weight", "0.5", "--out", str(out), "--preset", "tiny", "--steps", "60"),
-        *("--batch-size", "8", "--lr", "3e-3", "--log-every", "1", "--save-every", "60", "--warmup", "0"),
+        *("--batch-size", "8", "--lr", "3e-3", "--log-every", "1", "--save-every", "60", "--warmup-steps", "0"),
         "--no-progress",
     )
     assert r.code == 0, r.err

@@ -14,7 +14,8 @@ from safetensors.torch import load_file
 
 from xr1cli.errors import CheckpointError, UsageError
 from xr1cli.models.presets import get_preset, with_overrides
-from xr1cli.train.loop import TrainConfig, train
+from xr1cli.train.config import TrainConfig
+from xr1cli.train.loop import train
 from xr1cli.train.stage1 import build_stage
 from xr1cli.train.synthetic import SyntheticWindows, collate
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 import inspect
 from collections.abc import Callable
+from dataclasses import MISSING
 from typing import Any
 
 import typer
@@ -13,6 +14,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from xr1cli.errors import NotAvailableError
+from xr1cli.optionfields import option_fields
 
 console = Console()
 err_console = Console(stderr=True)
@@ -93,3 +95,26 @@ def shared_options(
         return command
 
     return decorate
+
+
+def dataclass_options(cls: type) -> dict[str, tuple[Any, Any]]:
+    """The :func:`shared_options` of the option fields of dataclass ``cls`` (``xr1cli.optionfields``).
+
+    Each is ``--`` + the field's name with dashes, with the field's default (``...``: required where it has none)
+    and its help, ``min`` and check; a ``from_preset`` field defaults to None and its help says the preset's.
+    """
+    from xr1cli.cli import checks
+
+    options = {}
+    for f in option_fields(cls):
+        spec = f.spec
+        default = None if spec.from_preset else (... if f.default is MISSING else f.default)
+        option = typer.Option(
+            default,
+            "--" + f.name.replace("_", "-"),
+            help=spec.help.removesuffix(".") + " (default: the preset's)." if spec.from_preset else spec.help,
+            min=spec.min,
+            callback=getattr(checks, spec.check) if spec.check else None,
+        )
+        options[f.name] = (f.kind, option)
+    return options

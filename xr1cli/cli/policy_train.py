@@ -58,6 +58,7 @@ ALLOW_INACTIVE = typer.Option(
     False, "--allow-inactive-codes", help="Accept a stage-1 checkpoint whose codebook never quantized (refused)."
 )
 IMAGE_SHIFT = typer.Option(None, "--image-shift", min=0, help="Random image translation by up to N px." + _DEFAULT)
+LANGUAGE_MODEL = typer.Option(None, "--language-model", help="Local transformers model (extra: hf).")
 
 
 def _report(what: str, result) -> None:
@@ -109,6 +110,7 @@ def register(app: typer.Typer) -> None:
         state_noise: float = STATE_NOISE,
         image_shift: int = IMAGE_SHIFT,
         allow_inactive_codes: bool = ALLOW_INACTIVE,
+        language_model: Path = LANGUAGE_MODEL,
         run: RunOptions = RunOptions(),
     ) -> None:
         from xr1cli.train.stage2 import PRETRAIN, pretrain_spec
@@ -120,7 +122,7 @@ def register(app: typer.Typer) -> None:
         if codes is not None and not codes.exists():
             raise DataError(f"stage-1 checkpoint not found: {codes}")
         given = _given(actions=actions, state_noise=state_noise, image_shift=image_shift)
-        cfg = _preset(preset, uvmc, run.language_model, given)
+        cfg = _preset(preset, uvmc, language_model, given)
         spec = pretrain_spec(cfg, spec_data, str(codes.resolve()) if codes else None, allow_inactive_codes)
         _report("stage 2", _train(spec, out, run))
 
@@ -148,6 +150,7 @@ def register(app: typer.Typer) -> None:
         state_noise: float = STATE_NOISE,
         image_shift: int = IMAGE_SHIFT,
         allow_inactive_codes: bool = ALLOW_INACTIVE,
+        language_model: Path = LANGUAGE_MODEL,
         run: RunOptions = RunOptions(),
     ) -> None:
         from xr1cli.train.stage2 import FINETUNE, finetune_spec
@@ -159,6 +162,6 @@ def register(app: typer.Typer) -> None:
             raise UsageError("finetune needs --from CKPT (a stage-1, stage-2 or stage-3 checkpoint)")
         spec_data = data_spec(data, weight)
         given = _given(actions=actions, state_noise=state_noise, image_shift=image_shift)
-        cfg = _preset(preset, uvmc, run.language_model, given)
+        cfg = _preset(preset, uvmc, language_model, given)
         spec = finetune_spec(str(source.resolve()), spec_data, keep_uvmc, cfg, given, allow_inactive_codes)
         _report("stage 3", _train(spec, out, run))

@@ -10,7 +10,7 @@ from rich.table import Table
 
 from xr1cli.cli import checks
 from xr1cli.cli.common import console, group
-from xr1cli.cli.training_options import data_spec, train_config
+from xr1cli.cli.training_options import RunOptions, data_spec, with_run_options
 from xr1cli.errors import DataError
 
 LEARN_HELP = """Stage 1: learn Unified Vision-Motion Codes with the dual-branch VQ-VAE.
@@ -24,6 +24,7 @@ negative squared distances to the codebook entries. The codebook defaults to one
 
 def register(app: typer.Typer) -> None:
     @app.command("learn-codes", help=LEARN_HELP)
+    @with_run_options
     def learn_codes(
         data: list[Path] = typer.Option(
             None, "--data", help="Episode folder (repeat for a mixture).", callback=checks.existing_folders
@@ -35,15 +36,6 @@ def register(app: typer.Typer) -> None:
         preset: str = typer.Option(
             "cpu", "--preset", help="Model size: tiny | cpu | paper | xr1-light.", callback=checks.stage1_preset
         ),
-        steps: int = typer.Option(None, "--steps", min=1, help="Training steps (default: the preset's)."),
-        batch_size: int = typer.Option(None, "--batch-size", min=1, help="Global batch (default: the preset's)."),
-        lr: float = typer.Option(1e-4, "--lr", help="AdamW peak learning rate.", callback=checks.positive),
-        warmup: int = typer.Option(100, "--warmup", min=0, help="Linear warmup steps before the cosine decay."),
-        seed: int = typer.Option(0, "--seed", help="Training seed: weights, batches and noise are a function of it."),
-        save_every: int = typer.Option(500, "--save-every", min=1, help="Checkpoint period, in steps."),
-        log_every: int = typer.Option(10, "--log-every", min=1, help="metrics.jsonl period, in steps."),
-        workers: int = typer.Option(0, "--workers", min=0, help="DataLoader worker processes."),
-        resume: bool = typer.Option(False, "--resume", help="Continue the run in --out exactly (its config.json)."),
         uvmc: str = typer.Option(
             "both", "--uvmc", help="Codes to learn: both | motion-only | vision-only.", callback=checks.uvmc
         ),
@@ -70,15 +62,14 @@ def register(app: typer.Typer) -> None:
         pretrained_vision: Path = typer.Option(
             None, "--pretrained-vision", help="Local safetensors for the image encoder."
         ),
-        tensorboard: bool = typer.Option(False, "--tensorboard", help="Also log to OUT/tensorboard (extra)."),
-        device: str = typer.Option("auto", "--device", help="auto | cpu | cuda | cuda:N.", callback=checks.device),
-        no_progress: bool = typer.Option(False, "--no-progress", help="No progress bar."),
+        run: RunOptions = RunOptions(),
     ) -> None:
         from xr1cli.models.presets import get_preset, with_overrides
-        from xr1cli.train.stage1 import learn_codes as run
+        from xr1cli.train.stage1 import learn_codes as train
 
-        if resume:
-            result = run(None, None, None, out, resume=True, steps=steps, progress=not no_progress)
+        progress = not run.no_progress
+        if run.resume:
+            result = train(None, None, None, out, resume=True, steps=run.steps, progress=progress, stop_at=run.stop_at)
         else:
             spec = data_spec(data, weight, "learn-codes")
             cfg = with_overrides(
@@ -92,23 +83,11 @@ def register(app: typer.Typer) -> None:
                 align_detach_motion=align_detach_motion,
                 codebook_warmup=codebook_warmup,
                 reseed_dead=reseed_dead,
-                batch_size=batch_size,
-                steps=steps,
+                batch_size=run.train["batch_size"],
+                steps=run.steps,
                 pretrained_vision=str(pretrained_vision) if pretrained_vision else None,
             )
-            tc = train_config(
-                cfg.steps,
-                cfg.batch_size,
-                lr,
-                warmup,
-                seed=seed,
-                log_every=log_every,
-                save_every=save_every,
-                num_workers=workers,
-                tensorboard=tensorboard,
-                device=device,
-            )
-            result = run(cfg, tc, spec, out, progress=not no_progress)
+            result = train(cfg, run.train_config(cfg), spec, out, progress=progress, stop_at=run.stop_at)
         m = result.last_metrics
         shown = ", ".join(f"{k} {m[k]:.4g}" for k in ("loss", "motion_flow", "vision_recon") if k in m)
         console.print(f"stage 1: step {result.step} -> {result.out}" + (f" ({shown})" if shown else ""))

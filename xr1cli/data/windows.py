@@ -3,7 +3,7 @@
 Batch (from :func:`collate_windows`), with B samples, K = ``max_cameras`` slots, H x W = ``image_size``:
 
 - ``image_t`` (B, K, 3, H, W) float32 in [-1, 1]: frame t; ``image_h`` the same for frame t + gap (clamped to the
-  last frame; gap = ``frame_gap``, or ``human_frame_gap`` for human video).
+  last frame; gap = ``frame_gap_s``, or ``human_frame_gap_s`` for human video, in frames at the episode's fps).
 - ``camera_mask`` (B, K) bool: slot holds a camera (a missing camera is an all-zero image, masked);
   ``camera_is_wrist`` (B, K) bool. Slots are fixed per embodiment: external cameras first, then wrist cameras,
   in description order (see :func:`embodiment_slots`); a camera one episode lacks is a masked zero slot.
@@ -21,6 +21,7 @@ an LRU cache bounded by ``cache_bytes``; each DataLoader worker process holds it
 from __future__ import annotations
 
 import logging
+import math
 from collections import OrderedDict
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -37,20 +38,25 @@ from xr1cli.data.mixing import MixedWindows
 from xr1cli.data.reader import decode_jpeg, read_episode, read_jpeg
 from xr1cli.data.stats import DatasetStats, dataset_stats
 from xr1cli.errors import DataError, UsageError, XR1Error
+from xr1cli.sample_layout import CHUNK, FRAME_GAP_S, HUMAN_FRAME_GAP_S, MAX_CAMERAS, MAX_DIM
 
 log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
 class WindowConfig:
-    chunk: int = 50  # actions per sample
-    frame_gap: int = 50  # frames between image_t and image_h (robot episodes)
-    human_frame_gap: int = 25  # the same for human video
+    chunk: int = CHUNK  # actions per sample
+    frame_gap_s: float = FRAME_GAP_S  # time between image_t and image_h (robot episodes) [s]
+    human_frame_gap_s: float = HUMAN_FRAME_GAP_S  # the same for human video [s]
     image_size: tuple[int, int] = (96, 96)  # (H, W) [px]
-    max_dim: int = 32  # state/action padding
-    max_cameras: int = 3  # camera slots K
+    max_dim: int = MAX_DIM  # state/action padding
+    max_cameras: int = MAX_CAMERAS  # camera slots K
     cache_bytes: int = 4 << 30  # decoded-frame cache per process [bytes]: 150 two-camera 96 px episodes ~ 1 GB
     decode_threads: int = 2  # threads decoding one episode's JPEGs
+
+    def gap_frames(self, fps: float, human_video: bool = False) -> int:
+        """The gap between image_t and image_h in frames of an episode at ``fps`` [Hz], rounded half up."""
+        return math.floor((self.human_frame_gap_s if human_video else self.frame_gap_s) * fps + 0.5)
 
 
 class FrameCache:
@@ -195,7 +201,7 @@ class WindowDataset(Dataset):
             actions[:, :dim] = self.stats.normalize(emb, "action", ep.actions)
             meta = info.meta
             anchor[:, :dim] = self.stats.action_anchor(emb, meta.state_names, meta.action_names, ep.states)
-        gap = cfg.human_frame_gap if info.meta.is_human_video else cfg.frame_gap
+        gap = cfg.gap_frames(info.meta.fps, info.meta.is_human_video)
         return _Episode(info, slots, present, wrist, state, actions, anchor, dim, gap, phases)
 
     def __len__(self) -> int:

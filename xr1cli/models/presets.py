@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from xr1cli.errors import CheckpointError, UsageError, unknown_choice
+from xr1cli.sample_layout import CHUNK, MAX_DIM
 
 UVMC_MODES = ("both", "motion-only", "vision-only")
 CODEBOOK_MODES = ("shared", "separate")
@@ -105,10 +106,12 @@ class Stage1Config:
     align: AlignConfig = field(default_factory=AlignConfig)
     uvmc: str = "both"  # both | motion-only | vision-only
     n_codes: int = 13  # codes per branch (per camera for vision)
-    chunk: int = 50  # action chunk length T
-    max_dim: int = 32  # padded state/action dim D
+    chunk: int = CHUNK  # action chunk length T
+    max_dim: int = MAX_DIM  # padded state/action dim D
+    # the training defaults of the preset (TrainConfig fields of the same name; --steps etc. replace them)
     batch_size: int = 8
     steps: int = 1000
+    lr: float = 1e-4
 
     @property
     def has_vision(self) -> bool:
@@ -128,7 +131,7 @@ class Stage1Config:
         Raises:
             CheckpointError: a field is missing or unknown.
         """
-        d = checked_fields(Stage1Config, d, "model")
+        d = checked_fields(Stage1Config, {"lr": 1e-4, **d}, "model")  # lr came later; 1e-4 was the default
         v = checked_fields(VisionConfig, d["vision"], "model.vision")
         for k in ("encoder", "dynamics", "decoder"):
             v[k] = ViTConfig(**checked_fields(ViTConfig, v[k], f"model.vision.{k}"))

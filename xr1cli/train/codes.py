@@ -61,12 +61,11 @@ def default_codes_path(checkpoint: str | Path, data_dir: str | Path) -> Path:
 def window_dataset(ck: Any, data_dir: str | Path) -> Any:
     """The :class:`WindowDataset` of ``data_dir`` with the checkpoint's window config and statistics."""
     from xr1cli.data.stats import DatasetStats
-    from xr1cli.data.windows import WindowConfig, WindowDataset
+    from xr1cli.data.windows import WindowDataset
+    from xr1cli.train.windows import read_window
 
-    w = dict(ck.config["data"]["window"])
-    w["image_size"] = tuple(w["image_size"])
     stats = DatasetStats.from_json(ck.stats) if ck.stats else None
-    return WindowDataset(data_dir, WindowConfig(**w), stats=stats)
+    return WindowDataset(data_dir, read_window(ck.config), stats=stats)
 
 
 def encode_windows(model: UVMCModel, ds: Any, batch_size: int = 32) -> dict[str, torch.Tensor]:

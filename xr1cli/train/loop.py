@@ -17,7 +17,7 @@ import math
 import random
 import time
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -29,43 +29,12 @@ from xr1cli.errors import CheckpointError, NotAvailableError, UsageError
 from xr1cli.progress import TrainProgress as _Progress
 from xr1cli.train import checkpoint as ckpt
 from xr1cli.train.average import WeightAverage
+from xr1cli.train.config import TrainConfig
 from xr1cli.train.distributed import DistInfo, all_reduce_sum, barrier, init_distributed, pick_device
 from xr1cli.train.sampler import StepSampler
 
 Batch = dict[str, Any]
 T = TypeVar("T")
-
-
-@dataclass(frozen=True)
-class TrainConfig:
-    steps: int
-    batch_size: int  # global, over all processes
-    lr: float = 1e-4
-    weight_decay: float = 0.01
-    betas: tuple[float, float] = (0.9, 0.999)
-    warmup_steps: int = 100
-    min_lr_ratio: float = 0.1  # cosine decays to lr * this
-    grad_clip: float = 1.0
-    seed: int = 0
-    log_every: int = 10
-    save_every: int = 500
-    # > 0: model.safetensors holds an exponential moving average of the weights with this decay
-    # (train/average.py); the training weights stay in training_state/ for --resume
-    ema_decay: float = 0.0
-    num_workers: int = 0
-    tensorboard: bool = False
-    device: str = "auto"
-
-    @staticmethod
-    def from_dict(d: dict[str, Any]) -> TrainConfig:
-        """From a checkpoint's ``train`` section; every field must be there (no reliance on today's defaults)."""
-        names = {f.name for f in fields(TrainConfig)}
-        if set(d) != names:
-            gap = sorted(names ^ set(d))[0]
-            raise CheckpointError(f"checkpoint config: train.{gap} is missing or unknown (another xr1 version?)")
-        d = dict(d)
-        d["betas"] = tuple(d["betas"])
-        return TrainConfig(**d)
 
 
 @dataclass

@@ -14,8 +14,9 @@ from torch import nn
 from xr1cli.errors import CheckpointError, UsageError
 from xr1cli.models.presets import Stage1Config
 from xr1cli.models.uvmc import UVMCModel
+from xr1cli.train.config import TrainConfig
 from xr1cli.train.flow_stage import flow_draws, metrics_lines, weighted_total
-from xr1cli.train.loop import Batch, Stage, StepContext, TrainConfig, TrainResult, seeded, train
+from xr1cli.train.loop import Batch, Stage, StepContext, TrainResult, seeded, train
 
 STAGE = "stage1"
 
@@ -109,11 +110,12 @@ class DataSpec:
     weights: tuple[float, ...]
 
 
-def window_config(cfg: Stage1Config, max_cameras: int = 3) -> Any:
+def window_config(cfg: Stage1Config) -> Any:
+    """The windows a new stage-1 run trains on: the model's chunk, padding and image size, the default gaps."""
     from xr1cli.data.windows import WindowConfig
 
     s = cfg.vision.image_size
-    return WindowConfig(chunk=cfg.chunk, image_size=(s, s), max_dim=cfg.max_dim, max_cameras=max_cameras)
+    return WindowConfig(chunk=cfg.chunk, image_size=(s, s), max_dim=cfg.max_dim)
 
 
 def load_windows(spec: DataSpec, window: Any) -> tuple[Any, list[float], dict[str, Any], dict[str, Any]]:
@@ -152,9 +154,16 @@ def learn_codes(
     resume: bool = False,
     steps: int | None = None,
     progress: bool = True,
+    stop_at: int | None = None,
 ) -> TrainResult:
-    """Train stage 1 on episode folders (or resume the run in ``out`` from its own config.json)."""
-    from xr1cli.data.windows import WindowConfig, collate_windows
+    """Train stage 1 on episode folders (or resume the run in ``out`` from its own config.json).
+
+    Args:
+        steps: with ``resume``, the run's new number of steps (its schedule changes with it).
+        stop_at: see ``loop.train``.
+    """
+    from xr1cli.data.windows import collate_windows
+    from xr1cli.train.windows import read_window
 
     if resume:
         config = read_run_config(out)
@@ -163,9 +172,7 @@ def learn_codes(
         if steps is not None:
             train_cfg = TrainConfig.from_dict({**asdict(train_cfg), "steps": steps})
         data = DataSpec(tuple(config["data"]["dirs"]), tuple(config["data"]["weights"]))
-        w = dict(config["data"]["window"])
-        w["image_size"] = tuple(w["image_size"])
-        window = WindowConfig(**w)
+        window = read_window(config)
     else:
         assert cfg is not None and train_cfg is not None and data is not None
         if len(data.weights) != len(data.dirs):
@@ -174,7 +181,7 @@ def learn_codes(
     dataset, weights, stats, robots = load_windows(data, window)
     data_config = {"dirs": list(data.dirs), "weights": list(data.weights), "window": asdict(window)}
     stage = build_stage(cfg, dataset, collate_windows, data_config, stats, robots, weights, seed=train_cfg.seed)
-    return train(stage, train_cfg, out, resume=resume, progress=progress)
+    return train(stage, train_cfg, out, resume=resume, progress=progress, stop_at=stop_at)
 
 
 def read_run_config(out: Path, stage: str = STAGE) -> dict[str, Any]:

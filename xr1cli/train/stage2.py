@@ -23,8 +23,9 @@ from xr1cli.models.policy.model import XR1Policy
 from xr1cli.models.policy.targets import IndexedWindows, Stage1Targets, collate_indexed
 from xr1cli.train.checkpoint import open_checkpoint
 from xr1cli.train.codes import require_active_codebook
+from xr1cli.train.config import TrainConfig
 from xr1cli.train.flow_stage import flow_draws, metrics_lines, weighted_total
-from xr1cli.train.loop import Batch, Stage, StepContext, TrainConfig, TrainResult, seeded, train
+from xr1cli.train.loop import Batch, Stage, StepContext, TrainResult, seeded, train
 from xr1cli.train.stage1 import STAGE as STAGE1
 from xr1cli.train.stage1 import DataSpec, load_windows, read_run_config
 
@@ -130,14 +131,16 @@ class RunSpec:
 
 
 def window_config(cfg: PolicyConfig, stage1: str | None) -> Any:
+    """The policy's windows; the frame gaps are the stage-1 checkpoint's (its codes are the targets), if any."""
     from xr1cli.data.windows import WindowConfig
+    from xr1cli.train.windows import read_window
 
-    gap, human_gap = 50, 25
-    if stage1 is not None:
-        w = open_checkpoint(stage1, STAGE1).config["data"]["window"]
-        gap, human_gap = w["frame_gap"], w["human_frame_gap"]
     s = cfg.image.image_size
-    return WindowConfig(cfg.chunk, gap, human_gap, (s, s), cfg.max_dim, cfg.max_cameras)
+    window = WindowConfig(chunk=cfg.chunk, image_size=(s, s), max_dim=cfg.max_dim, max_cameras=cfg.max_cameras)
+    if stage1 is None:
+        return window
+    codes = read_window(open_checkpoint(stage1, STAGE1).config)
+    return dataclasses.replace(window, frame_gap_s=codes.frame_gap_s, human_frame_gap_s=codes.human_frame_gap_s)
 
 
 def _robots(mixed: Any) -> dict[str, Any]:

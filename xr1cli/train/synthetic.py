@@ -13,6 +13,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from xr1cli.sample_layout import CHUNK, MAX_DIM
+
 DIRECTIONS = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
 COLORS = np.array([[1.0, -0.6, -0.6], [-0.6, 1.0, -0.6], [-0.6, -0.6, 1.0]])
 EMBODIMENTS = (("synth_arm", 7), ("synth_biarm", 14))
@@ -25,8 +27,8 @@ class SyntheticWindows(torch.utils.data.Dataset):
         self,
         n: int = 512,
         image_size: int = 32,
-        chunk: int = 50,
-        max_dim: int = 32,
+        chunk: int = CHUNK,
+        max_dim: int = MAX_DIM,
         cameras: int = 2,
         seed: int = 0,
         human_fraction: float = 0.15,

@@ -22,6 +22,7 @@ from typing import Any
 from xr1cli.errors import UsageError, unknown_choice
 from xr1cli.models.presets import ExpertConfig, ViTConfig, checked_fields, get_preset, vit
 from xr1cli.models.vision import IMAGE_STEMS
+from xr1cli.sample_layout import CHUNK, MAX_CAMERAS, MAX_DIM
 
 POLICY_UVMC_MODES = ("both", "none", "motion-only", "vision-only")
 LAYOUTS = ("decoder-only", "encoder-decoder")
@@ -71,9 +72,10 @@ class PolicyConfig:
     uvmc: str = "both"  # both | none | motion-only | vision-only
     n_codes: int = 13  # [ZMO] tokens, and [ZVIS] tokens per camera
     code_dim: int = 64  # stage-1 codebook entry dimension (the regression target size)
-    chunk: int = 50  # H
-    max_dim: int = 32
-    max_cameras: int = 3
+    chunk: int = CHUNK  # H
+    max_dim: int = MAX_DIM
+    max_cameras: int = MAX_CAMERAS
+    # the training defaults of the preset (TrainConfig fields of the same name; --steps etc. replace them)
     batch_size: int = 8
     steps: int = 1000
     lr: float = 1e-4
@@ -150,7 +152,13 @@ def _stage1(name: str) -> dict[str, Any]:
     The action expert IS the stage-1 motion decoder (stage 2 starts from its weights), and the [ZMO]/[ZVIS] heads
     regress that preset's codes, so XR-1 and ``--uvmc none`` get the same expert at every preset."""
     s1 = get_preset(name)
-    return {"expert": s1.expert, "code_dim": s1.quantizer.dim, "n_codes": s1.n_codes, "chunk": s1.chunk}
+    return {
+        "expert": s1.expert,
+        "code_dim": s1.quantizer.dim,
+        "n_codes": s1.n_codes,
+        "chunk": s1.chunk,
+        "max_dim": s1.max_dim,
+    }
 
 
 PRESETS: tuple[PolicyConfig, ...] = (

@@ -47,13 +47,14 @@ class Stage1Targets:
     def __init__(self, checkpoint: str | Path, stats: dict[str, Any], mixed: Any = None) -> None:
         from xr1cli.data.stats import DatasetStats
         from xr1cli.train.codes import load_stage1_model
+        from xr1cli.train.windows import read_window
 
         self.model, ck = load_stage1_model(checkpoint)
         for p in self.model.parameters():
             p.requires_grad_(False)
         self.path = Path(checkpoint)
         self.size = self.model.cfg.vision.image_size
-        self.window = ck.config["data"]["window"]
+        self.window = read_window(ck.config)
         s1 = DatasetStats.from_json(ck.stats) if ck.stats else None
         s2 = DatasetStats.from_json(stats) if stats else None
         self.bridge: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # embodiment -> (scale, shift) on actions
@@ -81,7 +82,10 @@ class Stage1Targets:
             tensors, meta = load_codes(path)
             episodes = [str(e.info.path) for e in d.episodes]
             w = meta.get("window", {})
-            same = all(w.get(k) == self.window.get(k) for k in ("chunk", "frame_gap", "human_frame_gap", "max_dim"))
+            # a cache of another window (or of one with the gaps in frames, before they were seconds) is stale
+            same = all(
+                w.get(k) == getattr(self.window, k) for k in ("chunk", "frame_gap_s", "human_frame_gap_s", "max_dim")
+            )
             if meta.get("episodes") != episodes or not same or w.get("max_cameras") != d.config.max_cameras:
                 log.warning("ignoring stale codes cache %s (episodes or window differ); computing targets", path)
                 continue
