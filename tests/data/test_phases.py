@@ -21,7 +21,7 @@ from xr1cli.teleop.experts import ExpertPolicy, make_expert
 from xr1cli.teleop.recorder import RecordConfig, record
 
 NAMES = ("j1", "j2", "j3", "j4", "j5", "j6", "gripper")
-WINDOW = WindowConfig(chunk=4, frame_gap=2, image_size=(16, 16), max_cameras=2)
+WINDOW = WindowConfig(chunk=4, frame_gap_s=0.1, image_size=(16, 16), max_cameras=2)  # 2 frames at 20 fps
 
 
 def _meta(task: str = "pick_place", seed: int = 0) -> EpisodeMeta:

@@ -17,7 +17,8 @@ from xr1cli.data.stats import STATS_FILE, DatasetStats, dataset_stats
 from xr1cli.data.windows import MixedWindows, WindowConfig, WindowDataset, collate_windows, mix_datasets
 from xr1cli.errors import DataError
 
-CFG = WindowConfig(chunk=8, frame_gap=5, human_frame_gap=3, image_size=(24, 32), max_dim=10, max_cameras=3)
+# at the 20 fps of the synthetic episodes: gaps of 5 and 3 frames
+CFG = WindowConfig(chunk=8, frame_gap_s=0.25, human_frame_gap_s=0.15, image_size=(24, 32), max_dim=10, max_cameras=3)
 
 
 @pytest.fixture
@@ -81,6 +82,27 @@ def test_human_video_has_no_actions(tmp_path):
         ds[8]["image_h"], ds.slot_frames(0, 9)
     )
     assert ds.frames(0).shape[1] == 1  # the cache keeps the one present camera, not the three slots
+
+
+@pytest.mark.parametrize(("fps", "gap", "human_gap"), [(20.0, 10, 6), (10.0, 5, 3)])
+def test_the_frame_gap_is_a_time_whatever_the_fps(tmp_path, fps, gap, human_gap):
+    write_episode(tmp_path / "robot", robot_meta(fps=fps), n=30, seed=1, name="r")
+    write_episode(tmp_path / "human", human_meta(fps=fps), n=30, seed=2, name="h")
+    cfg = WindowConfig(chunk=4, frame_gap_s=0.5, human_frame_gap_s=0.3, image_size=(24, 32), max_dim=10)
+    for folder, frames in (("robot", gap), ("human", human_gap)):
+        ds = WindowDataset(tmp_path / folder, cfg, embodiment_check=False)
+        assert np.array_equal(ds[2]["image_h"], ds.slot_frames(0, 2 + frames)), folder
+        assert not np.array_equal(ds[2]["image_h"], ds.slot_frames(0, 3 + frames)), folder
+
+
+def test_the_default_gaps_are_the_reference_frames_at_the_robots_rate():
+    from xr1cli.robots.description import load_robot, robot_names
+
+    rates = {load_robot(name).control_hz for name in robot_names()}
+    assert rates == {20.0}  # if a robot's rate changes, the defaults below no longer give the reference's frames
+    cfg = WindowConfig()
+    assert (cfg.gap_frames(20.0), cfg.gap_frames(20.0, human_video=True)) == (50, 25)
+    assert (cfg.gap_frames(30.0), cfg.gap_frames(30.0, human_video=True)) == (75, 38)  # 37.5 rounds up
 
 
 def test_stats_stored_reloaded_and_recomputed(robot_dir):

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 from collections.abc import Iterable
+from dataclasses import fields
 from typing import Any
 
 from xr1cli.data.windows import WindowConfig
-from xr1cli.models.presets import checked_fields
+from xr1cli.errors import CheckpointError
 from xr1cli.sample_layout import SIM_FPS
 
 
@@ -18,7 +19,7 @@ def read_window(config: dict[str, Any]) -> WindowConfig:
     so such a run resumes, encodes and gives stage-2 targets as before on data at that rate.
 
     Raises:
-        CheckpointError: a field is missing or unknown.
+        CheckpointError: a field is unknown.
     """
     w = dict(config["data"]["window"])
     w["image_size"] = tuple(w["image_size"])
@@ -26,7 +27,12 @@ def read_window(config: dict[str, Any]) -> WindowConfig:
         robots = list(config.get("robots", {}).values())
         w["frame_gap_s"] = w.pop("frame_gap") / _rate(r for r in robots if not r.get("human_video"))
         w["human_frame_gap_s"] = w.pop("human_frame_gap") / _rate(r for r in robots if r.get("human_video"))
-    return WindowConfig(**checked_fields(WindowConfig, w, "data.window"))
+    unknown = set(w) - {f.name for f in fields(WindowConfig)}
+    if unknown:
+        raise CheckpointError(
+            f"checkpoint config has unknown field data.window.{sorted(unknown)[0]} (another xr1 version?)"
+        )
+    return WindowConfig(**w)  # a field it lacks came later and is a loading setting (decode_threads): today's
 
 
 def _rate(robots: Iterable[dict[str, Any]]) -> float:
