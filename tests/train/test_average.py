@@ -1,4 +1,4 @@
-"""--ema: the published weights are the moving average of the training weights, and resume continues it exactly."""
+"""--ema-decay: the published weights are the moving average of the training weights, and resume continues it exactly."""
 
 import dataclasses
 

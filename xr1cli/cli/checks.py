@@ -127,7 +127,7 @@ def positive(value: float | None) -> float | None:
 
 
 def decay(value: float) -> float:
-    """A moving-average decay in [0, 1) (``--ema``; 0 turns it off)."""
+    """A moving-average decay in [0, 1) (``--ema-decay``; 0 turns it off)."""
     if not (math.isfinite(value) and 0 <= value < 1):
         raise typer.BadParameter(f"must be in [0, 1) (0: off), got {value}")
     return value

@@ -8,7 +8,7 @@
     RUN/metrics.jsonl       one JSON object per logged step
     RUN/summary.md          short human-readable summary
     RUN/training_state/     what --resume needs: model.safetensors (the training weights), average.safetensors
-                            (with --ema: their moving average, which RUN/model.safetensors then is), state.pt
+                            (with --ema-decay: their moving average, which RUN/model.safetensors then is), state.pt
                             (optimizer, scheduler, RNG states; tensors and plain Python only, loaded with
                             weights_only=True), state.json; RUN/model.safetensors is a hard link into it
 
@@ -44,7 +44,7 @@ from xr1cli.errors import CheckpointError, storage_error, writing
 FORMAT = "xr1-checkpoint"
 VERSION = 1
 STATE_DIR = "training_state"
-AVERAGE_FILE = "average.safetensors"  # the --ema weights in a snapshot
+AVERAGE_FILE = "average.safetensors"  # the --ema-decay weights in a snapshot
 
 
 def _fsync_dir(path: Path) -> None:
@@ -147,7 +147,7 @@ def save_training_state(
     """Write a complete snapshot, then swap it in; also refresh ``RUN/model.safetensors``.
 
     ``published``: the weights ``RUN/model.safetensors`` holds when they are not the training weights (the moving
-    average of ``--ema``); kept in the snapshot as ``average.safetensors`` so a resume continues the average.
+    average of ``--ema-decay``); kept in the snapshot as ``average.safetensors`` so a resume continues the average.
 
     Raises:
         StorageError: the snapshot could not be written; ``.training_state.tmp`` is removed and the previous
@@ -214,10 +214,10 @@ def _save_training_state(
 
 
 def load_average(run: Path) -> dict[str, torch.Tensor]:
-    """The moving-average weights of the last snapshot (a run trained with ``--ema``)."""
+    """The moving-average weights of the last snapshot (a run trained with ``--ema-decay``)."""
     d = training_state_dir(run)
     if d is None or not (d / AVERAGE_FILE).is_file():
-        raise CheckpointError(f"{run}: the snapshot has no {AVERAGE_FILE} (was the run started without --ema?)")
+        raise CheckpointError(f"{run}: the snapshot has no {AVERAGE_FILE} (was the run started without --ema-decay?)")
     with loading(d, "training state"):
         return _load_safetensors(d / AVERAGE_FILE)
 
