@@ -1,5 +1,6 @@
 """Stage-1 targets: an `xr1 codes encode` cache gives the same targets as the frozen model, per window."""
 
+import json
 import shutil
 
 import torch
@@ -7,7 +8,8 @@ import torch
 from tests.cli.helpers import run_cli
 from xr1cli.models.policy.config import get_policy_preset
 from xr1cli.models.policy.targets import IndexedWindows, Stage1Targets, collate_indexed
-from xr1cli.train.checkpoint import open_checkpoint
+from xr1cli.train.checkpoint import open_checkpoint, save_weights
+from xr1cli.train.codes import default_codes_path, load_codes
 from xr1cli.train.stage1 import DataSpec, load_windows
 from xr1cli.train.stage2 import adopt_stage1, window_config
 
@@ -65,3 +67,19 @@ def test_targets_renormalize_actions_to_the_stage1_statistics(stage1, single):
     assert torch.allclose(same["motion"], bridged["motion"], atol=1e-4)
     unbridged = Stage1Targets(stage1, stats).compute(moved, torch.device("cpu"))
     assert not torch.allclose(same["motion"], unbridged["motion"], atol=1e-4)  # the shift matters
+
+
+def test_a_codes_cache_with_the_gaps_in_frames_is_stale(tmp_path, stage1, single):
+    s1 = tmp_path / "s1"
+    shutil.copytree(stage1, s1)
+    assert run_cli("codes", "encode", "--checkpoint", str(s1), "--data", str(single)).code == 0
+    mixed, stats = _windows(s1, [single])
+    assert Stage1Targets(s1, stats, mixed).rows is not None
+    path = default_codes_path(s1, single)
+    tensors, meta = load_codes(path)
+    window = meta["window"]
+    # as written before the gaps were seconds: the same windows at 20 fps, but in frames
+    window["frame_gap"], window["human_frame_gap"] = 50, 25
+    del window["frame_gap_s"], window["human_frame_gap_s"]
+    save_weights(path, tensors, {"xr1": json.dumps(meta)})
+    assert Stage1Targets(s1, stats, mixed).rows is None  # targets are computed instead
