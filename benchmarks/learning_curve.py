@@ -3,15 +3,13 @@
 Each (method, training seed) runs the demo's budget (`DemoPlan`: 150 scripted press_button demonstrations on ur5e,
 recorded once and shared; stage 1 / 2 / 3 = 60 / 100 / 1500 steps of the cpu presets) with the xr1 commands, but
 stage 3 runs in segments (`finetune --stop-at K`, then `--resume`: the same run as one uninterrupted command, an
-exact resume) and every segment's checkpoint is evaluated on the same unseen seeds (paired). With `--ema D` the
-published weights are the moving average; the training weights of the last checkpoint are evaluated too, so one
-run gives both (paired: same run, same seeds).
+exact resume) and every segment's checkpoint is evaluated on the same unseen seeds (paired).
 
 The x axis is training CPU time (user + system of the xr1 commands, stages 1-3): the demo trains on one thread, so
 on a quiet machine this is its wall time, and it does not grow when other jobs share the cores.
 
 Usage: `.venv/bin/python benchmarks/learning_curve.py --out /tmp/curve [--methods both none] [--seeds 0 1 2]
-[--at 500 1000 1500] [--ema 0.999] [--jobs 2]` (~20 min of one core per method x seed);
+[--at 500 1000 1500] [--jobs 2]` (~20 min of one core per method x seed);
 `--smoke`: tiny models, a few steps, a temporary folder (the suite's check that this script still runs).
 Writes OUT/curve.json (every evaluation, per-episode outcomes) and OUT/curve.png; prints a table.
 """
@@ -34,14 +32,13 @@ from xr1cli.cli.demo import DemoPlan
 from xr1cli.deploy.results import wilson_interval
 
 LABELS = {"both": "XR-1", "none": "baseline (--uvmc none)"}
-PUBLISHED_FILES = ("config.json", "stats.json", "summary.md")
+CHECKPOINT_FILES = ("config.json", "model.safetensors", "stats.json", "summary.md")
 
 
 @dataclass(frozen=True)
 class Curve:
     plan: DemoPlan
     at: tuple[int, ...]  # stage-3 steps where a checkpoint is evaluated (the last is plan.finetune_steps)
-    ema: float
     curve_episodes: int  # evaluation episodes at the intermediate checkpoints (the last uses plan.eval_episodes)
 
 
@@ -67,13 +64,12 @@ def record(plan: DemoPlan, out: Path) -> Path:
     return data
 
 
-def snapshot(run: Path, dest: Path, weights: Path) -> Path:
-    """A deployable copy of ``run`` (config, stats and the given weights file as model.safetensors)."""
+def snapshot(run: Path, dest: Path) -> Path:
+    """A deployable copy of the checkpoint ``run`` as it is now (no training state)."""
     dest.mkdir(parents=True, exist_ok=True)
-    for name in PUBLISHED_FILES:
+    for name in CHECKPOINT_FILES:
         if (run / name).exists():
             shutil.copy2(run / name, dest / name)
-    shutil.copy2(weights, dest / "model.safetensors")
     return dest
 
 
@@ -101,25 +97,19 @@ def train_and_evaluate(curve: Curve, data: Path, out: Path, method: str, seed: i
     cpu += xr1("pretrain", *common, "--out", str(run / "pretrain"), "--preset", p.preset_policy,
                "--steps", str(p.pretrain_steps), "--uvmc", method, *codes)  # fmt: skip
     rows, fine = [], run / "finetune"
-    ema = ["--ema-decay", str(curve.ema)] if curve.ema > 0 else []
     for i, step in enumerate(curve.at):
         if i == 0:
             cpu += xr1("finetune", *common, "--from", str(run / "pretrain"), "--out", str(fine),
-                       "--steps", str(p.finetune_steps), "--stop-at", str(step), *ema)  # fmt: skip
+                       "--steps", str(p.finetune_steps), "--stop-at", str(step))  # fmt: skip
         else:
             cpu += xr1("finetune", "--out", str(fine), "--resume", "--stop-at", str(step), "--no-progress")
-        last = step == curve.at[-1]
-        episodes = p.eval_episodes if last else curve.curve_episodes
-        kinds = {"published": fine / "model.safetensors"}
-        if last and curve.ema > 0:
-            kinds["training"] = fine / "training_state" / "model.safetensors"
-        for kind, weights in kinds.items():
-            outcomes = evaluate(curve, snapshot(fine, run / f"step{step}-{kind}", weights), episodes)
-            rows.append(
-                {"method": method, "seed": seed, "step": step, "weights": kind, "cpu_minutes": cpu / 60,
-                 "successes": sum(outcomes), "episodes": len(outcomes), "outcomes": outcomes}
-            )  # fmt: skip
-            print(json.dumps({k: v for k, v in rows[-1].items() if k != "outcomes"}), flush=True)
+        episodes = p.eval_episodes if step == curve.at[-1] else curve.curve_episodes
+        outcomes = evaluate(curve, snapshot(fine, run / f"step{step}"), episodes)
+        rows.append(
+            {"method": method, "seed": seed, "step": step, "cpu_minutes": cpu / 60,
+             "successes": sum(outcomes), "episodes": len(outcomes), "outcomes": outcomes}
+        )  # fmt: skip
+        print(json.dumps({k: v for k, v in rows[-1].items() if k != "outcomes"}), flush=True)
     return rows
 
 
@@ -132,7 +122,8 @@ def plot(rows: list[dict], path: Path, title: str) -> None:
     fig, ax = plt.subplots(figsize=(7, 4.2), dpi=120)
     colours = {"both": "tab:blue", "none": "tab:orange"}
     for method in sorted({r["method"] for r in rows}):
-        pts = [r for r in rows if r["method"] == method and r["weights"] == "published"]
+        # this session's curve.json also holds the 1500-step training weights of a moving-average run: left out
+        pts = [r for r in rows if r["method"] == method and r.get("weights", "published") == "published"]
         for seed in sorted({r["seed"] for r in pts}):
             line = sorted((r for r in pts if r["seed"] == seed), key=lambda r: r["step"])
             ax.plot([r["cpu_minutes"] for r in line], [100 * r["successes"] / r["episodes"] for r in line],
@@ -164,13 +155,13 @@ def plot(rows: list[dict], path: Path, title: str) -> None:
 
 def table(rows: list[dict]) -> str:
     lines = [
-        "| method | seed | stage-3 step | weights | CPU min | success | 95 % CI |",
+        "| method | seed | stage-3 step | CPU min | success | 95 % CI |",
         "|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lo, hi = wilson_interval(r["successes"], r["episodes"])
         lines.append(
-            f"| {LABELS.get(r['method'], r['method'])} | {r['seed']} | {r['step']} | {r['weights']} | "
+            f"| {LABELS.get(r['method'], r['method'])} | {r['seed']} | {r['step']} | "
             f"{r['cpu_minutes']:.1f} | {r['successes']}/{r['episodes']} = {100 * r['successes'] / r['episodes']:.0f} % | "
             f"{100 * lo:.0f}-{100 * hi:.0f} % |"
         )
@@ -182,14 +173,14 @@ def run(a: argparse.Namespace, out: Path) -> int:
     at = tuple(a.at) if not a.smoke else (10, 20)
     if at[-1] != plan.finetune_steps:
         at = (*[s for s in at if s < plan.finetune_steps], plan.finetune_steps)
-    curve = Curve(plan, at, a.ema, a.curve_episodes if not a.smoke else 1)
+    curve = Curve(plan, at, a.curve_episodes if not a.smoke else 1)
     out.mkdir(parents=True, exist_ok=True)
     data = record(plan, out)
     jobs = [(m, s) for s in a.seeds for m in a.methods]
     with concurrent.futures.ThreadPoolExecutor(max_workers=a.jobs) as pool:
         futures = [pool.submit(train_and_evaluate, curve, data, out, m, s) for m, s in jobs]
         rows = [r for f in futures for r in f.result()]
-    (out / "curve.json").write_text(json.dumps({"ema": a.ema, "at": at, "rows": rows}, indent=1))
+    (out / "curve.json").write_text(json.dumps({"at": at, "rows": rows}, indent=1))
     plot(rows, out / "curve.png", f"{plan.task} on {plan.robot}, {plan.episodes} demos, {time.strftime('%Y-%m-%d')}")
     print(table(rows))
     return 0
@@ -201,7 +192,6 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--methods", nargs="+", default=["both", "none"], choices=["both", "none"])
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     p.add_argument("--at", type=int, nargs="+", default=[500, 1000, 1500], help="stage-3 steps to evaluate")
-    p.add_argument("--ema", type=float, default=0.999, help="finetune --ema-decay (0: off)")
     p.add_argument("--curve-episodes", type=int, default=25, help="evaluation episodes before the last checkpoint")
     p.add_argument("--jobs", type=int, default=1, help="(method, seed) runs side by side (one thread each)")
     p.add_argument("--smoke", action="store_true", help="tiny models, a few steps, a temporary folder")

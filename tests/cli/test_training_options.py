@@ -26,7 +26,7 @@ def _command(name: str):
 def test_every_option_field_is_an_option_with_its_default_and_help(command):
     params = {p.name: p for p in _command(command).params}
     fields = option_fields(TrainConfig) + option_fields(RunOptions)
-    assert {"steps", "warmup_steps", "ema_decay", "num_workers", "resume", "stop_at"} <= {f.name for f in fields}
+    assert {"steps", "warmup_steps", "num_workers", "resume", "stop_at"} <= {f.name for f in fields}
     for f in fields:
         p = params[f.name]
         shown = p.help.replace("\\[", "[")  # plain_help escaped "[steps]" for rich

@@ -126,13 +126,6 @@ def positive(value: float | None) -> float | None:
     return value
 
 
-def decay(value: float) -> float:
-    """A moving-average decay in [0, 1) (``--ema-decay``; 0 turns it off)."""
-    if not (math.isfinite(value) and 0 <= value < 1):
-        raise typer.BadParameter(f"must be in [0, 1) (0: off), got {value}")
-    return value
-
-
 _DEVICE = re.compile(r"auto|cpu|mps|cuda(:\d+)?")
 
 

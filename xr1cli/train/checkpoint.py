@@ -7,10 +7,8 @@
     RUN/stats.json          normalization statistics copied from the data
     RUN/metrics.jsonl       one JSON object per logged step
     RUN/summary.md          short human-readable summary
-    RUN/training_state/     what --resume needs: model.safetensors (the training weights), average.safetensors
-                            (with --ema-decay: their moving average, which RUN/model.safetensors then is), state.pt
-                            (optimizer, scheduler, RNG states; tensors and plain Python only, loaded with
-                            weights_only=True), state.json; RUN/model.safetensors is a hard link into it
+    RUN/training_state/     what --resume needs: model.safetensors (hard link), state.pt (optimizer, scheduler,
+                            RNG states; tensors and plain Python only, loaded with weights_only=True), state.json
 
 Crash safety: a snapshot is written in full to ``RUN/.training_state.tmp`` and then swapped in with two
 directory renames; a crash between them leaves ``RUN/.training_state.old``, which :func:`training_state_dir`
@@ -40,7 +38,6 @@ from xr1cli.checkpoints import load_weights, loading
 from xr1cli.errors import CheckpointError, storage_error, writing
 
 STATE_DIR = "training_state"
-AVERAGE_FILE = "average.safetensors"  # the --ema-decay weights in a snapshot
 
 
 def _fsync_dir(path: Path) -> None:
@@ -138,19 +135,15 @@ def save_training_state(
     model_state: dict[str, torch.Tensor],
     state: dict[str, Any],
     info: dict[str, Any],
-    published: dict[str, torch.Tensor] | None = None,
 ) -> None:
     """Write a complete snapshot, then swap it in; also refresh ``RUN/model.safetensors``.
-
-    ``published``: the weights ``RUN/model.safetensors`` holds when they are not the training weights (the moving
-    average of ``--ema-decay``); kept in the snapshot as ``average.safetensors`` so a resume continues the average.
 
     Raises:
         StorageError: the snapshot could not be written; ``.training_state.tmp`` is removed and the previous
             snapshot (if any) is what ``--resume`` continues from.
     """
     try:
-        _save_training_state(run, model_state, state, info, published)
+        _save_training_state(run, model_state, state, info)
     except (OSError, SafetensorError) as e:
         for leftover in (run / f".{STATE_DIR}.tmp", run / ".model.safetensors.link"):
             _remove(leftover)
@@ -173,15 +166,12 @@ def _save_training_state(
     model_state: dict[str, torch.Tensor],
     state: dict[str, Any],
     info: dict[str, Any],
-    published: dict[str, torch.Tensor] | None,
 ) -> None:
     tmp, cur, old = run / f".{STATE_DIR}.tmp", run / STATE_DIR, run / f".{STATE_DIR}.old"
     if tmp.exists():
         shutil.rmtree(tmp)  # a crash during an earlier write: never complete, never used
     tmp.mkdir(parents=True)
     _save_safetensors(tmp / "model.safetensors", model_state, {"step": str(info["step"])})
-    if published is not None:
-        _save_safetensors(tmp / AVERAGE_FILE, published, {"step": str(info["step"])})
     buf = io.BytesIO()
     torch.save(state, buf)  # in memory: torch's own file writer reports a full disk as a bare RuntimeError
     with open(tmp / "state.pt", "wb") as f:
@@ -201,21 +191,11 @@ def _save_training_state(
     link = run / ".model.safetensors.link"
     if link.exists():
         link.unlink()
-    source = cur / (AVERAGE_FILE if published is not None else "model.safetensors")
     try:
-        os.link(source, link)  # no second copy on disk
+        os.link(cur / "model.safetensors", link)  # no second copy on disk
     except OSError:
-        shutil.copyfile(source, link)
+        shutil.copyfile(cur / "model.safetensors", link)
     os.replace(link, run / "model.safetensors")
-
-
-def load_average(run: Path) -> dict[str, torch.Tensor]:
-    """The moving-average weights of the last snapshot (a run trained with ``--ema-decay``)."""
-    d = training_state_dir(run)
-    if d is None or not (d / AVERAGE_FILE).is_file():
-        raise CheckpointError(f"{run}: the snapshot has no {AVERAGE_FILE} (was the run started without --ema-decay?)")
-    with loading(d, "training state"):
-        return load_weights(d / AVERAGE_FILE)
 
 
 def load_training_state(run: Path) -> tuple[dict[str, torch.Tensor], dict[str, Any], dict[str, Any]]:

@@ -30,13 +30,6 @@ class TrainConfig:
     seed: int = option(0, help="Training seed: weights, batches and noise are a function of it.")
     log_every: int = option(10, help="metrics.jsonl period [steps].", min=1)
     save_every: int = option(500, help="Checkpoint period [steps].", min=1)
-    # > 0: model.safetensors holds an exponential moving average of the weights with this decay
-    # (train/average.py); the training weights stay in training_state/ for --resume
-    ema_decay: float = option(
-        0.0,
-        help="Publish a moving average of the weights with this decay (e.g. 0.995) instead of the last ones (0: off).",
-        check="decay",
-    )
     num_workers: int = option(0, help="DataLoader worker processes.", min=0)
     tensorboard: bool = option(False, help="Also log to OUT/tensorboard (extra).")
     device: str = option("auto", help="auto | cpu | cuda | cuda:N.", check="device")

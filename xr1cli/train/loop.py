@@ -29,7 +29,6 @@ from xr1cli.checkpoints import FORMAT, VERSION
 from xr1cli.errors import CheckpointError, NotAvailableError, UsageError
 from xr1cli.progress import TrainProgress as _Progress
 from xr1cli.train import checkpoint as ckpt
-from xr1cli.train.average import WeightAverage
 from xr1cli.train.config import TrainConfig
 from xr1cli.train.distributed import DistInfo, all_reduce_sum, barrier, init_distributed, pick_device
 from xr1cli.train.sampler import StepSampler
@@ -227,10 +226,6 @@ def train(
     if resume:
         weights, state, meta = ckpt.load_training_state(out)
         model.load_state_dict(weights)
-    average = WeightAverage(model, cfg.ema_decay) if cfg.ema_decay > 0 else None
-    if resume:
-        if average is not None:
-            average.load(ckpt.load_average(out), int(state["average_updates"]))
         opt.load_state_dict(state["optimizer"])
         sched.load_state_dict(state["scheduler"])
         set_rng_state(state["rng"])
@@ -273,12 +268,8 @@ def train(
                 "rng": rng_state(),
                 "sampler": {"seed": cfg.seed, "step": step, "batch_size": cfg.batch_size},
             }
-            published = None
-            if average is not None:
-                state["average_updates"] = average.updates
-                published = average.state_dict()
             when = {"step": step, "time": time.time()}
-            ckpt.save_training_state(out, model.state_dict(), state, when, published=published)
+            ckpt.save_training_state(out, model.state_dict(), state, when)
             if stage.summary is not None:
                 ckpt.write_atomic(out / "summary.md", "\n".join(stage.summary(model, metrics)) + "\n")
         barrier()
@@ -296,8 +287,6 @@ def train(
             grad_norm = torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
             opt.step()
             sched.step()
-            if average is not None:
-                average.update(model)
             if stage.after_step is not None:
                 terms.update(stage.after_step(model, ctx))
             step += 1
