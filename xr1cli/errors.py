@@ -50,6 +50,20 @@ class SafetyError(XR1Error):
     """The safety layer refused or stopped a motion."""
 
 
+class RobotTripped(SafetyError):
+    """A command met a robot in its latched safe state (hardware: every motor disabled).
+
+    Attributes:
+        reason: What tripped it (a motor fault, the e-stop, a dead bus, ...).
+        record: The trip as deploy results keep it: reason, motor, safe_state, cycle.
+        log_line: The one line a log keeps of it.
+    """
+
+    def __init__(self, message: str, reason: str, record: dict[str, object], log_line: str) -> None:
+        super().__init__(message)
+        self.reason, self.record, self.log_line = reason, record, log_line
+
+
 class StorageError(XR1Error):
     """A file or folder could not be written: disk full, permission denied, read-only, a file in the way."""
 

@@ -13,13 +13,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from xr1cli.hardware.deploying import JudgedRobot, deploy_robot, unmeasured
 
 from tests.cli.helpers import run_cli
 from xr1cli.deploy.evaluate import DeployConfig, evaluate
 from xr1cli.errors import SafetyError
 from xr1cli.hardware import damiao as dm
 from xr1cli.hardware.backend import SafeState
-from xr1cli.hardware.deploying import JudgedRobot, deploy_robot, unmeasured
 
 ROOT = Path(__file__).resolve().parents[2]
 SEEDS = ("--episodes", "2", "--seed", "100000")

@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
-
 from xr1cli.deploy.safety import ActionFilter
+
 from xr1cli.errors import SafetyError
 from xr1cli.robots.interface import ActionSpace
 

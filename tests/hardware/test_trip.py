@@ -11,12 +11,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from xr1cli.hardware.deploying import deploy_robot
 
 from xr1cli.deploy.evaluate import DeployConfig, evaluate
 from xr1cli.errors import HardwareError, SafetyError, UsageError
 from xr1cli.hardware import damiao as dm
 from xr1cli.hardware.backend import CanRobot, SafeState
-from xr1cli.hardware.deploying import deploy_robot
 
 from .conftest import physics_for
 from .test_faults import wait_for

@@ -13,7 +13,7 @@ from xr1cli.progress import TaskProgress
 
 
 def _judge(value: str | None) -> str | None:
-    from xr1cli.hardware.deploying import JUDGES
+    from xr1cli.deploy.operator import JUDGES
 
     return checks.choice("judge", JUDGES)(value)
 
@@ -92,7 +92,7 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         from xr1cli.deploy.evaluate import DEFAULT_EVAL_SEED, DeployConfig, evaluate, success_summary
         from xr1cli.deploy.sources import ExpertSource, PolicySource
-        from xr1cli.robots.backends import make_robot
+        from xr1cli.deploy.targets import CanOptions, can_target, reserve_core, sim_target
 
         if (checkpoint is None) == (not expert):
             raise UsageError("give exactly one of --checkpoint PATH or --expert")
@@ -140,33 +140,28 @@ def register(app: typer.Typer) -> None:
         if not expert:
             # Rendering (and on CAN the servo and bus threads) needs a core of its own: with torch on every core,
             # a policy deployed in simulation here ran 10x slower (41.8 s vs 3.9 s for 3 episodes).
-            from xr1cli.hardware.deploying import reserve_core
-
             reserve_core()
         if backend == "can":
-            from xr1cli.hardware.deploying import deploy_robot
-
-            sim = deploy_robot(robot, task, camera_size=size, cameras=cameras, **can_options)
             if expert and not (emulate or emulator_control):
                 raise UsageError("--expert needs a scene it can read: --emulate or --emulator-control")
+            options = CanOptions(hardware, interface, channel, emulate, emulator_control, judge)
+            target = can_target(robot, task, options, camera_size=size, cameras=cameras)
         else:
-            sim = make_robot(backend, robot, task=task, camera_size=size, cameras=cameras, perturb=names)
+            target = sim_target(robot, task, camera_size=size, cameras=cameras, perturb=names)
         table = plain_table("seed", "success", "steps", "ended by", "reach [mm]", "cycle p50 [ms]", "p99 [ms]")
 
         def show(result) -> None:
             table.add_row(
                 str(result.seed),
-                "yes" if result.success else "no",
+                "–" if result.success is None else "yes" if result.success else "no",
                 str(result.steps),
                 result.stopped_by or "time limit",
                 "–" if result.reach_mm is None else f"{result.reach_mm:.0f}",
                 f"{result.timing['p50_ms']:.1f}",
                 f"{result.timing['p99_ms']:.1f}",
             )
-            mark = "[green]✓[/green]" if result.success else "[red]✗[/red]"
+            mark = "?" if result.success is None else "[green]✓[/green]" if result.success else "[red]✗[/red]"
             console.print(f"  {mark} seed {result.seed}: {result.steps} steps", highlight=False)
-
-        measured = getattr(sim, "success_measured", True)
 
         done: list[bool | None] = []
         # In a log, a line at a steady interval with the count so far and the ETA; a terminal has the ✓ lines.
@@ -174,21 +169,18 @@ def register(app: typer.Typer) -> None:
 
         def episode_done(result) -> None:
             show(result)
-            if not measured:
-                _mark_unmeasured(out)
             done.append(result.success)
+            measured = all(s is not None for s in done)
             progress.update(len(done), successes=sum(bool(s) for s in done) if measured else "not measured")
 
-        with sim, progress:
-            if emulator_control is not None and sim.task_name != task:  # that emulator serves its own task
-                raise UsageError(f"the emulator at {emulator_control} serves task '{sim.task_name}', not '{task}'")
+        with target as t, progress:
             # In simulation a viewing camera films the first episodes at a size people watch (deploy/video.py).
-            film = sim if backend == "sim" else None
             results = evaluate(
-                sim, source, config, source_label=label, backend=backend, on_episode=episode_done, film=film
-            )
+                t.robot, t.scene, source, config, source_label=label, backend=backend, on_episode=episode_done,
+                film=t.film,
+            )  # fmt: skip
         console.print(table)
-        if measured:
+        if results.success_measured:
             console.print(f"[bold]{task} on {robot}[/bold] ({label}): success {success_summary(results)}")
         else:
             console.print(
@@ -239,15 +231,6 @@ def register(app: typer.Typer) -> None:
         (out / "results.md").write_text(markdown(table))
         console.print(markdown(table))
         console.print(f"results: {out / 'results.md'}, {out / 'results.json'}")
-
-
-def _mark_unmeasured(out: Path) -> None:
-    import json
-
-    from xr1cli.hardware.deploying import unmeasured
-
-    path = out / "results.json"
-    path.write_text(json.dumps(unmeasured(json.loads(path.read_text())), indent=2))
 
 
 def _clear(out: Path, overwrite: bool) -> None:

@@ -1,7 +1,9 @@
-"""Closed-loop evaluation: N seeded episodes of a chunk source on a robot, with results, rollouts and videos.
+"""Closed-loop evaluation: N seeded episodes of a chunk source on a robot in a scene, with results, rollouts, videos.
 
-Everything reaches the robot through the one robot interface and the safety filter
-(:class:`xr1cli.deploy.safety.ActionFilter`), so the same code evaluates in simulation and on CAN motors.
+Everything reaches the robot through the one robot interface and one safety filter per run
+(:class:`xr1cli.robots.safety.ActionFilter`, applied once to every command), and everything about the task comes
+from the scene (:mod:`xr1cli.robots.scene`), so the same code evaluates in simulation, on emulated CAN motors and
+on a real robot. results.json is written here, and only here: after every episode.
 """
 
 from __future__ import annotations
@@ -15,13 +17,14 @@ import numpy as np
 from xr1cli.data.meta import EpisodeMeta
 from xr1cli.data.writer import EpisodeWriter
 from xr1cli.deploy.chunking import ChunkSpec
-from xr1cli.deploy.loop import EpisodeOutcome, LoopTiming, StepRecord, run_episode
+from xr1cli.deploy.loop import EpisodeOutcome, LoopTiming, StepRecord, failed, run_episode
 from xr1cli.deploy.results import DeployResults, EpisodeResult, append_log
-from xr1cli.deploy.safety import ActionFilter
 from xr1cli.deploy.sources import ChunkSource
-from xr1cli.deploy.video import VIDEO_HEIGHT, RolloutFilm, Scene
-from xr1cli.errors import NotAvailableError, SafetyError
+from xr1cli.deploy.video import VIDEO_HEIGHT, Filmable, RolloutFilm
+from xr1cli.errors import RobotTripped
 from xr1cli.robots.interface import Observation, Robot
+from xr1cli.robots.safety import ActionFilter
+from xr1cli.robots.scene import Episode, Scene
 
 # Evaluation seeds start here by default; `xr1 record` starts at 0. The two ranges never meet in normal use, and
 # deploy refuses seeds that a checkpoint's training data used (see xr1cli.cli.deploy).
@@ -46,20 +49,23 @@ class DeployConfig:
 
 def evaluate(
     robot: Robot,
+    scene: Scene,
     source: ChunkSource,
     config: DeployConfig,
     *,
     source_label: str,
     backend: str,
     on_episode: Callable[[EpisodeResult], None] | None = None,
-    film: Scene | None = None,
+    film: Filmable | None = None,
 ) -> DeployResults:
     """Run ``config.episodes`` episodes on seeds ``config.seed, config.seed + 1, …`` and write results.json.
 
     Args:
-        film: The simulated scene behind ``robot`` (a ``SimRobot``: the robot itself): videos are then filmed from
-            it at ``config.video_height`` (:mod:`xr1cli.deploy.video`). Without it, a video is the rollout's own
-            camera frames, at the policy's camera size.
+        robot: A connected robot.
+        scene: The episodes' oracle: each reset gives the instruction, step limit and keypoints of its seed.
+        film: The MuJoCo world behind ``robot`` (a ``SimRobot``): videos are then filmed from it at
+            ``config.video_height`` (:mod:`xr1cli.deploy.video`). Without it, a video is the rollout's own camera
+            frames, at the policy's camera size.
     """
     config.out.mkdir(parents=True, exist_ok=True)
     rollouts = config.out / "rollouts"
@@ -73,20 +79,20 @@ def evaluate(
         perturb=list(config.perturb),
         instruction_mode="seeded paraphrase",
     )
-    safety = ActionFilter(robot.action_space, robot.control_period, max_step=config.max_step)
+    safety = ActionFilter.for_robot(robot, max_step=config.max_step)  # the run's one filter
     spec = ChunkSpec.parse(config.chunking, source.chunk)
     for i in range(config.episodes):
         seed = config.seed + i
-        observation = robot.reset(seed)
-        source.start(robot, observation, seed)
+        episode = scene.reset(seed)
+        observation = robot.observe()
+        source.start(robot, scene, episode, observation)
         strategy = spec.build(source.predict)
         safety.reset(observation.state(description))
         # An episode needs a camera: a robot run without rendering records no rollouts.
         recordable = config.save_rollouts and bool(robot.observation_space.cameras)
-        writer = _writer(robot, config, seed, rollouts) if recordable else None
-        reach = ReachTracker(robot)
-        max_steps = getattr(robot, "max_steps", int(60 * description.control_hz))
-        filming = _film(film, robot, config, seed, max_steps) if i < config.videos else None
+        writer = _writer(robot, config, episode, rollouts) if recordable else None
+        reach = ReachTracker(episode.keypoints)
+        filming = _film(film, robot, config, episode) if i < config.videos else None
         steps = [0]
 
         def record(
@@ -104,26 +110,21 @@ def evaluate(
                 obs = step.observation
                 writer.add_step(obs.images, obs.state(description), step.action, obs.ee_poses)
 
-        success_fn = getattr(robot, "success", None)
-        tripped: SafetyError | None = None
+        tripped: RobotTripped | None = None
         try:
             outcome = run_episode(
                 robot,
                 strategy.next_action,
-                max_steps,
+                episode.max_steps,
                 first_observation=observation,
                 safety=safety,
-                success=success_fn,
+                scene=scene,
                 on_step=record,
                 realtime=config.realtime,
             )
-        except SafetyError as e:  # the robot tripped (hardware): record the episode, then stop the evaluation
-            if getattr(robot, "last_trip", None) is None:
-                raise
+        except RobotTripped as e:  # the robot tripped (hardware): record the episode, then stop the evaluation
             tripped = e
-            outcome = EpisodeOutcome(
-                False, steps[0], LoopTiming(robot.control_period), f"trip: {robot.last_trip.reason}"
-            )
+            outcome = EpisodeOutcome(failed(scene), steps[0], LoopTiming(robot.control_period), f"trip: {e.reason}")
         if hasattr(strategy, "reset"):
             strategy.reset()
         result = EpisodeResult(seed, outcome.success, outcome.steps, outcome.stopped_by, outcome.timing.summary())
@@ -131,13 +132,13 @@ def evaluate(
         if filming is not None:
             result.video = str(filming.finish(outcome.success, outcome.stopped_by).relative_to(config.out))
         if writer is not None:
-            path = writer.finish(success=outcome.success, note=outcome.stopped_by or "")
+            path = writer.finish(success=bool(outcome.success), note=outcome.stopped_by or "")
             result.episode = str(path.relative_to(config.out))
             if i < config.videos and filming is None:
                 result.video = _video(path, config, robot)
         if tripped is not None:
-            result.trip = robot.last_trip.to_json()
-            append_log(config.out, robot.last_trip.line(description.name))
+            result.trip = tripped.record
+            append_log(config.out, tripped.log_line)
         results.episodes.append(result)
         results.write(config.out)  # after every episode: an interrupted evaluation keeps what it measured
         if tripped is not None:
@@ -151,13 +152,9 @@ class ReachTracker:
     """The closest any end-effector comes to the task's first keypoint as placed at reset, in [mm].
 
     A continuous companion to the binary success: two policies that both fail may still differ by how near they
-    get to the object (docs/deploy.md). Robots without task keypoints (hardware) measure nothing."""
+    get to the object (docs/deploy.md). A scene without keypoints (real hardware) measures nothing."""
 
-    def __init__(self, robot: Robot) -> None:
-        try:
-            points = robot.keypoints() if hasattr(robot, "keypoints") else {}
-        except NotAvailableError:  # real hardware: CanRobot knows keypoints only with an emulated scene
-            points = {}
+    def __init__(self, points: dict[str, np.ndarray]) -> None:
         self.target = np.asarray(next(iter(points.values()))[:3], float) if points else None
         self.closest: float | None = None
 
@@ -172,12 +169,13 @@ class ReachTracker:
         return None if self.closest is None else round(1000.0 * self.closest, 1)
 
 
-def _writer(robot: Robot, config: DeployConfig, seed: int, folder: Path) -> EpisodeWriter:
+def _writer(robot: Robot, config: DeployConfig, episode: Episode, folder: Path) -> EpisodeWriter:
     d = robot.description
+    seed = episode.seed
     meta = EpisodeMeta(
         embodiment=d.name,
         task=config.task,
-        instruction=getattr(robot, "instruction", ""),
+        instruction=episode.instruction,
         seed=seed,
         fps=d.control_hz,
         source="policy",
@@ -188,9 +186,9 @@ def _writer(robot: Robot, config: DeployConfig, seed: int, folder: Path) -> Epis
     return EpisodeWriter(folder, meta, name=f"{config.task}-{d.name}-s{seed}").open()
 
 
-def _film(scene: Scene | None, robot: Robot, config: DeployConfig, seed: int, max_steps: int) -> RolloutFilm | None:
-    """The video of one episode filmed from the scene's viewing camera (None without a scene)."""
-    if scene is None:
+def _film(world: Filmable | None, robot: Robot, config: DeployConfig, episode: Episode) -> RolloutFilm | None:
+    """The video of one episode filmed from the world's viewing camera (None without a MuJoCo world)."""
+    if world is None:
         return None
     d = robot.description
     camera = config.video_camera or _external_camera(robot, [c.name for c in d.cameras])
@@ -198,12 +196,12 @@ def _film(scene: Scene | None, robot: Robot, config: DeployConfig, seed: int, ma
         return None
     h = config.video_height
     return RolloutFilm(
-        scene,
-        config.out / "videos" / f"{config.task}-{d.name}-s{seed}-{camera}.mp4",
+        world,
+        config.out / "videos" / f"{config.task}-{d.name}-s{episode.seed}-{camera}.mp4",
         camera=camera,
         fps=d.control_hz,
-        instruction=getattr(robot, "instruction", ""),
-        max_steps=max_steps,
+        instruction=episode.instruction,
+        max_steps=episode.max_steps,
         height=h,
         width=(h * 4 // 3) // 2 * 2,  # 4:3, even for the codec
     )

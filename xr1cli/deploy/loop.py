@@ -1,6 +1,7 @@
 """The control loop: observe, get the next action (predicting a chunk when one is due), make it safe, act.
 
-Runs over the one robot interface, so the same loop drives the simulation and CAN motors. With ``realtime`` the
+Runs over the one robot interface and the one safety filter (applied once to every command), so the same loop
+drives the simulation and CAN motors; a scene (:mod:`xr1cli.robots.scene`) says when the task is done. With ``realtime`` the
 loop is paced to the wall clock at the embodiment's control rate; otherwise it runs as fast as the backend allows
 (a simulation advances its own clock in ``act``). Cycle times are measured either way.
 """
@@ -15,8 +16,8 @@ import numpy as np
 
 from xr1cli.errors import SafetyError
 from xr1cli.robots.interface import Observation, Robot
-
-SafetyFilter = Callable[[np.ndarray], np.ndarray]  # the safety layer: (D,) -> (D,) or raises SafetyError
+from xr1cli.robots.safety import ActionFilter
+from xr1cli.robots.scene import Scene
 
 
 @dataclass
@@ -54,7 +55,7 @@ class StepRecord:
 
 @dataclass
 class EpisodeOutcome:
-    success: bool
+    success: bool | None  # None: the scene cannot tell (real hardware without a judge)
     steps: int
     timing: LoopTiming
     stopped_by: str | None = None  # why the loop ended early ("success", "safety: …"), or None at the time limit
@@ -66,11 +67,10 @@ def run_episode(
     max_steps: int,
     *,
     first_observation: Observation,
-    safety: SafetyFilter | None = None,
-    success: Callable[[], bool] | None = None,
+    safety: ActionFilter,
+    scene: Scene | None = None,
     on_step: Callable[[StepRecord], None] | None = None,
     realtime: bool = False,
-    stop_on_success: bool = True,
 ) -> EpisodeOutcome:
     """Run one episode from ``first_observation`` (the robot is already reset or homed).
 
@@ -79,11 +79,12 @@ def run_episode(
         next_action: A chunk execution strategy's ``next_action(step, observation)``.
         max_steps: Time limit in control steps.
         first_observation: The observation after reset.
-        safety: Filters every action before it reaches the robot; raising stops the episode (the robot holds).
-        success: Polled after each step where the backend can tell (simulation).
+        safety: The run's safety filter, reset to the episode's first state: every action passes it once before
+            it reaches the robot; raising stops the episode (the robot holds).
+        scene: Polled for success after each step (the episode ends as soon as it is true) and asked for the
+            final word at the time limit; None: no scene (success is unknown).
         on_step: Called with every executed step (e.g. an episode writer).
         realtime: Pace the loop to the wall clock at the control rate.
-        stop_on_success: End the episode as soon as ``success()`` is true.
     """
     timing = LoopTiming(robot.control_period)
     observation = first_observation
@@ -92,15 +93,15 @@ def run_episode(
         start = time.perf_counter()
         action = np.asarray(next_action(step, observation), dtype=np.float64)
         try:
-            command = safety(action) if safety is not None else action
+            command = safety(action)
         except SafetyError as e:
-            return EpisodeOutcome(False, step, timing, stopped_by=f"safety: {e}")
+            return EpisodeOutcome(failed(scene), step, timing, stopped_by=f"safety: {e}")
         if on_step is not None:
             on_step(StepRecord(observation, command))
         robot.act(command)
         observation = robot.observe()
         timing.add(time.perf_counter() - start)
-        if success is not None and stop_on_success and success():
+        if scene is not None and scene.success() is True:
             return EpisodeOutcome(True, step + 1, timing, stopped_by="success")
         if realtime:
             deadline += robot.control_period
@@ -109,4 +110,9 @@ def run_episode(
                 time.sleep(delay)
             else:
                 deadline = time.perf_counter()  # late: do not try to catch up with a burst
-    return EpisodeOutcome(bool(success()) if success is not None else False, max_steps, timing)
+    return EpisodeOutcome(scene.success(final=True) if scene is not None else None, max_steps, timing)
+
+
+def failed(scene: Scene | None) -> bool | None:
+    """The success of an episode stopped early (safety, a trip): False, or None where the scene cannot tell."""
+    return None if scene is None or scene.success() is None else False

@@ -29,7 +29,7 @@ def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float,
 @dataclass
 class EpisodeResult:
     seed: int
-    success: bool
+    success: bool | None  # None: not measured (real hardware without a judge)
     steps: int
     stopped_by: str | None
     timing: dict[str, float]
@@ -68,17 +68,23 @@ class DeployResults:
     instruction_mode: str
     episodes: list[EpisodeResult] = field(default_factory=list)
 
+    @property
+    def success_measured(self) -> bool:
+        """False where an episode's success is unknown (real hardware without a judge)."""
+        return all(e.success is not None for e in self.episodes)
+
     def aggregate(self) -> dict[str, Any]:
         n = len(self.episodes)
-        k = sum(e.success for e in self.episodes)
+        k = sum(bool(e.success) for e in self.episodes)
         lo, hi = wilson_interval(k, n)
+        measured = self.success_measured
         cycles = [e.timing.get("p50_ms", 0.0) for e in self.episodes if e.timing.get("steps")]
         p99 = [e.timing.get("p99_ms", 0.0) for e in self.episodes if e.timing.get("steps")]
         return {
             "episodes": n,
-            "successes": k,
-            "success_rate": k / n if n else 0.0,
-            "ci95": [lo, hi],
+            "successes": k if measured else None,
+            "success_rate": (k / n if n else 0.0) if measured else None,
+            "ci95": [lo, hi] if measured else None,
             "ci_method": "wilson",
             "mean_steps": sum(e.steps for e in self.episodes) / n if n else 0.0,
             "cycle_p50_ms": float(sorted(cycles)[len(cycles) // 2]) if cycles else 0.0,
@@ -90,7 +96,8 @@ class DeployResults:
 
     def to_json(self) -> dict[str, Any]:
         d = asdict(self)
-        return {"schema": SCHEMA, **d, "aggregate": self.aggregate()}
+        unmeasured = {} if self.success_measured else {"success_measured": False}
+        return {"schema": SCHEMA, **d, "aggregate": self.aggregate(), **unmeasured}
 
     def write(self, folder: Path) -> Path:
         """Write ``folder/results.json`` atomically (tmp + rename).

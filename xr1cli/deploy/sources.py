@@ -1,6 +1,7 @@
 """Where deploy's action chunks come from: a trained checkpoint, or a task's scripted expert.
 
-Both implement :class:`ChunkSource`: ``start(robot, observation, seed)`` at the beginning of an episode, then
+Both implement :class:`ChunkSource`: ``start(robot, scene, episode, observation)`` at the beginning of an episode
+(the :class:`~xr1cli.robots.scene.Episode` its scene's reset returned), then
 ``predict(observation) -> (H, D)`` chunks in robot units. A chunk strategy (``xr1cli.deploy.chunking``) decides
 when to call ``predict``.
 """
@@ -13,13 +14,14 @@ import numpy as np
 
 from xr1cli.errors import UsageError
 from xr1cli.robots.interface import Observation, Robot
+from xr1cli.robots.scene import Episode, Scene
 
 
 class ChunkSource(Protocol):
     name: str
     chunk: int  # actions per predicted chunk
 
-    def start(self, robot: Robot, observation: Observation, seed: int) -> None: ...
+    def start(self, robot: Robot, scene: Scene, episode: Episode, observation: Observation) -> None: ...
 
     def predict(self, observation: Observation) -> np.ndarray: ...
 
@@ -37,9 +39,9 @@ class PolicySource:
         self._calls = 0
         self._warm = False
 
-    def start(self, robot: Robot, observation: Observation, seed: int) -> None:
-        self._instruction = getattr(robot, "instruction", "")
-        self._seed, self._calls = seed, 0
+    def start(self, robot: Robot, scene: Scene, episode: Episode, observation: Observation) -> None:
+        self._instruction = episode.instruction
+        self._seed, self._calls = episode.seed or 0, 0
         if not self._warm:  # the first inference pays one-off costs; keep them out of the loop's cycle times
             self.policy.predict_chunk(observation, self._instruction, self.embodiment, seed=0)  # type: ignore[attr-defined]
             self._warm = True
@@ -65,15 +67,15 @@ class ExpertSource:
     def __init__(self) -> None:
         self._expert = None
 
-    def start(self, robot: Robot, observation: Observation, seed: int) -> None:
+    def start(self, robot: Robot, scene: Scene, episode: Episode, observation: Observation) -> None:
         from xr1cli.teleop.experts import make_expert
         from xr1cli.teleop.experts.policy import ExpertPolicy
 
-        task = getattr(robot, "task", None)
-        if task is None:
-            raise UsageError("the scripted expert needs a simulated robot with a task")
-        self._expert = ExpertPolicy(robot.description, make_expert(task.name), robot.model)  # type: ignore[attr-defined]
-        self._expert.reset(observation, robot.keypoints(), seed)  # type: ignore[attr-defined]
+        model = scene.model
+        if model is None or not episode.keypoints:
+            raise UsageError("the scripted expert needs a scene it can read (sim, or an emulated scene)")
+        self._expert = ExpertPolicy(robot.description, make_expert(episode.task), model)
+        self._expert.reset(observation, episode.keypoints, episode.seed or 0)
 
     def predict(self, observation: Observation) -> np.ndarray:
         assert self._expert is not None, "start() first"

@@ -31,8 +31,8 @@ _FONT = cv2.FONT_HERSHEY_SIMPLEX
 _WHITE, _GREEN, _RED, _AMBER = (255, 255, 255), (60, 220, 90), (235, 70, 60), (240, 190, 60)  # RGB
 
 
-class Scene(Protocol):
-    """What a film needs of a simulated robot: its MuJoCo model and data (``SimRobot`` has both)."""
+class Filmable(Protocol):
+    """What a film needs of a simulated world: its MuJoCo model and data (``SimRobot`` has both)."""
 
     model: mujoco.MjModel
     data: mujoco.MjData
@@ -54,7 +54,7 @@ class RolloutFilm:
 
     def __init__(
         self,
-        scene: Scene,
+        scene: Filmable,
         path: Path,
         *,
         camera: str,
@@ -186,4 +186,4 @@ def _open(path: Path, fps: float, shape: tuple[int, ...]) -> cv2.VideoWriter:
     return writer
 
 
-__all__ = ["HOLD", "VIDEO_HEIGHT", "VIDEO_WIDTH", "RolloutFilm", "Scene", "compose"]
+__all__ = ["HOLD", "VIDEO_HEIGHT", "VIDEO_WIDTH", "Filmable", "RolloutFilm", "compose"]

@@ -1,25 +1,29 @@
 """The CAN backend: a :class:`Robot` whose joints and grippers are Damiao motors on a python-can bus.
 
 A servo thread runs command cycles at ``servo_hz``: one MIT frame per motor, then feedback. ``act()`` only sets
-the target (after the safety filter); the servo thread ramps to it over one control period, which also feeds the
-motors' own CAN-timeout watchdogs. Safe states (``docs/hardware.md``):
+the target; the servo thread ramps to it over one control period, which also feeds the motors' own CAN-timeout
+watchdogs. The step cap is the safety filter's, in front of the robot (:mod:`xr1cli.robots.safety`: one instance
+per run, applied once); what protects the motors whatever ``act()`` is sent stays here: non-finite actions are
+refused, targets are clamped to the position limits, and no setpoint moves faster than the velocity limits (a
+larger step is ramped over as long as it takes). Safe states (``docs/hardware.md``):
 
-- ``running``: the filtered policy command.
+- ``running``: the commanded target.
 - ``hold``: every motor holds the position commanded when hold began (with its own kp/kd); at connect, the
   measured position. Entered when ``act()`` gets a
   non-finite action (it raises SafetyError), or when no ``act()`` came for ``command_timeout``. Left by the next
-  valid ``act()`` (step-capped from the hold position).
+  valid ``act()`` (ramped from the hold position).
 - ``disabled`` (latched): disable frames to every motor. Entered on an e-stop, a motor fault, a silent motor (the
   silence rule of :func:`~xr1cli.hardware.servo.silence`), a non-finite feed-forward torque, bus-off, a burst of
   error frames, a dead bus (sends/reads keep failing), or an internal error. A trip prints one line on stderr (and
   logs it) naming the motor, the fault and the safe state, and is kept in ``last_trip``; ``act()`` raises
-  SafetyError naming the cause; ``observe()`` returns the frozen positions with ``stale=True``. Only an explicit
+  RobotTripped (a SafetyError) naming the cause; ``observe()`` returns the frozen positions with ``stale=True``. Only an explicit
   ``rearm()`` (or a reconnect) leaves it.
 Every MIT command carries a feed-forward torque, the robot's gravity at the measured state by default
 (:mod:`xr1cli.hardware.feedforward`), through the torque check.
 Leaving the context (normal end, Ctrl-C, exception) stops the servo thread and disables every motor.
 The parts of CanRobot are mixins by concept: the servo thread and safe states (:mod:`xr1cli.hardware.servo`),
-motor bring-up (:mod:`xr1cli.hardware.bringup`), emulated task scenes (:mod:`xr1cli.hardware.emulated_scene`).
+motor bring-up (:mod:`xr1cli.hardware.bringup`). An emulated task scene is a Scene of its own
+(:mod:`xr1cli.hardware.emulated_scene`), which resets the world through :meth:`CanRobot.reposition`.
 """
 
 from __future__ import annotations
@@ -28,19 +32,18 @@ import itertools
 import math
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from xr1cli.deploy.safety import ActionFilter
-from xr1cli.errors import HardwareError, SafetyError, UsageError
+from xr1cli.errors import HardwareError, RobotTripped, SafetyError, UsageError
 from xr1cli.hardware import damiao as dm
 from xr1cli.hardware.bringup import BringUpMixin, _Kinematics
 from xr1cli.hardware.cameras import CameraSource
 from xr1cli.hardware.config import HardwareDescription, load_hardware
-from xr1cli.hardware.emulated_scene import EmulatedSceneMixin
 from xr1cli.hardware.estop import EStop, triggered
 from xr1cli.hardware.feedforward import FeedForward
 from xr1cli.hardware.motorbus import MotorBus
@@ -48,13 +51,14 @@ from xr1cli.hardware.servo import ERROR_BURST, ERROR_WINDOW, SafeState, ServoMix
 from xr1cli.hardware.transport import Transport
 from xr1cli.robots.description import RobotDescription
 from xr1cli.robots.interface import Observation, ObservationSpace, Robot
+from xr1cli.robots.safety import require_finite
 
 __all__ = ["ERROR_BURST", "ERROR_WINDOW", "CanRobot", "SafeState", "Trip"]
 
 _channels = itertools.count()
 
 
-class CanRobot(ServoMixin, BringUpMixin, EmulatedSceneMixin, Robot):
+class CanRobot(ServoMixin, BringUpMixin, Robot):
     """Damiao motors behind the robot interface.
 
     Args:
@@ -68,12 +72,10 @@ class CanRobot(ServoMixin, BringUpMixin, EmulatedSceneMixin, Robot):
         camera_size: (height, width) of every image.
         reply_timeout: Override [s] how long a cycle waits for feedback (slow adapters need more).
         servo_hz: Override [Hz] the servo thread's cycle rate.
-        task: With ``emulate``: the emulated motors drive this task's simulation scene (a SimRobot), so
-            ``reset(seed)``, ``success()``, ``instruction``, ``max_steps`` and ``keypoints()`` work as in simulation.
         cameras: Cameras in observations (default: every camera of the robot that has a source).
-        emulator_control: ``127.0.0.1:PORT`` of an emulator's side channel in another process
-            (``xr1 hw emulate --task T --control-port P``): reset/success/keypoints/cameras of its task scene, as
-            with ``task``. Emulator-only: a real robot has no such oracle (:mod:`xr1cli.hardware.scene_control`).
+        emulator_control: The side channel of an emulator in another process (``xr1 hw emulate --task T
+            --control-port P``; a :class:`~xr1cli.hardware.scene_control.SceneClient`, not closed here): the
+            cameras are rendered there. Its scene is an EmulatedScene of its own.
     """
 
     def __init__(
@@ -89,19 +91,17 @@ class CanRobot(ServoMixin, BringUpMixin, EmulatedSceneMixin, Robot):
         camera_size: tuple[int, int] = (96, 96),
         reply_timeout: float | None = None,
         servo_hz: float | None = None,
-        task: str | None = None,
         cameras: tuple[str, ...] | None = None,
-        emulator_control: str | None = None,
+        emulator_control: Any = None,
     ) -> None:
         super().__init__(description, camera_size)
-        if task is not None and not emulate:
-            raise UsageError("task= needs emulate=True: only an emulated scene can be reset and scored")
         if emulator_control is not None and (emulate or emulator is not None):
             raise UsageError("emulator_control= is for an emulator in another process; not with emulate/emulator")
-        self.task_name, self.sim = task, None
         self.camera_names = tuple(description.camera(c).name for c in cameras) if cameras is not None else None
-        self._control_address, self._remote, self._ik_scene = emulator_control, None, None
-        self._remote_info: dict[str, Any] = {}
+        self._remote = emulator_control
+        space = self.action_space
+        # motor safety, whatever act() is sent: position limits, velocity limits of the setpoint ramp
+        self._low, self._high, self._max_velocity = space.low, space.high, space.max_velocity
         self._paused = False  # servo: refresh frames only, no MIT commands (around a remote scene reset)
         self._cycle_lock = threading.Lock()  # held by the servo thread for one whole command cycle
         hw = (
@@ -118,7 +118,6 @@ class CanRobot(ServoMixin, BringUpMixin, EmulatedSceneMixin, Robot):
         )
         self.estop = estop
         self._emulate, self.emulator, self._own_emulator = emulate, emulator, False
-        self.filter = ActionFilter(self.action_space, self.control_period, max_step=hw.max_step)
         self._lock = threading.Lock()
         self.state = SafeState.DISABLED
         self.reason = "not connected"
@@ -143,23 +142,9 @@ class CanRobot(ServoMixin, BringUpMixin, EmulatedSceneMixin, Robot):
             if self._emulate and self.emulator is None:
                 from xr1cli.hardware.emulator import Emulator
 
-                if self.task_name is not None:
-                    self.emulator = self._scene_emulator()
-                else:
-                    self.emulator = Emulator(self.description, self.hardware)
-                    self.emulator.start_virtual(self.bus_config.channel)
+                self.emulator = Emulator(self.description, self.hardware)
+                self.emulator.start_virtual(self.bus_config.channel)
                 self._own_emulator = True
-            if self._control_address is not None:
-                from xr1cli.hardware.scene_control import SceneClient
-
-                self._remote = SceneClient(self._control_address)
-                info = self._remote.call("info")
-                if info["robot"] != self.description.name:
-                    raise HardwareError(
-                        f"the emulator at {self._control_address} emulates '{info['robot']}', "
-                        f"not '{self.description.name}'"
-                    )
-                self.task_name, self._remote_info = info["task"], info
             self._transport = Transport(self.bus_config)
             # a lost reply blinds its motor until written off: keep that well inside feedback_timeout
             max_age = min(
@@ -209,31 +194,27 @@ class CanRobot(ServoMixin, BringUpMixin, EmulatedSceneMixin, Robot):
                 if self._own_emulator and self.emulator is not None:
                     self.emulator.stop()
                     self.emulator, self._own_emulator = None, False
-                if self.sim is not None:
-                    self.sim.close()
-                    self.sim = None
-                if self._remote is not None:
-                    self._remote.close()
-                    self._remote = None
-                if self._ik_scene is not None:
-                    self._ik_scene.close()
-                    self._ik_scene = None
 
     # -- the interface ---------------------------------------------------------------------------
+    @property
+    def step_cap(self) -> float:
+        """hardware.toml's ``max_step`` [rad] (gripper rows: normalized): the safety filter applies it."""
+        return self.hardware.max_step
+
     def _act(self, action: np.ndarray) -> None:
         if triggered(self.estop):
             self.trip("e-stop")
         if self.state is SafeState.DISABLED:
-            raise SafetyError(f"robot '{self.description.name}' is stopped: {self.reason}")
+            raise self._stopped()
         try:
-            safe = self.filter(action, elapsed=time.monotonic() - self._t_act)
+            target = np.clip(require_finite(action, self.action_space), self._low, self._high)
         except SafetyError:
             self._enter_hold("non-finite action")
             raise
         with self._lock:
             now = time.monotonic()
             start = self._hold if self.state is SafeState.HOLD else self._ramp(now)[0]
-            self._from, self._to, self._t_act = start, safe, now
+            self._set_ramp(start, target, now)
             self.state, self.reason = SafeState.RUNNING, ""
 
     def _observe(self) -> Observation:
@@ -256,19 +237,55 @@ class CanRobot(ServoMixin, BringUpMixin, EmulatedSceneMixin, Robot):
             stale=self.state is SafeState.DISABLED or now - oldest > self.hardware.feedback_timeout,
         )
 
-    def _reset(self, seed: int | None) -> Observation:
-        """Emulated task scene only: reset the simulation (seeded) and hold its new pose."""
-        if self._remote is not None and self.bus is not None:
-            return self._remote_reset(seed)
-        if self.sim is None or self.emulator is None or self.bus is None:
-            return super()._reset(seed)
+    def reposition(self, move: Callable[[], np.ndarray]) -> Observation:
+        """Let something else move the motors (an emulated scene's reset teleports the arm), then hold there.
+
+        While ``move()`` runs the servo thread sends no MIT command (it keeps refreshing feedback), so no command
+        for the old pose drags the new one back. ``move()`` returns the joint positions (action layout, joint
+        side) the motors are at afterwards; the robot holds them (``hold``) and returns the first observation fed
+        by replies to frames sent after the move.
+
+        Raises:
+            SafetyError: the robot is disabled (or ``move()`` failed: the robot trips).
+            HardwareError: no fresh feedback within 1 s of the move.
+        """
         if self.state is SafeState.DISABLED:
-            raise SafetyError(f"robot '{self.description.name}' is stopped: {self.reason}")
-        with self._lock, self.emulator.plant.lock:
-            self.sim.reset(seed)
-            self._hold_after_reset(np.asarray(self.emulator.joint_positions()))
-            t_reset = time.monotonic()
-        return self._await_feedback_after(t_reset)
+            raise self._stopped()
+        with self._cycle_lock, self._lock:  # no command cycle in flight from here on
+            self._paused = True
+        try:
+            joints = np.asarray(move(), dtype=np.float64)
+        except BaseException as e:
+            self.trip(f"scene reset failed: {e}")
+            self._paused = False
+            raise
+        with self._lock:
+            if self.state is not SafeState.DISABLED:
+                home = np.clip(joints, self._low, self._high)
+                self._hold = home
+                self.state, self.reason = SafeState.HOLD, "reset"
+                for s in self.bus.status:  # type: ignore[union-attr]
+                    s.accept_jump = True  # the scene teleported: the next reply may move faster than VMAX
+            self._paused = False
+            t_moved = time.monotonic()
+        return self._await_feedback_after(t_moved)
+
+    def _await_feedback_after(self, t: float) -> Observation:
+        assert self.bus is not None
+        deadline = t + 1.0
+        while any(s.answered_sent <= t for s in self.bus.status):  # answers to frames sent after t
+            if time.monotonic() > deadline or self.state is SafeState.DISABLED:
+                raise HardwareError(f"no feedback after resetting the emulated scene ({self.reason})")
+            time.sleep(0.002)
+        return self._observe()
+
+    def _stopped(self) -> SafetyError:
+        """The error of a command to the disabled robot: RobotTripped with the trip's record, once it tripped."""
+        message = f"robot '{self.description.name}' is stopped: {self.reason}"
+        trip = self.last_trip
+        if trip is None:
+            return SafetyError(message)
+        return RobotTripped(message, trip.reason, trip.to_json(), trip.line(self.description.name))
 
     @property
     def observation_space(self) -> ObservationSpace:

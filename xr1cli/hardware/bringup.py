@@ -1,6 +1,6 @@
 """Bring-up helpers of :class:`~xr1cli.hardware.backend.CanRobot`: enabling the motors, cameras, measured state.
 
-:class:`BringUpMixin` is a mixin of CanRobot (it works on its bus, hardware, filter and cameras);
+:class:`BringUpMixin` is a mixin of CanRobot (it works on its bus, hardware, limits and cameras);
 :class:`_Kinematics` gives the end-effector poses of each observation.
 """
 
@@ -18,6 +18,7 @@ from xr1cli.hardware.cameras import EmulatorCamera, OpenCVCamera
 from xr1cli.hardware.motorbus import TRIES
 from xr1cli.hardware.servo import SafeState
 from xr1cli.robots.description import RobotDescription
+from xr1cli.robots.safety import require_finite
 
 
 class BringUpMixin:
@@ -41,10 +42,9 @@ class BringUpMixin:
         for s in bus.status:
             if s.feedback is None or s.feedback.state is not dm.MotorState.ENABLED:
                 raise HardwareError(f"motor '{s.config.joint}' did not enable")
-        q = self._measured()
-        self.filter.reset(q)
-        self._hold = self.filter.previous.copy()  # type: ignore[union-attr]
-        self._from, self._to, self._t_act = self._hold.copy(), self._hold.copy(), time.monotonic()
+        q = require_finite(self._measured(), self.action_space, "state")
+        self._hold = np.clip(q, self._low, self._high)
+        self._set_ramp(self._hold.copy(), self._hold.copy(), time.monotonic())
         self.state, self.reason, self._disables_left = SafeState.HOLD, "connected, no command yet", 0
 
     def _retry(self, exchange: Callable[[list[int]], set[int]], what: str, tries: int = TRIES) -> None:

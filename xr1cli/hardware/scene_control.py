@@ -1,8 +1,10 @@
-"""Emulator-only side channel: reset an emulated task scene to a seed, score it and render it, across processes.
+"""Emulator-only side channel: reset an emulated task scene to a seed, score it and render it.
 
-``xr1 hw emulate --task T --control-port P`` serves this next to the emulated SLCAN adapter, so that
-``xr1 deploy --backend can --interface slcan ... --emulator-control 127.0.0.1:P`` can evaluate a policy on motors
-in another process exactly as on the in-process emulator. **A real robot has no such oracle**: nothing on a CAN bus
+:class:`SceneOracle` answers the operations below for a task scene behind an emulator. In-process deploy calls it
+directly; ``xr1 hw emulate --task T --control-port P`` serves it (:class:`SceneServer`) next to the emulated SLCAN
+adapter, so that ``xr1 deploy --backend can --interface slcan ... --emulator-control 127.0.0.1:P`` evaluates a
+policy on motors in another process exactly as on the in-process emulator (:class:`SceneClient`; both ends have
+the same ``call(op, **fields)``, and :class:`~xr1cli.hardware.emulated_scene.EmulatedScene` works on either). **A real robot has no such oracle**: nothing on a CAN bus
 can put the world back to a seed or tell whether a task succeeded (deploy on hardware asks a person, or reports
 success as not measured).
 
@@ -18,7 +20,8 @@ answers ``{"ok": true, ...}`` or ``{"ok": false, "error": "one line"}``:
 | ``images`` | ``cameras``, ``size`` [H, W] | ``images``: name -> base64 of H*W*3 uint8 RGB |
 
 On ``reset`` the emulator also latches every driving motor's setpoint on its new position (the scene teleported,
-the motors' last commands would drag it back); the host pauses its MIT commands around the call (``CanRobot``).
+the motors' last commands would drag it back); the host pauses its MIT commands around the call
+(``CanRobot.reposition``).
 """
 
 from __future__ import annotations
@@ -47,35 +50,15 @@ def parse_address(address: str) -> tuple[str, int]:
     return host, int(port)
 
 
-class SceneServer(LoopbackLineServer):
-    """Serves a task scene (a connected SimRobot) behind an :class:`~xr1cli.hardware.emulator.Emulator`."""
+class SceneOracle:
+    """Answers the side channel's operations for a task scene (a connected SimRobot) behind an
+    :class:`~xr1cli.hardware.emulator.Emulator`: JSON-ready dicts, in-process or for :class:`SceneServer`."""
 
-    RECV_SIZE = 65536
-
-    def __init__(self, sim: Any, emulator: Any, port: int = 0, host: str = "127.0.0.1") -> None:
-        if host not in LOOPBACK:
-            raise UsageError("the emulator control channel listens on loopback only")
+    def __init__(self, sim: Any, emulator: Any) -> None:
         self.sim, self.emulator = sim, emulator
         self._renderers: dict[tuple[int, int], Any] = {}
-        super().__init__(host, port, "scene-control")
 
-    @property
-    def address(self) -> str:
-        return f"{self.host}:{self.port}"
-
-    def _stopped(self) -> None:
-        for r in self._renderers.values():
-            r.close()
-
-    def _line(self, client: socket.socket, line: bytes) -> None:
-        try:
-            answer = {"ok": True, **self.handle(json.loads(line))}
-        except Exception as e:  # noqa: BLE001 - every failure goes back to the host as one line
-            answer = {"ok": False, "error": f"{type(e).__name__}: {e}"}
-        client.sendall(json.dumps(answer).encode() + b"\n")
-
-    def handle(self, request: dict[str, Any]) -> dict[str, Any]:
-        op = request.get("op")
+    def call(self, op: str, **fields: Any) -> dict[str, Any]:
         sim, plant = self.sim, self.emulator.plant
         if op == "info":
             return {
@@ -86,7 +69,7 @@ class SceneServer(LoopbackLineServer):
             }
         if op == "reset":
             with plant.lock:
-                sim.reset(request.get("seed"))
+                sim.reset(fields.get("seed"))
                 self.emulator.latch_positions()
                 joints = self.emulator.joint_positions()
             return {"joints": joints, "instruction": sim.instruction, "max_steps": int(sim.max_steps)}
@@ -97,8 +80,13 @@ class SceneServer(LoopbackLineServer):
             with plant.lock:
                 return {"keypoints": {k: np.asarray(v).tolist() for k, v in sim.keypoints().items()}}
         if op == "images":
-            return {"images": self._images(list(request["cameras"]), tuple(request["size"]))}
+            return {"images": self._images(list(fields["cameras"]), tuple(fields["size"]))}
         raise ValueError(f"unknown op {op!r}; valid: info, reset, success, keypoints, images")
+
+    def close(self) -> None:
+        for r in self._renderers.values():
+            r.close()
+        self._renderers = {}
 
     def _images(self, cameras: list[str], size: tuple[int, int]) -> dict[str, str]:
         import mujoco
@@ -117,6 +105,33 @@ class SceneServer(LoopbackLineServer):
                 renderer.update_scene(plant.data, camera=name, scene_option=SCENE_OPTION)
             out[name] = base64.b64encode(renderer.render().tobytes()).decode()
         return out
+
+
+class SceneServer(LoopbackLineServer):
+    """Serves a :class:`SceneOracle` (a task scene behind an emulator) on loopback, one JSON line per call."""
+
+    RECV_SIZE = 65536
+
+    def __init__(self, sim: Any, emulator: Any, port: int = 0, host: str = "127.0.0.1") -> None:
+        if host not in LOOPBACK:
+            raise UsageError("the emulator control channel listens on loopback only")
+        self.oracle = SceneOracle(sim, emulator)
+        super().__init__(host, port, "scene-control")
+
+    @property
+    def address(self) -> str:
+        return f"{self.host}:{self.port}"
+
+    def _stopped(self) -> None:
+        self.oracle.close()  # on the server's thread: the renderers' GL context lives there
+
+    def _line(self, client: socket.socket, line: bytes) -> None:
+        try:
+            request = json.loads(line)
+            answer = {"ok": True, **self.oracle.call(request.pop("op", None), **request)}
+        except Exception as e:  # noqa: BLE001 - every failure goes back to the host as one line
+            answer = {"ok": False, "error": f"{type(e).__name__}: {e}"}
+        client.sendall(json.dumps(answer).encode() + b"\n")
 
 
 class SceneClient:

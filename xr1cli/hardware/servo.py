@@ -2,7 +2,7 @@
 
 :class:`ServoMixin` runs one command cycle per ``1 / servo_hz``: safety checks (e-stop, bus health, command and
 feedback timeouts, motor faults), one MIT frame per motor with its feed-forward torque, then feedback. It is a
-mixin of CanRobot and works on its attributes (bus, transport, filter, lock, hold/ramp targets).
+mixin of CanRobot and works on its attributes (bus, transport, limits, lock, hold/ramp targets).
 """
 
 from __future__ import annotations
@@ -123,16 +123,22 @@ class ServoMixin:
             if self.state is SafeState.DISABLED:
                 return
             if self.state is SafeState.RUNNING:
-                self._hold = np.clip(self._ramp(time.monotonic())[0], self.filter.low, self.filter.high)
-            self.filter.reset(self._hold)
+                self._hold = np.clip(self._ramp(time.monotonic())[0], self._low, self._high)
             self.state, self.reason = SafeState.HOLD, reason
+
+    def _set_ramp(self, start: np.ndarray, target: np.ndarray, now: float) -> None:
+        """Ramp from ``start`` to ``target`` over one control period, or longer where that would move a setpoint
+        faster than its velocity limit (a step the safety filter did not cap: the motors still keep their limits)."""
+        slowest = float(np.max(np.abs(target - start) / self._max_velocity, initial=0.0))
+        self._from, self._to, self._t_act = start, target, now
+        self._ramp_time = max(self.control_period, slowest)
 
     def _ramp(self, now: float) -> tuple[np.ndarray, np.ndarray]:
         """Target position and velocity (joint side) on the line from the previous to the current action."""
-        alpha = (now - self._t_act) / self.control_period
+        alpha = (now - self._t_act) / self._ramp_time
         if alpha >= 1.0:
             return self._to.copy(), np.zeros_like(self._to)
-        return self._from + alpha * (self._to - self._from), (self._to - self._from) / self.control_period
+        return self._from + alpha * (self._to - self._from), (self._to - self._from) / self._ramp_time
 
     def _servo(self) -> None:
         period = 1.0 / self.hardware.servo_hz

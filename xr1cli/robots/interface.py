@@ -6,6 +6,8 @@ Semantics (documented in ``docs/robot-interface.md``):
 - ``act(action)`` commands joint-position targets for the next control period (``1 / control_hz`` s). A
   simulated backend advances its simulation by that period; a hardware backend sends the command and returns
   (the control loop paces it).
+- A robot is motors and cameras. What an episode is about (its instruction, step limit, objects, success) is a
+  :class:`~xr1cli.robots.scene.Scene`'s; what may be sent is the safety filter's (:mod:`xr1cli.robots.safety`).
 - The action vector is, per arm in description order: that arm's joint targets [rad], then its gripper command
   in [0, 1] (0 open, 1 closed). The state vector in an :class:`Observation` has the same layout.
 """
@@ -122,6 +124,12 @@ class Robot(abc.ABC):
     def control_period(self) -> float:
         """[s] between two actions."""
         return 1.0 / self.description.control_hz
+
+    @property
+    def step_cap(self) -> float | None:
+        """A per-action change cap of this backend's own [unit] (a hardware.toml's ``max_step``), or None: the
+        velocity limits alone. The safety filter applies it (``ActionFilter.for_robot``); the backend does not."""
+        return None
 
     # -- the loop --------------------------------------------------------------------------------
     def observe(self) -> Observation:

@@ -1,13 +1,16 @@
 """The safety filter between a policy and any robot: works on plain action vectors and an :class:`ActionSpace`.
 
+One filter instance per run stands in front of the robot (``ActionFilter.for_robot``): the deploy loop applies it
+once to every command, and a backend does not cap the step again (the CAN backend keeps only what protects its
+motors whatever it is sent: finite values, position limits, setpoints moving no faster than the velocity limits;
+docs/hardware.md).
+
 Order matters. Non-finite values are rejected *before* anything else, because clamping NaN with min/max yields a
 limit — a full-scale command. Then, per dimension:
 
 1. position limits: ``low <= a <= high`` (optionally shrunk by ``margin`` from each end),
 2. a per-step change cap relative to the last command that passed: ``|a - a_prev| <= min(max_velocity * period,
    max_step)``, which bounds velocity and any jump (e.g. after a pause).
-
-The CAN backend adds its own states (hold, disable) on top; see ``docs/hardware.md``.
 """
 
 from __future__ import annotations
@@ -17,7 +20,22 @@ from dataclasses import dataclass
 import numpy as np
 
 from xr1cli.errors import SafetyError
-from xr1cli.robots.interface import ActionSpace
+from xr1cli.robots.interface import ActionSpace, Robot
+
+
+def require_finite(vector: np.ndarray, space: ActionSpace, what: str = "action") -> np.ndarray:
+    """``vector`` as float64 of the space's shape; :class:`SafetyError` naming its first non-finite dimension.
+
+    Before any clamp: clamping NaN with min/max yields a limit, a full-scale command.
+    """
+    a = np.asarray(vector, dtype=np.float64)
+    if a.shape != (space.dim,):
+        raise SafetyError(f"{what} has shape {a.shape}, the action space has ({space.dim},)")
+    bad = ~np.isfinite(a)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise SafetyError(f"{what}[{i}] ({space.names[i]}) is {a[i]}: refused, nothing sent")
+    return a
 
 
 @dataclass
@@ -66,6 +84,14 @@ class ActionFilter:
         self.previous: np.ndarray | None = None
         self.report = FilterReport(np.zeros(space.dim, bool), np.zeros(space.dim, bool))
 
+    @classmethod
+    def for_robot(cls, robot: Robot, max_step: float | np.ndarray | None = None) -> ActionFilter:
+        """The filter for commands to ``robot``: its action space and control period, and the tighter of
+        ``max_step`` and the robot's own :attr:`~xr1cli.robots.interface.Robot.step_cap` (a hardware.toml's)."""
+        caps = [c for c in (max_step, robot.step_cap) if c is not None]
+        cap = None if not caps else np.minimum.reduce([np.broadcast_to(c, (robot.action_space.dim,)) for c in caps])
+        return cls(robot.action_space, robot.control_period, max_step=cap)
+
     def reset(self, current: np.ndarray | None) -> None:
         """Start from ``current`` (the measured state), or with no step reference (None)."""
         if current is None:
@@ -76,30 +102,16 @@ class ActionFilter:
 
     def check_finite(self, action: np.ndarray, what: str = "action") -> np.ndarray:
         """Raise :class:`SafetyError` naming the first non-finite dimension; return the vector as float64."""
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != (self.space.dim,):
-            raise SafetyError(f"{what} has shape {a.shape}, the action space has ({self.space.dim},)")
-        bad = ~np.isfinite(a)
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            raise SafetyError(f"{what}[{i}] ({self.space.names[i]}) is {a[i]}: refused, nothing sent")
-        return a
+        return require_finite(action, self.space, what)
 
-    def __call__(self, action: np.ndarray, elapsed: float | None = None) -> np.ndarray:
-        """The safe version of ``action`` (a new array); raises :class:`SafetyError` if it is not finite.
-
-        Args:
-            action: (D,) the policy's command.
-            elapsed: [s] since the previous call, where calls may come faster than once per period: the step
-                cap shrinks to ``max_velocity * elapsed`` (it never grows beyond one period's).
-        """
+    def __call__(self, action: np.ndarray) -> np.ndarray:
+        """The safe version of ``action`` (D,) (a new array); raises :class:`SafetyError` if it is not finite."""
         a = self.check_finite(action)
         clipped = np.clip(a, self.low, self.high)
         position_clamped = clipped != a
         step_clamped = np.zeros_like(position_clamped)
-        step = self.step if elapsed is None else np.minimum(self.step, self.max_velocity * max(elapsed, 0.0))
         if self.previous is not None:
-            lo, hi = self.previous - step, self.previous + step
+            lo, hi = self.previous - self.step, self.previous + self.step
             stepped = np.clip(clipped, lo, hi)
             step_clamped = stepped != clipped
             clipped = stepped
