@@ -139,3 +139,41 @@ def test_no_import_circles():
     assert not new, "import circles:\n" + "\n".join(" <-> ".join(c) for c in new)
     gone = sorted(ALLOWED - found)
     assert not gone, "allowed circles that no longer exist (remove them from ALLOWED):\n" + "\n".join(map(str, gone))
+
+
+def test_hardware_imports_nothing_from_deploy():
+    """hardware/ holds drivers and emulation; the deploy loop, its sources and scenes build on it, never the reverse."""
+    graph = import_graph()
+    assert "xr1cli.robots.safety" in graph["xr1cli.hardware.backend"]  # the graph sees hardware's imports
+    wrong = sorted(
+        f"{a} -> {b}"
+        for a, targets in graph.items()
+        if a.startswith("xr1cli.hardware")
+        for b in targets
+        if b.startswith("xr1cli.deploy")
+    )
+    assert not wrong, "hardware/ imports deploy/:\n" + "\n".join(wrong)
+
+
+def _asks_the_robot(tree: ast.AST) -> list[int]:
+    """Lines of ``getattr(robot…, …)`` / ``hasattr(robot…, …)``: a loop guessing what a robot can tell."""
+    return [
+        node.lineno
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Call)
+        and isinstance(node.func, ast.Name)
+        and node.func.id in ("getattr", "hasattr")
+        and node.args
+        and "robot" in ast.unparse(node.args[0])
+    ]
+
+
+def test_deploy_never_asks_the_robot_about_the_task():
+    """What an episode is about comes from its scene (xr1cli.robots.scene), not from probing the robot."""
+    assert _asks_the_robot(ast.parse("x = getattr(robot, 'success', None)")) == [1]  # the check can fail
+    found = {
+        str(path.relative_to(ROOT)): lines
+        for path in sorted((ROOT / "deploy").rglob("*.py"))
+        if (lines := _asks_the_robot(ast.parse(path.read_text())))
+    }
+    assert not found, found

@@ -13,11 +13,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from xr1cli.hardware.deploying import JudgedRobot, deploy_robot, unmeasured
 
 from tests.cli.helpers import run_cli
 from xr1cli.deploy.evaluate import DeployConfig, evaluate
-from xr1cli.errors import SafetyError
+from xr1cli.deploy.operator import OperatorScene
+from xr1cli.deploy.targets import CanOptions, can_target
+from xr1cli.errors import SafetyError, UsageError
 from xr1cli.hardware import damiao as dm
 from xr1cli.hardware.backend import SafeState
 
@@ -63,7 +64,7 @@ def test_scripted_expert_on_emulated_can_motors_succeeds_as_in_sim(tmp_path, tol
 
 
 def _emulated(tolerant: Path, **kw):
-    return deploy_robot("ur5e", "pick_place", hardware=tolerant, emulate=True, camera_size=(32, 32), **kw)
+    return can_target("ur5e", "pick_place", CanOptions(hardware=tolerant, emulate=True), camera_size=(32, 32), **kw)
 
 
 class Interrupting:
@@ -75,7 +76,7 @@ class Interrupting:
     def __init__(self, error: type[BaseException], after: int = 5) -> None:
         self.error, self.after = error, after
 
-    def start(self, robot, observation, seed):
+    def start(self, robot, scene, episode, observation):
         self.state, self.calls = observation.state(robot.description), 0
 
     def predict(self, observation):
@@ -87,12 +88,11 @@ class Interrupting:
 
 @pytest.mark.parametrize("error", [KeyboardInterrupt, RuntimeError])
 def test_interrupted_deploy_leaves_every_motor_disabled(tmp_path, tolerant, error):
-    robot = _emulated(tolerant, cameras=())
     config = DeployConfig(task="pick_place", episodes=1, seed=100_000, out=tmp_path, realtime=True, videos=0)
-    with pytest.raises(error), robot:
-        emulator = robot.emulator
+    with pytest.raises(error), _emulated(tolerant, cameras=()) as target:
+        robot, emulator = target.robot, target.robot.emulator
         assert all(m.enabled for m in emulator.motors)
-        evaluate(robot, Interrupting(error), config, source_label="x", backend="can")
+        evaluate(robot, target.scene, Interrupting(error), config, source_label="x", backend="can")
     assert robot.state is SafeState.DISABLED
     assert not any(m.enabled for m in emulator.motors)
 
@@ -105,9 +105,9 @@ class NaNPolicy(Interrupting):
 
 
 def test_nan_actions_on_the_can_path_never_reach_the_bus(tmp_path, tolerant):
-    robot = _emulated(tolerant, cameras=())
     config = DeployConfig(task="pick_place", episodes=1, seed=100_000, out=tmp_path, chunking="replan:5", videos=0)
-    with robot:
+    with _emulated(tolerant, cameras=()) as target:
+        robot = target.robot
         frames: list[dm.MitCommand] = []
         emulator = robot.emulator
         handle = emulator._handle
@@ -118,11 +118,11 @@ def test_nan_actions_on_the_can_path_never_reach_the_bus(tmp_path, tolerant):
             handle(msg)
 
         emulator._handle = spy
-        results = evaluate(robot, NaNPolicy(ValueError), config, source_label="nan", backend="can")
+        results = evaluate(robot, target.scene, NaNPolicy(ValueError), config, source_label="nan", backend="can")
         episode = results.episodes[0]
         assert episode.steps == 2 and not episode.success and episode.stopped_by.startswith("safety:")
         with pytest.raises(SafetyError, match="is nan: refused, nothing sent"):
-            robot.act(np.full(robot.description.action_dim, np.nan))  # straight at the robot: its own filter
+            robot.act(np.full(robot.description.action_dim, np.nan))  # straight at the robot: its motor check
         assert robot.state is SafeState.HOLD
         hold = robot.hardware.motors[0].to_motor(robot._hold[0])
         n, deadline = len(frames), time.monotonic() + 5.0
@@ -137,6 +137,7 @@ def test_nan_actions_on_the_can_path_never_reach_the_bus(tmp_path, tolerant):
 def test_scene_side_channel_over_slcan_resets_scores_and_renders(tolerant):
     """The cross-process path (slcan adapter + side channel) with both ends in this process."""
     from xr1cli.hardware.config import load_hardware
+    from xr1cli.hardware.emulated_scene import EmulatedScene
     from xr1cli.hardware.emulator import Emulator
     from xr1cli.hardware.plant import MujocoPlant
     from xr1cli.hardware.scene_control import SceneServer
@@ -145,57 +146,65 @@ def test_scene_side_channel_over_slcan_resets_scores_and_renders(tolerant):
 
     d = load_robot("ur5e")
     hw = load_hardware(d, tolerant)
-    with SimRobot(d, task="pick_place", render=False) as scene:
-        scene.reset(None)
-        emulator = Emulator(d, hw, plant=MujocoPlant.from_sim(scene, d, hw))
+    with SimRobot(d, task="pick_place", render=False) as world:
+        world.reset(None)
+        emulator = Emulator(d, hw, plant=MujocoPlant.from_sim(world, d, hw))
         with emulator:
             url = emulator.start_slcan(0)
-            server = SceneServer(scene, emulator)
+            server = SceneServer(world, emulator)
             try:
-                robot = deploy_robot(
-                    "ur5e", "pick_place", hardware=tolerant, interface="slcan", channel=url,
-                    emulator_control=server.address, camera_size=(24, 24), cameras=("front",),
-                )  # fmt: skip
-                with robot:
-                    first = robot.reset(100_000)
-                    kp1, text1 = robot.keypoints(), robot.instruction
-                    robot.reset(100_001)
-                    robot.reset(100_000)
-                    kp2 = robot.keypoints()
-                    assert robot.instruction == text1 and robot.max_steps == scene.max_steps
-                    for k in kp1:
-                        np.testing.assert_allclose(kp1[k], kp2[k], atol=1e-3)  # live: objects settle
-                    assert not robot.success()
+                options = CanOptions(hardware=tolerant, interface="slcan", channel=url, emulator_control=server.address)
+                with can_target("ur5e", "pick_place", options, camera_size=(24, 24), cameras=("front",)) as target:
+                    robot, scene = target.robot, target.scene
+                    one = scene.reset(100_000)
+                    first = robot.observe()
+                    scene.reset(100_001)
+                    again = scene.reset(100_000)
+                    assert again.instruction == one.instruction and again.max_steps == world.max_steps
+                    for k in one.keypoints:
+                        np.testing.assert_allclose(one.keypoints[k], again.keypoints[k], atol=1e-3)  # objects settle
+                    assert scene.success() is False
                     assert first.images["front"].shape == (24, 24, 3) and first.images["front"].std() > 0
-                    assert robot.task.name == "pick_place" and robot.model.nbody > 0
+                    assert one.task == "pick_place" and scene.model.nbody > 0
+                    with pytest.raises(UsageError, match="serves task 'pick_place', not 'press_button'"):
+                        EmulatedScene(robot, scene.control, "press_button")
             finally:
                 server.close()
 
 
-def test_judged_robot_asks_for_setup_and_verdict(tmp_path, tolerant):
+def test_operator_judges_real_hardware_or_success_is_not_measured(tmp_path, tolerant):
     """Real hardware (here: an emulator without a scene) has no oracle: the operator judges, or success is null."""
     from xr1cli.hardware.config import load_hardware
     from xr1cli.hardware.emulator import Emulator
     from xr1cli.robots.description import load_robot
 
     d = load_robot("ur5e")
-    asked: list[str] = []
-    answers = iter(["", "maybe", "y"])
-    with Emulator(d, load_hardware(d, tolerant)) as emulator:
-        channel = emulator.start_virtual("judge-test")
-        robot = deploy_robot(
-            "ur5e", "pick_place", hardware=tolerant, interface="virtual", channel=channel, judge="manual",
-            cameras=(), ask=lambda q: asked.append(q) or next(answers),
-        )  # fmt: skip
-        assert isinstance(robot, JudgedRobot)
-        robot.max_steps = 3
-        with robot:
-            config = DeployConfig(task="pick_place", episodes=1, seed=7, out=tmp_path, save_rollouts=False)
-            results = evaluate(robot, Interrupting(RuntimeError, 99), config, source_label="x", backend="can")
-    assert results.episodes[0].success and results.episodes[0].steps == 3
-    assert "seed 7" in asked[0] and asked[1:] == ["did the episode succeed? [y/n]: "] * 2
-    doc = unmeasured(_results(tmp_path))
-    assert doc["episodes"][0]["success"] is None and doc["aggregate"]["success_rate"] is None
+    for judge, answers in (("manual", ["", "maybe", "y"]), ("none", [""])):
+        asked: list[str] = []
+        replies = iter(answers)
+        with Emulator(d, load_hardware(d, tolerant)) as emulator:
+            channel = emulator.start_virtual(f"judge-{judge}")
+            options = CanOptions(hardware=tolerant, interface="virtual", channel=channel, judge=judge)
+
+            def ask(question: str, asked: list[str] = asked, replies=replies) -> str:  # noqa: ANN001
+                asked.append(question)
+                return next(replies)
+
+            with can_target("ur5e", "pick_place", options, cameras=(), ask=ask) as target:
+                assert isinstance(target.scene, OperatorScene) and target.scene.model is None
+                target.scene.max_steps = 3
+                config = DeployConfig(task="pick_place", episodes=1, seed=7, out=tmp_path / judge, save_rollouts=False)
+                source = Interrupting(RuntimeError, 99)
+                results = evaluate(target.robot, target.scene, source, config, source_label="x", backend="can")
+        assert results.episodes[0].steps == 3 and "seed 7" in asked[0]
+        doc = _results(tmp_path / judge)
+        if judge == "manual":
+            assert results.episodes[0].success and asked[1:] == ["did the episode succeed? [y/n]: "] * 2
+            assert doc["aggregate"]["success_rate"] == 1.0 and "success_measured" not in doc
+        else:
+            assert len(asked) == 1 and results.episodes[0].success is None
+            assert doc["episodes"][0]["success"] is None and doc["success_measured"] is False
+            assert doc["aggregate"]["success_rate"] is None and doc["aggregate"]["ci95"] is None
 
 
 def test_can_options_are_checked(tmp_path, tolerant):

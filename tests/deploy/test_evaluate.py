@@ -9,6 +9,7 @@ from xr1cli.deploy.evaluate import DeployConfig, evaluate
 from xr1cli.deploy.results import SCHEMA, wilson_interval
 from xr1cli.deploy.sources import ExpertSource
 from xr1cli.robots.backends import make_robot
+from xr1cli.sim.task_scene import SimScene
 from xr1cli.teleop.experts import make_expert
 from xr1cli.teleop.experts.policy import ExpertPolicy
 from xr1cli.teleop.recorder import run_expert
@@ -26,7 +27,9 @@ def test_scripted_expert_through_deploy_matches_its_recording_success(tmp_path):
         config = DeployConfig(
             task="press_button", episodes=len(SEEDS), seed=SEEDS[0], out=tmp_path, chunking="replan:1", videos=1
         )
-        results = evaluate(robot, ExpertSource(), config, source_label="scripted-expert", backend="sim")
+        results = evaluate(
+            robot, SimScene(robot), ExpertSource(), config, source_label="scripted-expert", backend="sim"
+        )
     assert [e.success for e in results.episodes] == direct
     assert all(direct)
     doc = json.loads((tmp_path / "results.json").read_text())
@@ -43,7 +46,7 @@ class NaNPolicy:
     chunk = 5
     name = "nan"
 
-    def start(self, robot, observation, seed):
+    def start(self, robot, scene, episode, observation):
         self.state = observation.state(robot.description)
 
     def predict(self, observation):
@@ -63,7 +66,7 @@ def test_nan_actions_stop_the_episode_before_reaching_the_robot(tmp_path):
         config = DeployConfig(
             task="pick_place", episodes=1, seed=SEEDS[0], out=tmp_path, chunking="replan:5", save_rollouts=False
         )
-        results = evaluate(robot, NaNPolicy(), config, source_label="nan", backend="sim")
+        results = evaluate(robot, SimScene(robot), NaNPolicy(), config, source_label="nan", backend="sim")
     episode = results.episodes[0]
     assert episode.steps == 2 and not episode.success
     assert episode.reach_mm > 100.0  # stopped at home: far from the cube
@@ -75,7 +78,7 @@ def test_out_of_limit_actions_are_clamped_to_limits_and_speed(tmp_path):
     with robot:
         start = robot.reset(SEEDS[0]).state(robot.description)
         config = DeployConfig(task="pick_place", episodes=1, seed=SEEDS[0], out=tmp_path, chunking="replan:5")
-        evaluate(robot, WildPolicy(), config, source_label="wild", backend="sim")
+        evaluate(robot, SimScene(robot), WildPolicy(), config, source_label="wild", backend="sim")
         ctrl = robot.data.ctrl.copy()
     space = robot.action_space
     from xr1cli.data.reader import read_episode

@@ -10,6 +10,7 @@ from xr1cli.deploy.evaluate import DeployConfig, evaluate
 from xr1cli.deploy.sources import ExpertSource
 from xr1cli.deploy.video import HOLD, compose
 from xr1cli.robots.backends import make_robot
+from xr1cli.sim.task_scene import SimScene
 
 SEED = 100_000
 
@@ -34,7 +35,8 @@ def _run(tmp_path, filmed: bool):
         videos=1 if filmed else 0, video_height=240,
     )  # fmt: skip
     with robot:
-        results = evaluate(robot, source, config, source_label="expert", backend="sim", film=robot if filmed else None)
+        film = robot if filmed else None
+        results = evaluate(robot, SimScene(robot), source, config, source_label="expert", backend="sim", film=film)
     return source.seen, results
 
 
@@ -66,7 +68,7 @@ def test_without_a_scene_the_video_is_the_rollout_camera(tmp_path):
     robot = make_robot("sim", "ur5e", task="press_button", camera_size=(48, 48), cameras=("front",))
     config = DeployConfig(task="press_button", episodes=1, seed=SEED, out=tmp_path, chunking="replan:1", videos=1)
     with robot:
-        results = evaluate(robot, ExpertSource(), config, source_label="expert", backend="sim")
+        results = evaluate(robot, SimScene(robot), ExpertSource(), config, source_label="expert", backend="sim")
     cap = cv2.VideoCapture(str(tmp_path / results.episodes[0].video))
     assert int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT)) == 48
     cap.release()

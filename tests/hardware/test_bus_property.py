@@ -95,7 +95,7 @@ def _send(robot: CanRobot, sniffer: Sniffer, actions: list[np.ndarray]) -> list[
 def _check_frames(robot: CanRobot, frames: list[can.Message]) -> dict[int, list[float]]:
     """Every MIT command on the bus within the limits; returns the torques sent, per motor index."""
     space, hw = robot.action_space, robot.hardware
-    step = robot.filter.step
+    step = space.max_velocity * robot.control_period  # setpoints move no faster than the velocity limits
     by_id = {m.can_id: (i, m) for i, m in enumerate(hw.motors)}
     last: dict[int, float] = {}
     torques: dict[int, list[float]] = {}

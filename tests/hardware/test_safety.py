@@ -7,10 +7,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
-from xr1cli.deploy.safety import ActionFilter
 
 from xr1cli.errors import SafetyError
 from xr1cli.robots.interface import ActionSpace
+from xr1cli.robots.safety import ActionFilter
 
 SPACE = ActionSpace(
     ("a", "b", "grip"), np.array([-1.0, -2.0, 0.0]), np.array([1.0, 2.0, 1.0]), np.array([2.0, 1.0, 4.0])
@@ -67,10 +67,14 @@ def test_any_policy_output_stays_inside(actions: list[np.ndarray]) -> None:
         previous = out
 
 
-def test_calls_faster_than_the_period_get_smaller_steps() -> None:
-    f = ActionFilter(SPACE, period=0.05, max_step=0.08)
-    f.reset(np.zeros(3))
-    out = f(np.array([1.0, 1.0, 1.0]), elapsed=0.01)
-    assert np.allclose(out, [0.02, 0.01, 0.04])  # max_velocity * 10 ms
-    out = f(np.array([1.0, 1.0, 1.0]), elapsed=10.0)
-    assert np.allclose(out, [0.02 + 0.08, 0.01 + 0.05, 0.04 + 0.08])  # a pause never allows more than one period
+def test_the_filter_for_a_robot_takes_the_tighter_of_its_and_the_callers_cap(tiny, tiny_hw) -> None:
+    from xr1cli.hardware.backend import CanRobot
+    from xr1cli.sim.backend import SimRobot
+
+    can, sim = CanRobot(tiny, tiny_hw), SimRobot(tiny, render=False)  # not connected: nothing runs
+    velocity_step = sim.action_space.max_velocity * sim.control_period  # [0.1, 0.1, 0.2] at 20 Hz
+    assert sim.step_cap is None and can.step_cap == tiny_hw.max_step == 0.2
+    assert np.allclose(ActionFilter.for_robot(sim).step, velocity_step)
+    assert np.allclose(ActionFilter.for_robot(can).step, np.minimum(velocity_step, 0.2))
+    assert np.allclose(ActionFilter.for_robot(can, max_step=0.15).step, [0.1, 0.1, 0.15])
+    assert np.allclose(ActionFilter.for_robot(sim, max_step=0.05).step, 0.05)

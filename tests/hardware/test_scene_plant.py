@@ -6,10 +6,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from xr1cli.errors import NotAvailableError, UsageError
+from xr1cli.errors import HardwareError, NotAvailableError
 from xr1cli.hardware.backend import CanRobot, SafeState
+from xr1cli.hardware.emulated_scene import EmulatedScene
 from xr1cli.hardware.emulator import emulate_scene
 from xr1cli.hardware.plant import MujocoPlant
+from xr1cli.hardware.scene_control import SceneOracle
+from xr1cli.robots.description import load_robot
 
 from .conftest import physics_for
 
@@ -43,22 +46,35 @@ def test_emulated_motors_drive_the_scene(tiny, tolerant_hw) -> None:
 
 
 def test_emulated_task_scene_resets_and_scores(tiny, tolerant_hw) -> None:
-    """`emulate=True, task=...`: what `xr1 deploy --backend can` needs to evaluate a policy on emulated motors."""
-    with CanRobot(tiny, tolerant_hw, emulate=True, task="pick_place") as robot:
-        home = robot.reset(0).state(tiny)
-        assert robot.instruction and robot.max_steps > 0 and robot.success() is False
-        physics_for(robot.emulator, 0.75, lambda: robot.act(home + np.array([0.3, 0.3, 0.5])), robot.control_period)
-        moved = robot.observe().state(tiny)
-        assert np.abs(moved - home)[:2].min() > 0.1
-        again = robot.reset(1).state(tiny)  # the scene teleports home; the motors hold it, nothing trips
-        assert np.allclose(again[:2], home[:2], atol=0.02) and robot.state is SafeState.HOLD
-        physics_for(robot.emulator, 0.1)
-        assert np.allclose(robot.observe().state(tiny)[:2], home[:2], atol=0.03)
-        assert robot.state is SafeState.HOLD, robot.reason
+    """An EmulatedScene on the in-process emulator: what `xr1 deploy --backend can --emulate` evaluates on."""
+    with sim_backend.SimRobot(tiny, task="pick_place", render=False) as world:
+        world.reset(None)
+        emulator = emulate_scene(world, tolerant_hw)
+        oracle = SceneOracle(world, emulator)
+        try:
+            with CanRobot(tiny, tolerant_hw, emulator=emulator) as robot:
+                scene = EmulatedScene(robot, oracle, "pick_place")
+                episode = scene.reset(0)
+                home = robot.observe().state(tiny)
+                assert episode.instruction and episode.max_steps > 0 and scene.success() is False
+                assert set(episode.keypoints) and scene.model.nbody > 0
+                physics_for(emulator, 0.75, lambda: robot.act(home + np.array([0.3, 0.3, 0.5])), robot.control_period)
+                moved = robot.observe().state(tiny)
+                assert np.abs(moved - home)[:2].min() > 0.1
+                scene.reset(1)  # the scene teleports home; the motors hold it, nothing trips
+                again = robot.observe().state(tiny)
+                assert np.allclose(again[:2], home[:2], atol=0.02) and robot.state is SafeState.HOLD
+                physics_for(emulator, 0.1)
+                assert np.allclose(robot.observe().state(tiny)[:2], home[:2], atol=0.03)
+                assert robot.state is SafeState.HOLD, robot.reason
+                with pytest.raises(HardwareError, match="emulates 'tiny_arm', not 'ur5e'"):
+                    EmulatedScene(CanRobot(load_robot("ur5e")), oracle, "pick_place")
+        finally:
+            oracle.close()
+            emulator.stop()
 
 
-def test_task_needs_emulation(tiny, tiny_hw) -> None:
-    with pytest.raises(UsageError, match="task= needs emulate=True"):
-        CanRobot(tiny, tiny_hw, task="pick_place")
-    with pytest.raises(NotAvailableError, match="emulated task scene"):
-        CanRobot(tiny, tiny_hw).success()
+def test_a_can_robot_cannot_reset_the_world(tiny, tiny_hw) -> None:
+    """Only a scene can: a CAN robot is motors and cameras."""
+    with CanRobot(tiny, tiny_hw, emulate=True) as robot, pytest.raises(NotAvailableError, match="cannot reset"):
+        robot.reset(0)

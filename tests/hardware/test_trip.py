@@ -11,10 +11,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from xr1cli.hardware.deploying import deploy_robot
 
 from xr1cli.deploy.evaluate import DeployConfig, evaluate
-from xr1cli.errors import HardwareError, SafetyError, UsageError
+from xr1cli.deploy.targets import CanOptions, can_target
+from xr1cli.errors import HardwareError, RobotTripped, SafetyError, UsageError
 from xr1cli.hardware import damiao as dm
 from xr1cli.hardware.backend import CanRobot, SafeState
 
@@ -110,7 +110,7 @@ class Holding:
     def __init__(self, after: int = 5) -> None:
         self.after = after
 
-    def start(self, robot, observation, seed):  # noqa: ANN001, ANN201
+    def start(self, robot, scene, episode, observation):  # noqa: ANN001, ANN201
         self.robot, self.state, self.calls = robot, observation.state(robot.description), 0
 
     def predict(self, observation):  # noqa: ANN001, ANN201
@@ -126,11 +126,11 @@ def test_deploy_records_the_trip_in_results_and_the_deploy_log(tmp_path) -> None
     text = re.sub(r"^can_timeout = \d+", "can_timeout = 20000", text, flags=re.M)
     hw = tmp_path / "hardware.toml"
     hw.write_text(text)
-    robot = deploy_robot("ur5e", "pick_place", hardware=hw, emulate=True, camera_size=(32, 32), cameras=())
+    target = can_target("ur5e", "pick_place", CanOptions(hardware=hw, emulate=True), camera_size=(32, 32), cameras=())
     out = tmp_path / "out"
     config = DeployConfig(task="pick_place", episodes=3, seed=100_000, out=out, realtime=True, videos=0)
-    with robot, pytest.raises(SafetyError, match="reports COIL_OVER_TEMPERATURE"):
-        evaluate(robot, Holding(), config, source_label="holding", backend="can")
+    with target as t, pytest.raises(RobotTripped, match="reports COIL_OVER_TEMPERATURE"):
+        evaluate(t.robot, t.scene, Holding(), config, source_label="holding", backend="can")
     doc = json.loads((out / "results.json").read_text())
     assert len(doc["episodes"]) == 1 and doc["aggregate"]["trips"] == 1  # the evaluation stopped there
     episode = doc["episodes"][0]

@@ -125,8 +125,7 @@ def evaluate(
         except RobotTripped as e:  # the robot tripped (hardware): record the episode, then stop the evaluation
             tripped = e
             outcome = EpisodeOutcome(failed(scene), steps[0], LoopTiming(robot.control_period), f"trip: {e.reason}")
-        if hasattr(strategy, "reset"):
-            strategy.reset()
+        strategy.reset()
         result = EpisodeResult(seed, outcome.success, outcome.steps, outcome.stopped_by, outcome.timing.summary())
         result.reach_mm = reach.closest_mm
         if filming is not None:

@@ -128,14 +128,17 @@ class ServoMixin:
 
     def _set_ramp(self, start: np.ndarray, target: np.ndarray, now: float) -> None:
         """Ramp from ``start`` to ``target`` over one control period, or longer where that would move a setpoint
-        faster than its velocity limit (a step the safety filter did not cap: the motors still keep their limits)."""
+        faster than its velocity limit (a step the safety filter did not cap: the motors still keep their limits).
+
+        The ramp runs on servo time: a stall of the servo thread beyond one control period pauses it, so the first
+        frame after the stall moves the setpoint by one period's worth at most (never a catch-up jump)."""
         slowest = float(np.max(np.abs(target - start) / self._max_velocity, initial=0.0))
-        self._from, self._to, self._t_act = start, target, now
+        self._from, self._to, self._t_act, self._ramp_start = start, target, now, now
         self._ramp_time = max(self.control_period, slowest)
 
     def _ramp(self, now: float) -> tuple[np.ndarray, np.ndarray]:
         """Target position and velocity (joint side) on the line from the previous to the current action."""
-        alpha = (now - self._t_act) / self._ramp_time
+        alpha = (now - self._ramp_start) / self._ramp_time
         if alpha >= 1.0:
             return self._to.copy(), np.zeros_like(self._to)
         return self._from + alpha * (self._to - self._from), (self._to - self._from) / self._ramp_time
@@ -174,6 +177,8 @@ class ServoMixin:
         elif (burst := health.error_burst(ERROR_WINDOW)) >= ERROR_BURST:
             self.trip(f"CAN error frames ({burst} in {ERROR_WINDOW * 1000:.0f} ms)")
         now = time.monotonic()
+        stalled = now - self._last_cycle - self.control_period  # [s] this thread was not scheduled beyond a period
+        self._last_cycle = now
         if self.state is SafeState.RUNNING and now - self._t_act > self.hardware.command_timeout:
             self._enter_hold(f"no command for {self.hardware.command_timeout * 1000:.0f} ms")
         if self.state is SafeState.DISABLED:
@@ -185,6 +190,8 @@ class ServoMixin:
             if self.state is SafeState.HOLD:
                 q, dq = self._hold, np.zeros_like(self._hold)
             else:
+                if stalled > 0:  # the ramp resumes where the stall left it: no catch-up jump beyond one period's
+                    self._ramp_start += stalled
                 q, dq = self._ramp(now)
         if self._paused:  # a remote scene reset: feedback only (motors keep their last command a moment)
             for s in bus.status:
