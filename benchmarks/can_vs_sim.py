@@ -123,27 +123,32 @@ def compare(
         )
 
 
-def _expert_depths(robot, scene, lock, seeds: range, realtime: bool) -> list[float]:  # noqa: ANN001
-    """Run the scripted expert's whole plan (plus 5 steps) per seed; the deepest press [m] of each.
+def _expert_depths(robot, scene, world, lock, seeds: range, realtime: bool) -> list[float]:  # noqa: ANN001
+    """Run the scripted expert's whole plan (plus 5 steps) per seed through the one safety filter; the deepest press
+    [m] of each.
 
-    ``scene``: the SimRobot whose physics holds the button, read under ``lock`` (the emulator's plant lock).
+    ``world``: the SimRobot whose physics holds the button, read under ``lock`` (the emulator's plant lock).
     """
     from xr1cli.deploy.sources import ExpertSource
+    from xr1cli.robots.safety import ActionFilter
 
     depths = []
+    safety = ActionFilter.for_robot(robot)
     for seed in seeds:
-        obs = robot.reset(seed)
+        episode = scene.reset(seed)
+        obs = robot.observe()
         source = ExpertSource()
-        source.start(robot, obs, seed)
+        source.start(robot, scene, episode, obs)
+        safety.reset(obs.state(robot.description))
         deepest, extra, next_t = 0.0, 5, time.monotonic()
-        for _ in range(robot.max_steps):
-            robot.act(source.predict(obs)[0])
+        for _ in range(episode.max_steps):
+            robot.act(safety(source.predict(obs)[0]))
             if realtime:
                 next_t += robot.control_period
                 time.sleep(max(0.0, next_t - time.monotonic()))
             obs = robot.observe()
             with lock:
-                deepest = max(deepest, scene.task.depth(scene.model, scene.data))
+                deepest = max(deepest, world.task.depth(world.model, world.data))
             extra -= source._expert.done
             if extra < 0:
                 break
@@ -153,34 +158,36 @@ def _expert_depths(robot, scene, lock, seeds: range, realtime: bool) -> list[flo
 
 def press_depths(robot: str, task: str, episodes: int, seed: int, hw: Path) -> None:
     """The deepest press per seed of the scripted expert on sim, CAN virtual and CAN slcan (in this process)."""
-    from xr1cli.hardware.backend import CanRobot
+    from xr1cli.deploy.targets import CanOptions, can_target
     from xr1cli.hardware.config import load_hardware
     from xr1cli.hardware.emulator import Emulator
     from xr1cli.hardware.plant import MujocoPlant
     from xr1cli.hardware.scene_control import SceneServer
     from xr1cli.robots.description import load_robot
     from xr1cli.sim.backend import SimRobot
+    from xr1cli.sim.task_scene import SimScene
     from xr1cli.sim.tasks.press_button import PRESS_SUCCESS
 
     d, seeds = load_robot(robot), range(seed, seed + episodes)
     hardware = load_hardware(d, hw)
     rows = []
     with SimRobot(d, task=task, render=False) as sim:
-        rows.append(("sim", _expert_depths(sim, sim, contextlib.nullcontext(), seeds, realtime=False)))
-    with CanRobot(d, hardware, emulate=True, task=task, cameras=()) as robot:
-        lock = robot.emulator.plant.lock
-        rows.append(("can virtual (in-process)", _expert_depths(robot, robot.sim, lock, seeds, realtime=True)))
-    with SimRobot(d, task=task, render=False) as scene:
-        scene.reset(None)
-        emulator = Emulator(d, hardware, plant=MujocoPlant.from_sim(scene, d, hardware))
+        depths = _expert_depths(sim, SimScene(sim), sim, contextlib.nullcontext(), seeds, realtime=False)
+        rows.append(("sim", depths))
+    with can_target(robot, task, CanOptions(hardware=hw, emulate=True), cameras=()) as t:
+        oracle = t.scene.control  # the in-process emulator's scene: its world is read for the press depth
+        depths = _expert_depths(t.robot, t.scene, oracle.sim, oracle.emulator.plant.lock, seeds, realtime=True)
+        rows.append(("can virtual (in-process)", depths))
+    with SimRobot(d, task=task, render=False) as world:
+        world.reset(None)
+        emulator = Emulator(d, hardware, plant=MujocoPlant.from_sim(world, d, hardware))
         with emulator:
-            server = SceneServer(scene, emulator)
+            server = SceneServer(world, emulator)
             try:
                 url = emulator.start_slcan(0)
-                with CanRobot(
-                    d, hardware, interface="slcan", channel=url, emulator_control=server.address, cameras=()
-                ) as robot:
-                    depths = _expert_depths(robot, scene, emulator.plant.lock, seeds, realtime=True)
+                options = CanOptions(hardware=hw, interface="slcan", channel=url, emulator_control=server.address)
+                with can_target(robot, task, options, cameras=()) as t:
+                    depths = _expert_depths(t.robot, t.scene, world, emulator.plant.lock, seeds, realtime=True)
                     rows.append(("can slcan (socket://)", depths))
             finally:
                 server.close()

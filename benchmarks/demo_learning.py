@@ -34,6 +34,7 @@ from xr1cli.deploy.evaluate import DeployConfig, evaluate
 from xr1cli.deploy.sources import PolicySource
 from xr1cli.policy import Policy
 from xr1cli.robots.backends import make_robot
+from xr1cli.sim.task_scene import SimScene
 from xr1cli.train.stage1 import DataSpec, load_windows
 from xr1cli.train.stage2 import window_config
 
@@ -83,7 +84,7 @@ def closed_loop(
     out = root / f"s{seed}"
     cfg = DeployConfig(task=task, episodes=n, seed=seed, out=out, chunking=chunking, videos=0, save_rollouts=False)
     with sim:
-        res = evaluate(sim, PolicySource(policy, robot), cfg, source_label=ckpt, backend="sim")
+        res = evaluate(sim, SimScene(sim), PolicySource(policy, robot), cfg, source_label=ckpt, backend="sim")
     ok = sum(e.success for e in res.episodes)
     print(
         f"closed loop {task}, seeds {seed}..{seed + n - 1}, {chunking}: {ok}/{n} ({time.perf_counter() - start:.0f} s)"

@@ -32,6 +32,7 @@ from xr1cli.errors import SafetyError  # noqa: E402
 from xr1cli.hardware.backend import CanRobot, SafeState  # noqa: E402
 from xr1cli.hardware.config import load_hardware  # noqa: E402
 from xr1cli.robots.description import load_robot  # noqa: E402
+from xr1cli.robots.safety import ActionFilter  # noqa: E402
 
 
 def _robot(name: str) -> CanRobot:
@@ -54,7 +55,11 @@ def lossy_deploy(name: str, seconds: float, loss: float) -> dict:
         first = robot.observe()
         t0 = time.monotonic()
         try:
-            outcome = run_episode(robot, policy, int(seconds * hz), first_observation=first, realtime=True)
+            safety = ActionFilter.for_robot(robot)
+            safety.reset(first.state(robot.description))
+            outcome = run_episode(
+                robot, policy, int(seconds * hz), first_observation=first, safety=safety, realtime=True
+            )
             stopped = outcome.stopped_by
         except SafetyError as e:
             stopped = str(e)
