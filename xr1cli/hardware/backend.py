@@ -16,8 +16,8 @@ larger step is ramped over as long as it takes). Safe states (``docs/hardware.md
   silence rule of :func:`~xr1cli.hardware.servo.silence`), a non-finite feed-forward torque, bus-off, a burst of
   error frames, a dead bus (sends/reads keep failing), or an internal error. A trip prints one line on stderr (and
   logs it) naming the motor, the fault and the safe state, and is kept in ``last_trip``; ``act()`` raises
-  RobotTripped (a SafetyError) naming the cause; ``observe()`` returns the frozen positions with ``stale=True``. Only an explicit
-  ``rearm()`` (or a reconnect) leaves it.
+  RobotTripped (a SafetyError) naming the cause; ``observe()`` returns the frozen positions with ``stale=True``.
+  Only an explicit ``rearm()`` (or a reconnect) leaves it.
 Every MIT command carries a feed-forward torque, the robot's gravity at the measured state by default
 (:mod:`xr1cli.hardware.feedforward`), through the torque check.
 Leaving the context (normal end, Ctrl-C, exception) stops the servo thread and disables every motor.
