@@ -213,7 +213,8 @@ class CanRobot(ServoMixin, BringUpMixin, Robot):
             raise
         with self._lock:
             now = time.monotonic()
-            start = self._hold if self.state is SafeState.HOLD else self._ramp(now)[0]
+            # from what the motors were last sent: never a jump, however late this act() or stalled the servo
+            start = self._hold if self.state is SafeState.HOLD else self._setpoint.copy()
             self._set_ramp(start, target, now)
             self.state, self.reason = SafeState.RUNNING, ""
 

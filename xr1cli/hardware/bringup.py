@@ -45,6 +45,7 @@ class BringUpMixin:
         q = require_finite(self._measured(), self.action_space, "state")
         self._hold = np.clip(q, self._low, self._high)
         self._set_ramp(self._hold.copy(), self._hold.copy(), time.monotonic())
+        self._setpoint = self._hold.copy()
         self._last_cycle = time.monotonic()  # the servo's last cycle: its stalls pause the ramp (servo.py)
         self.state, self.reason, self._disables_left = SafeState.HOLD, "connected, no command yet", 0
 

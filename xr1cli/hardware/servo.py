@@ -123,7 +123,7 @@ class ServoMixin:
             if self.state is SafeState.DISABLED:
                 return
             if self.state is SafeState.RUNNING:
-                self._hold = np.clip(self._ramp(time.monotonic())[0], self._low, self._high)
+                self._hold = np.clip(self._setpoint, self._low, self._high)  # where the motors were sent
             self.state, self.reason = SafeState.HOLD, reason
 
     def _set_ramp(self, start: np.ndarray, target: np.ndarray, now: float) -> None:
@@ -138,7 +138,7 @@ class ServoMixin:
 
     def _ramp(self, now: float) -> tuple[np.ndarray, np.ndarray]:
         """Target position and velocity (joint side) on the line from the previous to the current action."""
-        alpha = (now - self._ramp_start) / self._ramp_time
+        alpha = max(0.0, (now - self._ramp_start) / self._ramp_time)
         if alpha >= 1.0:
             return self._to.copy(), np.zeros_like(self._to)
         return self._from + alpha * (self._to - self._from), (self._to - self._from) / self._ramp_time
@@ -177,8 +177,7 @@ class ServoMixin:
         elif (burst := health.error_burst(ERROR_WINDOW)) >= ERROR_BURST:
             self.trip(f"CAN error frames ({burst} in {ERROR_WINDOW * 1000:.0f} ms)")
         now = time.monotonic()
-        stalled = now - self._last_cycle - self.control_period  # [s] this thread was not scheduled beyond a period
-        self._last_cycle = now
+        last_cycle, self._last_cycle = self._last_cycle, now
         if self.state is SafeState.RUNNING and now - self._t_act > self.hardware.command_timeout:
             self._enter_hold(f"no command for {self.hardware.command_timeout * 1000:.0f} ms")
         if self.state is SafeState.DISABLED:
@@ -190,9 +189,13 @@ class ServoMixin:
             if self.state is SafeState.HOLD:
                 q, dq = self._hold, np.zeros_like(self._hold)
             else:
-                if stalled > 0:  # the ramp resumes where the stall left it: no catch-up jump beyond one period's
+                # [s] of ramp time this thread was not scheduled beyond a period: the ramp resumes where the stall
+                # left it (no catch-up jump beyond one period's)
+                stalled = now - max(last_cycle, self._ramp_start) - self.control_period
+                if stalled > 0:
                     self._ramp_start += stalled
                 q, dq = self._ramp(now)
+            self._setpoint = q.copy()  # what this cycle commands (joint side): where a new ramp or a hold starts
         if self._paused:  # a remote scene reset: feedback only (motors keep their last command a moment)
             for s in bus.status:
                 s.accept_jump = True

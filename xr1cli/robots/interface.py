@@ -154,7 +154,9 @@ class Robot(abc.ABC):
         self._act(action)
 
     def reset(self, seed: int | None = None) -> Observation:
-        """Put the robot and its scene in a seeded initial state, where the backend can."""
+        """Put the robot and its world in a seeded initial state, where the backend simulates one (sim: its
+        :class:`~xr1cli.sim.task_scene.SimScene` resets through this). Elsewhere the episode's scene resets the
+        world (:mod:`xr1cli.robots.scene`) and this raises NotAvailableError."""
         self._require_connected()
         return self._reset(seed)
 
