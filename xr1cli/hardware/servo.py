@@ -2,7 +2,7 @@
 
 :class:`ServoMixin` runs one command cycle per ``1 / servo_hz``: safety checks (e-stop, bus health, command and
 feedback timeouts, motor faults), one MIT frame per motor with its feed-forward torque, then feedback. It is a
-mixin of CanRobot and works on its attributes (bus, transport, filter, lock, hold/ramp targets).
+mixin of CanRobot and works on its attributes (bus, transport, limits, lock, hold/ramp targets).
 """
 
 from __future__ import annotations
@@ -123,16 +123,25 @@ class ServoMixin:
             if self.state is SafeState.DISABLED:
                 return
             if self.state is SafeState.RUNNING:
-                self._hold = np.clip(self._ramp(time.monotonic())[0], self.filter.low, self.filter.high)
-            self.filter.reset(self._hold)
+                self._hold = np.clip(self._setpoint, self._low, self._high)  # where the motors were sent
             self.state, self.reason = SafeState.HOLD, reason
+
+    def _set_ramp(self, start: np.ndarray, target: np.ndarray, now: float) -> None:
+        """Ramp from ``start`` to ``target`` over one control period, or longer where that would move a setpoint
+        faster than its velocity limit (a step the safety filter did not cap: the motors still keep their limits).
+
+        The ramp runs on servo time: a stall of the servo thread beyond one control period pauses it, so the first
+        frame after the stall moves the setpoint by one period's worth at most (never a catch-up jump)."""
+        slowest = float(np.max(np.abs(target - start) / self._max_velocity, initial=0.0))
+        self._from, self._to, self._t_act, self._ramp_start = start, target, now, now
+        self._ramp_time = max(self.control_period, slowest)
 
     def _ramp(self, now: float) -> tuple[np.ndarray, np.ndarray]:
         """Target position and velocity (joint side) on the line from the previous to the current action."""
-        alpha = (now - self._t_act) / self.control_period
+        alpha = max(0.0, (now - self._ramp_start) / self._ramp_time)
         if alpha >= 1.0:
             return self._to.copy(), np.zeros_like(self._to)
-        return self._from + alpha * (self._to - self._from), (self._to - self._from) / self.control_period
+        return self._from + alpha * (self._to - self._from), (self._to - self._from) / self._ramp_time
 
     def _servo(self) -> None:
         period = 1.0 / self.hardware.servo_hz
@@ -168,6 +177,7 @@ class ServoMixin:
         elif (burst := health.error_burst(ERROR_WINDOW)) >= ERROR_BURST:
             self.trip(f"CAN error frames ({burst} in {ERROR_WINDOW * 1000:.0f} ms)")
         now = time.monotonic()
+        last_cycle, self._last_cycle = self._last_cycle, now
         if self.state is SafeState.RUNNING and now - self._t_act > self.hardware.command_timeout:
             self._enter_hold(f"no command for {self.hardware.command_timeout * 1000:.0f} ms")
         if self.state is SafeState.DISABLED:
@@ -179,7 +189,13 @@ class ServoMixin:
             if self.state is SafeState.HOLD:
                 q, dq = self._hold, np.zeros_like(self._hold)
             else:
+                # [s] of ramp time this thread was not scheduled beyond a period: the ramp resumes where the stall
+                # left it (no catch-up jump beyond one period's)
+                stalled = now - max(last_cycle, self._ramp_start) - self.control_period
+                if stalled > 0:
+                    self._ramp_start += stalled
                 q, dq = self._ramp(now)
+            self._setpoint = q.copy()  # what this cycle commands (joint side): where a new ramp or a hold starts
         if self._paused:  # a remote scene reset: feedback only (motors keep their last command a moment)
             for s in bus.status:
                 s.accept_jump = True
