@@ -63,6 +63,8 @@ def main() -> None:
             "cameras": ["front", "wrist"],
             "camera_is_wrist": [False, True],
             "fps": ur5e.control_hz,
+            "arm_dofs": [arm.dof for arm in ur5e.arms],
+            "human_video": False,
         }
     }
     ident = Moments(1, np.zeros(len(names)), np.ones(len(names)))
