@@ -122,8 +122,7 @@ def plot(rows: list[dict], path: Path, title: str) -> None:
     fig, ax = plt.subplots(figsize=(7, 4.2), dpi=120)
     colours = {"both": "tab:blue", "none": "tab:orange"}
     for method in sorted({r["method"] for r in rows}):
-        # this session's curve.json also holds the 1500-step training weights of a moving-average run: left out
-        pts = [r for r in rows if r["method"] == method and r.get("weights", "published") == "published"]
+        pts = [r for r in rows if r["method"] == method]
         for seed in sorted({r["seed"] for r in pts}):
             line = sorted((r for r in pts if r["seed"] == seed), key=lambda r: r["step"])
             ax.plot([r["cpu_minutes"] for r in line], [100 * r["successes"] / r["episodes"] for r in line],
@@ -156,7 +155,7 @@ def plot(rows: list[dict], path: Path, title: str) -> None:
 def table(rows: list[dict]) -> str:
     lines = [
         "| method | seed | stage-3 step | CPU min | success | 95 % CI |",
-        "|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|",
     ]
     for r in rows:
         lo, hi = wilson_interval(r["successes"], r["episodes"])
