@@ -144,3 +144,30 @@ def test_masked_camera_slots_are_not_encoded_and_change_nothing(monkeypatch):
     monkeypatch.setattr(torch.Tensor, "all", lambda self, *a, **k: torch.tensor(True))  # force: encode every slot
     full = model.sample(batch, noise)
     torch.testing.assert_close(fast, full, rtol=1e-5, atol=1e-5)
+
+
+def test_regression_head_is_the_flow_expert_read_at_t1_from_zero_and_ignores_noise():
+    flow = _policy().eval()
+    reg = _policy().eval()
+    reg.cfg = dataclasses.replace(reg.cfg, action_head="regression")
+    reg.load_state_dict(flow.state_dict())
+    batch = synthetic_batch(3, 32)
+    a = reg.sample(batch, torch.randn(3, 50, 32))
+    b = reg.sample(batch, torch.randn(3, 50, 32) * 5)
+    assert torch.equal(a, b)  # deterministic: a flow head samples differently from different noise
+    assert not torch.allclose(flow.sample(batch, torch.randn(3, 50, 32)), flow.sample(batch, torch.randn(3, 50, 32)))
+    # one Euler step of the flow model from a zero start is the same read-out
+    zero = torch.zeros(3, 50, 32)
+    assert torch.allclose(a, flow.sample(batch, zero, steps=1), atol=1e-6)
+
+
+def test_regression_head_trains_with_l1_on_valid_entries():
+    model = _policy()
+    model.cfg = dataclasses.replace(model.cfg, action_head="regression")
+    batch = synthetic_batch(4, 32)
+    err, count, _ = model(batch, torch.randn(4, 50, 32), torch.rand(4)).terms["action"]
+    valid = batch["dim_mask"][:, None, :] & batch["action_time_mask"][:, :, None] & batch["has_actions"][:, None, None]
+    with torch.no_grad():
+        pred = model.sample(batch, torch.zeros(4, 50, 32))
+    assert int(count) == int(valid.sum())
+    assert torch.allclose(err, (pred - batch["actions"]).abs()[valid].sum(), rtol=1e-4)  # L1, not squared

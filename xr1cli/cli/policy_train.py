@@ -57,6 +57,12 @@ STATE_NOISE = typer.Option(
 ALLOW_INACTIVE = typer.Option(
     False, "--allow-inactive-codes", help="Accept a stage-1 checkpoint whose codebook never quantized (refused)."
 )
+ACTION_HEAD = typer.Option(
+    None,
+    "--action-head",
+    help="flow (flow matching, the paper) | regression (one deterministic pass, L1; ACT-style)." + _DEFAULT,
+    callback=checks.action_head,
+)
 IMAGE_SHIFT = typer.Option(None, "--image-shift", min=0, help="Random image translation by up to N px." + _DEFAULT)
 LANGUAGE_MODEL = typer.Option(None, "--language-model", help="Local transformers model (extra: hf).")
 
@@ -109,6 +115,7 @@ def register(app: typer.Typer) -> None:
         actions: str = ACTIONS,
         state_noise: float = STATE_NOISE,
         image_shift: int = IMAGE_SHIFT,
+        action_head: str = ACTION_HEAD,
         allow_inactive_codes: bool = ALLOW_INACTIVE,
         language_model: Path = LANGUAGE_MODEL,
         run: RunOptions = RunOptions(),
@@ -122,7 +129,7 @@ def register(app: typer.Typer) -> None:
         spec_data = data_spec(data, weight)
         if codes is not None and not codes.exists():
             raise DataError(f"stage-1 checkpoint not found: {codes}")
-        given = _given(actions=actions, state_noise=state_noise, image_shift=image_shift)
+        given = _given(actions=actions, state_noise=state_noise, image_shift=image_shift, action_head=action_head)
         cfg = _preset(preset, uvmc, language_model, given)
         spec = pretrain_spec(cfg, spec_data, str(codes.resolve()) if codes else None, allow_inactive_codes)
         _report("stage 2", _train(spec, out, run))
@@ -150,6 +157,7 @@ def register(app: typer.Typer) -> None:
         actions: str = ACTIONS,
         state_noise: float = STATE_NOISE,
         image_shift: int = IMAGE_SHIFT,
+        action_head: str = ACTION_HEAD,
         allow_inactive_codes: bool = ALLOW_INACTIVE,
         language_model: Path = LANGUAGE_MODEL,
         run: RunOptions = RunOptions(),
@@ -163,7 +171,7 @@ def register(app: typer.Typer) -> None:
         if source is None:
             raise UsageError("finetune needs --from CKPT (a stage-1, stage-2 or stage-3 checkpoint)")
         spec_data = data_spec(data, weight)
-        given = _given(actions=actions, state_noise=state_noise, image_shift=image_shift)
+        given = _given(actions=actions, state_noise=state_noise, image_shift=image_shift, action_head=action_head)
         cfg = _preset(preset, uvmc, language_model, given)
         spec = finetune_spec(str(source.resolve()), spec_data, keep_uvmc, cfg, given, allow_inactive_codes)
         _report("stage 3", _train(spec, out, run))

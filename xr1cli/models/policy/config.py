@@ -29,6 +29,8 @@ LAYOUTS = ("decoder-only", "encoder-decoder")
 LANGUAGE_KINDS = ("scratch", "hf")
 IMAGE_POOLS = ("attention", "grid")
 ACTION_FRAMES = ("absolute", "relative")
+# flow: pi0-style flow matching (the paper); regression: one deterministic pass of the same expert, L1 (ACT-style)
+ACTION_HEADS = ("flow", "regression")
 
 
 @dataclass(frozen=True)
@@ -84,6 +86,9 @@ class PolicyConfig:
     # absolute), so "where to go" must come from the images, not from extrapolating the state (docs/policy.md)
     actions: str = "absolute"
     image_shift: int = 0  # training only: random translation of each camera image by up to this many [px]
+    # flow (the paper) or regression: the expert's flow velocity at t = 1 from a zero start, read as -actions
+    # (what a flow model predicts there), trained with L1 and sampled in one pass (docs/policy.md)
+    action_head: str = "flow"
 
     @property
     def has_motion(self) -> bool:
@@ -100,7 +105,9 @@ class PolicyConfig:
     def from_dict(d: dict[str, Any]) -> PolicyConfig:
         """Rebuild from :meth:`to_dict`; every field must be present (no reliance on today's defaults)."""
         d = checked_fields(
-            PolicyConfig, {"state_noise": 0.0, "actions": "absolute", "image_shift": 0, **d}, "model"
+            PolicyConfig,
+            {"state_noise": 0.0, "actions": "absolute", "image_shift": 0, "action_head": "flow", **d},
+            "model",
         )  # came later
         im = checked_fields(
             ImageConfig, {"stem": "linear", "pool": "attention", "keypoints": 0, **d["image"]}, "model.image"
@@ -122,6 +129,8 @@ class PolicyConfig:
             raise unknown_choice("--uvmc mode", self.uvmc, POLICY_UVMC_MODES)
         if self.actions not in ACTION_FRAMES:
             raise unknown_choice("--actions frame", self.actions, ACTION_FRAMES)
+        if self.action_head not in ACTION_HEADS:
+            raise unknown_choice("--action-head", self.action_head, ACTION_HEADS)
         if self.layout not in LAYOUTS:
             raise unknown_choice("backbone layout", self.layout, LAYOUTS)
         if self.language.kind not in LANGUAGE_KINDS:

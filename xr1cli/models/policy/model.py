@@ -5,7 +5,8 @@ Losses (sums and counts, like stage 1, so the stage turns them into DDP-aware me
 - ``uvmc_motion``: masked MSE between the [ZMO] outputs (projected to the code dim) and the frozen stage-1
   quantized motion codes, on samples with actions;
 - ``uvmc_vision``: the same for [ZVIS] and the vision codes of each valid camera;
-- ``action``: flow matching on the valid (time x dim) entries of the chunk (padded dims never count).
+- ``action``: flow matching on the valid (time x dim) entries of the chunk (padded dims never count), or with
+  ``action_head = "regression"`` the L1 error of one deterministic pass (ACT-style) on the same entries.
 """
 
 from __future__ import annotations
@@ -82,11 +83,24 @@ class XR1Policy(nn.Module):
         valid = valid_action_mask(batch["action_time_mask"], batch["dim_mask"], has_actions)
         state = batch["state"]
         actions = batch["actions"] - self._anchor(batch)
-        err, count = flow_loss_terms(
-            lambda x, t: self.expert.velocity(x, t, state, kv, out.valid), actions, valid, noise, time
-        )
+        if cfg.action_head == "regression":
+            err = (self._regress(state, kv, out.valid, actions) - actions).abs()
+            err, count = torch.where(valid, err, torch.zeros_like(err)).sum(), valid.sum()
+        else:
+            err, count = flow_loss_terms(
+                lambda x, t: self.expert.velocity(x, t, state, kv, out.valid), actions, valid, noise, time
+            )
         res.terms["action"] = (err, count, cfg.weights.action)
         return res
+
+    def _regress(
+        self, state: torch.Tensor, kv: KV, valid: torch.Tensor, like: torch.Tensor, mask: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """The regression head: -v(x = 0, t = 1). A flow model's velocity there is E[eps - a | eps = 0] = -E[a],
+        so the same expert (and a stage-1 motion decoder's weights) serves both heads."""
+        zeros = torch.zeros_like(like)
+        ones = torch.ones(like.shape[0], dtype=like.dtype, device=like.device)
+        return -self.expert.velocity(zeros, ones, state, kv, valid, mask)
 
     @torch.no_grad()
     def sample(self, batch: Batch, noise: torch.Tensor, steps: int | None = None) -> torch.Tensor:
@@ -99,9 +113,12 @@ class XR1Policy(nn.Module):
         steps = steps or self.cfg.expert.flow_steps
         dims = batch["dim_mask"][:, None, :].to(noise.dtype) if "dim_mask" in batch else 1.0
         mask = self.expert.attention_mask(out.valid)
-        x = euler_sample(
-            lambda x, t: self.expert.velocity(x, t, batch["state"], kv, out.valid, mask), noise, steps, dims
-        )
+        if self.cfg.action_head == "regression":  # deterministic: the noise is not used
+            x = self._regress(batch["state"], kv, out.valid, noise, mask) * dims
+        else:
+            x = euler_sample(
+                lambda x, t: self.expert.velocity(x, t, batch["state"], kv, out.valid, mask), noise, steps, dims
+            )
         return (x + self._anchor(batch)) * dims
 
     def _anchor(self, batch: Batch) -> torch.Tensor | float:
