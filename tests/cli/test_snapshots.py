@@ -118,6 +118,7 @@ def test_deploy_results_table_of_the_scripted_expert(cli, snapshot, tmp_path, mo
         ("deploy", "--task", "pick_place"),
         ("record", "--robot", "ur5e", "--task", "pick_place", "--teleop", "joystick"),
         ("robots", "list", "--bogus"),
+        ("demo", "--robot", "ur5e", "--task", "handover", "--out", "never_written"),
     ],
     ids=" ".join,
 )

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import typer
 
+from xr1cli.cli import checks
 from xr1cli.cli.common import console
 from xr1cli.errors import unknown_choice
 from xr1cli.pipeline import Step, cli, record_step, run_steps, share_cores, training_done
@@ -39,6 +40,7 @@ class DemoPlan:
     eval_seed: int = 100_000
     train_seed: int = 0  # every training stage's --seed: the run is a function of it (recording and eval seeds fixed)
     uvmc: str = "both"  # none: the same policy without latent tokens and without stage 1 (the baseline)
+    action_head: str | None = None  # None: the preset's (flow or regression, docs/policy.md)
 
     @staticmethod
     def quick() -> DemoPlan:
@@ -63,9 +65,10 @@ def demo_steps(plan: DemoPlan, out: Path) -> list[Step]:
     seed = plan.train_seed
     learn = cli("learn-codes", data=data, out=codes, preset=plan.preset_codes, steps=plan.codes_steps, seed=seed)
     codes_opt = {} if plan.uvmc == "none" else {"codes": codes}
+    head = {} if plan.action_head is None else {"action_head": plan.action_head}
     pretrain = cli(
         "pretrain", data=data, out=pre, preset=plan.preset_policy, steps=plan.pretrain_steps, seed=seed,
-        uvmc=plan.uvmc, **codes_opt,
+        uvmc=plan.uvmc, **codes_opt, **head,
     )  # fmt: skip
     lr = {} if plan.finetune_lr is None else {"lr": plan.finetune_lr}
     finetune = cli("finetune", data=data, out=fine, steps=plan.finetune_steps, seed=seed, **{"from": pre}, **lr)
@@ -98,10 +101,18 @@ def register(app: typer.Typer) -> None:
         uvmc: str = typer.Option(
             "both", "--uvmc", help="both (XR-1) | none: the baseline, the same policy without UVMC or stage 1."
         ),
+        task: str = typer.Option(None, "--task", callback=checks.task, help="Task (default press_button)."),
+        robot: str = typer.Option(None, "--robot", callback=checks.robot, help="Robot (default ur5e)."),
+        action_head: str = typer.Option(
+            None, "--action-head", callback=checks.action_head, help="flow | regression. Default: the preset's."
+        ),
     ) -> None:
         if uvmc not in ("both", "none"):
             raise unknown_choice("demo --uvmc", uvmc, ("both", "none"))
-        plan = dataclasses.replace(DemoPlan.quick() if quick else DemoPlan(), train_seed=seed, uvmc=uvmc)
+        plan = DemoPlan.quick() if quick else DemoPlan()
+        given = {k: v for k, v in (("task", task), ("robot", robot), ("action_head", action_head)) if v is not None}
+        plan = dataclasses.replace(plan, train_seed=seed, uvmc=uvmc, **given)
+        _check_pairing(plan.robot, plan.task)
         share_cores()
         if fresh and out.exists():
             shutil.rmtree(out)
@@ -121,6 +132,14 @@ def register(app: typer.Typer) -> None:
         (out / "summary.md").write_text("\n".join(summary) + "\n")
         console.print(f"[bold green]{headline}[/bold green]")
         console.print(f"total {sum(seconds.values()) / 60:.1f} min; summary: {out / 'summary.md'}")
+
+
+def _check_pairing(robot: str, task: str) -> None:
+    """Before anything runs: the robot has the arms the task needs (one line otherwise)."""
+    from xr1cli.robots.description import load_robot
+    from xr1cli.sim.tasks import get_task, require_supported
+
+    require_supported(load_robot(robot), get_task(task))
 
 
 def _codebook_lines(codes: Path) -> list[str]:
