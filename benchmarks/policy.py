@@ -3,7 +3,8 @@
     .venv/bin/python benchmarks/policy.py [--preset cpu] [--threads 2] [--repeats 30]
 
 Latency is the full ``Policy.predict_chunk`` path (two 96 x 96 cameras resized to the trained size, state
-normalization, backbone once, 10 Euler steps with the cached prefix, un-normalization) for a ur5e-shaped
+normalization, backbone once, 10 Euler steps with the cached prefix (``--action-head regression``: one pass),
+un-normalization) for a ur5e-shaped
 embodiment. Training throughput is one optimizer step of pretraining (policy forward/backward + the frozen
 stage-1 target encoding of the matching stage-1 preset). Weights are random: speed does not depend on them.
 
@@ -14,6 +15,7 @@ script still runs (numbers meaningless).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import resource
 import statistics
@@ -29,6 +31,7 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--repeats", type=int, default=30)
     ap.add_argument("--train-steps", type=int, default=5)
+    ap.add_argument("--action-head", default=None, help="flow | regression (default: the preset's)")
     ap.add_argument("--smoke", action="store_true", help="tiny preset, 2 repeats, 1 step: does it still run")
     args = ap.parse_args()
     if args.smoke:
@@ -48,6 +51,8 @@ def main() -> None:
     from xr1cli.train.synthetic import synthetic_batch
 
     cfg = get_policy_preset(args.preset)
+    if args.action_head:
+        cfg = dataclasses.replace(cfg, action_head=args.action_head).validate()
     torch.manual_seed(0)
     model = XR1Policy(cfg, build_vocabulary([])).eval()
     n_params = sum(p.numel() for p in model.parameters())
@@ -89,8 +94,9 @@ def main() -> None:
     med = statistics.median(times)
     load = os.getloadavg()[0]
     print(f"preset {cfg.name}: {n_params / 1e6:.2f}M parameters, {args.threads} threads, load average {load:.1f}")
+    passes = f"{cfg.expert.flow_steps} flow steps" if cfg.action_head == "flow" else "one regression pass"
     print(
-        f"chunk latency (H={cfg.chunk}, 2 cameras 96x96 -> {cfg.image.image_size}, {cfg.expert.flow_steps} steps): "
+        f"chunk latency (H={cfg.chunk}, 2 cameras 96x96 -> {cfg.image.image_size}, {passes}): "
         f"median {med * 1e3:.1f} ms, p90 {sorted(times)[int(0.9 * len(times))] * 1e3:.1f} ms "
         f"-> {cfg.chunk / med:,.0f} actions/s; CPU time {statistics.median(cpu) * 1e3:.1f} ms (all threads)"
     )
