@@ -17,13 +17,13 @@ install: $(BIN)/xr1
 demo: install
 	$(BIN)/xr1 demo
 
-# The whole suite (what CI runs): about 6 minutes on 2 cores.
+# The whole suite (what CI runs), on two workers (pytest-xdist; the machine has 2 cores): about 10 minutes.
 test: install
-	$(BIN)/pytest -q
+	$(BIN)/pytest -q -n 2 --durations=15
 
 # Without the tests marked slow: about 3.5 minutes.
 test-fast: install
-	$(BIN)/pytest -q -m 'not slow'
+	$(BIN)/pytest -q -n 2 -m 'not slow'
 
 lint: install
 	$(BIN)/ruff check xr1cli tests benchmarks

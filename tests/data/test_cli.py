@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
-from tests.cli.helpers import run_cli
+from tests.cli.helpers import fixed_terminal, run_cli
 from tests.data.synth import human_meta, robot_meta, write_episode
 from xr1cli.data import dataset as dataset_mod
 from xr1cli.data.dataset import RobotLayout
@@ -38,7 +38,8 @@ def test_info_json_and_table(folder):
     assert s["duration_s"] == pytest.approx(2.25)
     assert s["embodiments"] == {"ur5e": 2, "human": 1} and s["sources"] == {"scripted": 2, "human-video": 1}
     assert s["tasks"] == {"pick_place": 1, "stack": 1, "video": 1}
-    r = run_cli("data", "info", str(folder))
+    with fixed_terminal(300):  # a long temporary path must not wrap the line checked here
+        r = run_cli("data", "info", str(folder))
     assert r.code == 0 and "3 episodes, 45 frames" in r.out and "pick_place" in r.out and "human-video" in r.out
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import cv2
 import pytest
 
-from tests.cli.helpers import run_cli
+from tests.cli.helpers import fixed_terminal, run_cli
 from tests.sim.conftest import DUAL, SINGLE
 from xr1cli.sim.perturb import perturbation_names
 from xr1cli.sim.tasks import TASKS
@@ -58,7 +58,8 @@ def test_snapshot_usage_errors_are_one_line(tmp_path, args, expect):
 
 def test_gallery_renders_every_robot(tmp_path, monkeypatch):
     monkeypatch.setenv("XR1_ROBOT_PATH", str(SINGLE.parent))
-    r = run_cli("sim", "gallery", "--out", str(tmp_path / "snapshots"))
+    with fixed_terminal(300):  # a long temporary path must not wrap the line checked below
+        r = run_cli("sim", "gallery", "--out", str(tmp_path / "snapshots"))
     assert r.code == 0, r.err
     pngs = sorted((tmp_path / "snapshots").glob("*.png"))
     assert any(p.name == "tiny_dual_pick_place_front.png" for p in pngs)

@@ -18,7 +18,9 @@ from xr1cli.errors import CheckpointError
 from xr1cli.models.layers import Transformer, patchify, unpatchify
 from xr1cli.models.presets import VisionConfig, ViTConfig
 
-IMAGE_STEMS = ("linear", "conv")
+IMAGE_STEMS = ("linear", "conv", "resnet")
+RESNET_WIDTHS = (16, 32, 64, 128)  # a quarter-width ResNet-18: cheaper per image than the conv stem + ViT here
+RESNET_STRIDE = 32  # [px] per output cell (the patch of a resnet stem)
 
 
 class ConvStem(nn.Module):
@@ -45,6 +47,47 @@ class ConvStem(nn.Module):
         return self.net(images).flatten(2).transpose(1, 2)
 
 
+class _Residual(nn.Module):
+    """A ResNet basic block with GroupNorm (batch statistics are meaningless at batch 16 on one core)."""
+
+    def __init__(self, cin: int, cout: int, stride: int) -> None:
+        super().__init__()
+        self.body = nn.Sequential(
+            nn.Conv2d(cin, cout, 3, stride, 1),
+            nn.GroupNorm(8, cout),
+            nn.ReLU(),
+            nn.Conv2d(cout, cout, 3, 1, 1),
+            nn.GroupNorm(8, cout),
+        )
+        self.skip = nn.Identity() if stride == 1 and cin == cout else nn.Conv2d(cin, cout, 1, stride)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.relu(self.body(x) + self.skip(x))
+
+
+class ResNetStem(nn.Module):
+    """ResNet-18's layout at a quarter of its widths, total stride 32, then a 1x1 projection to ``width``.
+
+    ACT's image pathway (a ResNet-18 feature map, one token per cell) learned press_button in a few hundred steps
+    where the conv stem + ViT + region pooling did not (docs/demo.md); deep local features carry where a small
+    object is within a cell."""
+
+    def __init__(self, width: int) -> None:
+        super().__init__()
+        w = RESNET_WIDTHS
+        layers: list[nn.Module] = [nn.Conv2d(3, w[0], 7, 2, 3), nn.GroupNorm(8, w[0]), nn.ReLU(), nn.MaxPool2d(3, 2, 1)]
+        cin = w[0]
+        for i, c in enumerate(w):
+            layers += [_Residual(cin, c, 1 if i == 0 else 2), _Residual(c, c, 1)]
+            cin = c
+        layers.append(nn.Conv2d(cin, width, 1))
+        self.net = nn.Sequential(*layers)
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        """(N, 3, H, W) -> (N, P, W), cells in row-major order like :func:`patchify`."""
+        return self.net(images).flatten(2).transpose(1, 2)
+
+
 class ImageEncoder(nn.Module):
     """A plain ViT: patch embedding (linear, or a small conv stem) + learned positions + pre-norm transformer."""
 
@@ -52,7 +95,11 @@ class ImageEncoder(nn.Module):
         super().__init__()
         self.patch = patch
         n = (image_size // patch) ** 2
-        self.stem = ConvStem(patch, cfg.width) if stem == "conv" else None
+        if stem == "resnet" and patch != RESNET_STRIDE:
+            raise ValueError(f"a resnet stem has a stride of {RESNET_STRIDE} px, got patch {patch}")
+        self.stem = {"conv": lambda: ConvStem(patch, cfg.width), "resnet": lambda: ResNetStem(cfg.width)}.get(
+            stem, lambda: None
+        )()
         self.embed = nn.Linear(3 * patch * patch, cfg.width) if self.stem is None else None
         self.pos = nn.Parameter(torch.randn(1, n, cfg.width) * 0.02)
         self.transformer = Transformer(cfg)

@@ -21,7 +21,7 @@ from typing import Any
 
 from xr1cli.errors import UsageError, unknown_choice
 from xr1cli.models.presets import ExpertConfig, ViTConfig, checked_fields, get_preset, vit
-from xr1cli.models.vision import IMAGE_STEMS
+from xr1cli.models.vision import IMAGE_STEMS, RESNET_STRIDE
 from xr1cli.sample_layout import CHUNK, MAX_CAMERAS, MAX_DIM
 
 POLICY_UVMC_MODES = ("both", "none", "motion-only", "vision-only")
@@ -40,7 +40,7 @@ class ImageConfig:
     encoder: ViTConfig  # the stage-1 ImageEncoder class
     tokens: int = 9  # resampled tokens per camera
     pool: str = "attention"  # image tokens: attention (learned queries, Resampler) | grid (region averages, GridPool)
-    stem: str = "linear"  # patch embedding: linear (ViT) | conv (three strided convolutions, see ConvStem)
+    stem: str = "linear"  # patch embedding: linear (ViT) | conv (three strided convolutions) | resnet (ResNetStem)
     keypoints: int = 0  # > 0: one more token per camera from this many spatial-softmax keypoints (KeypointToken)
 
 
@@ -143,6 +143,8 @@ class PolicyConfig:
             raise unknown_choice("image token pooling", self.image.pool, IMAGE_POOLS)
         if self.image.pool == "grid" and round(self.image.tokens**0.5) ** 2 != self.image.tokens:
             raise UsageError(f"grid pooling needs a square number of image tokens, got {self.image.tokens}")
+        if self.image.stem == "resnet" and self.image.patch != RESNET_STRIDE:
+            raise UsageError(f"a resnet image stem needs patch {RESNET_STRIDE}, got {self.image.patch}")
         if self.image.stem == "conv" and self.image.patch % 4:
             raise UsageError(f"a conv image stem needs a patch divisible by 4, got {self.image.patch}")
         if not 0 <= self.image_shift < self.image.image_size // 4:
