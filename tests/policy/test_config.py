@@ -57,3 +57,16 @@ def test_xr1_light_preset_has_table_8_shapes():
     assert len(m.expert.blocks) == 6 and m.expert.pos.shape[-1] == 768 and m.expert.blocks[0].attn.heads == 12
     n = sum(p.numel() for p in m.parameters())
     assert 1.5e8 < n < 3.5e8, n  # the paper: ~230M
+
+
+def test_resnet_stem_gives_one_token_per_32_px_cell_and_needs_that_patch():
+    cpu = get_policy_preset("cpu")
+    image = dataclasses.replace(cpu.image, patch=32, tokens=9, pool="grid", stem="resnet")
+    cfg = dataclasses.replace(cpu, image=image).validate()
+    model = XR1Policy(cfg, ["press", "the", "button"])
+    feats = model.backbone.image(torch.zeros(2, 3, 96, 96))
+    assert feats.shape == (2, 9, cpu.image.encoder.width)  # 96 / 32 = 3 x 3 cells
+    with pytest.raises(UsageError, match="resnet image stem needs patch 32"):
+        dataclasses.replace(cfg, image=dataclasses.replace(image, patch=12)).validate()
+    with pytest.raises(UsageError, match="unknown --action-head 'l2'"):
+        dataclasses.replace(cfg, action_head="l2").validate()
