@@ -91,12 +91,20 @@ class Policy:
 
     @torch.inference_mode()
     def predict_chunk(
-        self, observation: Observation, instruction: str, embodiment: str, seed: int | None = None
+        self,
+        observation: Observation,
+        instruction: str,
+        embodiment: str,
+        seed: int | None = None,
+        noise_scale: float = 1.0,
     ) -> np.ndarray:
-        """(H, action_dim) float64 actions in robot units; the same seed gives the same chunk."""
+        """(H, action_dim) float64 actions in robot units; the same seed gives the same chunk.
+
+        ``noise_scale``: a flow policy's start noise is N(0, noise_scale^2 I): 1 samples as the paper does, 0 is a
+        deterministic chunk (docs/policy.md measures both). A regression policy ignores it."""
         cfg = self.model.cfg
         batch = self.batch(observation, instruction, embodiment)
         rng = np.random.default_rng(seed)
-        noise = torch.from_numpy(rng.standard_normal((1, cfg.chunk, cfg.max_dim), dtype=np.float32))
+        noise = torch.from_numpy(rng.standard_normal((1, cfg.chunk, cfg.max_dim), dtype=np.float32)) * noise_scale
         actions = self.model.sample(batch, noise.to(self.device))[0, :, : self.action_dim(embodiment)]
         return self.stats.unnormalize(embodiment, "action", actions.double().cpu().numpy())

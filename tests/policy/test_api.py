@@ -50,6 +50,14 @@ def test_reloaded_checkpoint_predicts_identically_with_the_same_seed(run, tmp_pa
     assert not np.allclose(a, c)
 
 
+def test_zero_noise_scale_makes_the_chunk_independent_of_the_seed(run):
+    p = Policy.from_checkpoint(run)
+    obs = _obs(1, ("front", "wrist"))
+    one, two = (p.predict_chunk(obs, "move the square", "ur5e", seed=s, noise_scale=0.0) for s in (1, 2))
+    assert np.array_equal(one, two)
+    assert not np.allclose(one, p.predict_chunk(obs, "move the square", "ur5e", seed=1))  # scale 1: a sample
+
+
 def test_chunk_is_unnormalized_into_robot_units(run):
     p = Policy.from_checkpoint(run)
     obs = _obs(2, ("front", "left_wrist", "right_wrist"))

@@ -53,6 +53,12 @@ def register(app: typer.Typer) -> None:
             callback=checks.chunking,
             help="replan:K (execute K actions, re-plan) | ensemble[:DECAY] | async:K.",
         ),
+        noise_scale: float = typer.Option(
+            1.0,
+            "--noise-scale",
+            min=0.0,
+            help="A flow policy's start noise N(0, s^2 I): 1 as the paper samples, 0 deterministic (docs/policy.md).",
+        ),
         perturb: str = typer.Option(
             "", "--perturb", callback=checks.perturbations, help="Comma-separated perturbations (paper Table 3)."
         ),
@@ -120,7 +126,7 @@ def register(app: typer.Typer) -> None:
                     f"checkpoint {checkpoint} was not trained on robot '{robot}'. "
                     f"Valid: {', '.join(policy.embodiment_names)}"
                 )
-            source, label = PolicySource(policy, robot), str(checkpoint)
+            source, label = PolicySource(policy, robot, noise_scale), str(checkpoint)
             side = policy.model.cfg.image.image_size
             cameras, size = tuple(policy.robots[robot]["cameras"]), (side, side)
         first = DEFAULT_EVAL_SEED if seed is None else seed
@@ -136,6 +142,7 @@ def register(app: typer.Typer) -> None:
             realtime=realtime or backend == "can",  # motors (and the emulator's physics) run on the wall clock
             videos=videos,
             video_height=video_height,
+            noise_scale=None if expert else noise_scale,
         )
         if not expert:
             # Rendering (and on CAN the servo and bus threads) needs a core of its own: with torch on every core,

@@ -45,6 +45,7 @@ class DeployConfig:
     video_height: int = VIDEO_HEIGHT  # [px] of a filmed video (4:3), whatever the policy's camera size
     save_rollouts: bool = True
     max_step: float | None = None  # extra per-step joint-change cap [rad]; default: the velocity limits
+    noise_scale: float | None = None  # a policy's start-noise scale (recorded in results.json; None: an expert)
 
 
 def evaluate(
@@ -76,6 +77,7 @@ def evaluate(
         backend=backend,
         source=source_label,
         chunking=config.chunking,
+        noise_scale=config.noise_scale,
         perturb=list(config.perturb),
         instruction_mode="seeded paraphrase",
     )

@@ -29,9 +29,10 @@ class ChunkSource(Protocol):
 class PolicySource:
     """A trained policy (``xr1cli.policy.Policy``): the only way deploy runs a checkpoint."""
 
-    def __init__(self, policy: object, embodiment: str) -> None:
+    def __init__(self, policy: object, embodiment: str, noise_scale: float = 1.0) -> None:
         self.policy = policy
         self.embodiment = embodiment
+        self.noise_scale = noise_scale
         self.chunk = int(policy.chunk)  # type: ignore[attr-defined]
         self.name = "policy"
         self._instruction = ""
@@ -51,7 +52,7 @@ class PolicySource:
         seed = self._seed * 100_003 + self._calls
         self._calls += 1
         return self.policy.predict_chunk(  # type: ignore[attr-defined]
-            observation, self._instruction, self.embodiment, seed=seed
+            observation, self._instruction, self.embodiment, seed=seed, noise_scale=self.noise_scale
         )
 
 
