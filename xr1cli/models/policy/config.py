@@ -188,7 +188,8 @@ PRESETS: tuple[PolicyConfig, ...] = (
         name="cpu",
         **_stage1("cpu"),
         layout="decoder-only",
-        image=ImageConfig(96, 12, vit(96, 2, 4), tokens=16, pool="grid", stem="conv"),
+        # ACT's image pathway at a quarter of ResNet-18's widths: 3 x 3 cells per 96-px camera (docs/demo.md)
+        image=ImageConfig(96, 32, vit(96, 2, 4), tokens=9, pool="grid", stem="resnet"),
         backbone=vit(128, 3, 4),
         language=LanguageConfig(layers=2),
         batch_size=16,
