@@ -15,6 +15,7 @@ keys/values are cached across the Euler steps. Nothing here imports the training
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +26,23 @@ from xr1cli.checkpoints import POLICY_STAGES, loading, open_checkpoint
 from xr1cli.data.preprocess import InputLayout, observation_inputs
 from xr1cli.errors import CheckpointError, unknown_choice
 from xr1cli.robots.interface import Observation
+
+
+@dataclass(frozen=True)
+class Sampling:
+    """How a flow policy turns noise into a chunk (docs/policy.md measures the choices).
+
+    noise_scale: the start noise is N(0, noise_scale^2 I); 1 samples as the paper does, 0 is deterministic.
+    flow_steps: Euler steps from t = 1 to 0; None: the checkpoint's (10 for every preset)."""
+
+    noise_scale: float = 1.0
+    flow_steps: int | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        return {"noise_scale": self.noise_scale, "flow_steps": self.flow_steps}
+
+
+PAPER_SAMPLING = Sampling()
 
 
 class Policy:
@@ -96,15 +114,17 @@ class Policy:
         instruction: str,
         embodiment: str,
         seed: int | None = None,
-        noise_scale: float = 1.0,
+        sampling: Sampling = PAPER_SAMPLING,
     ) -> np.ndarray:
         """(H, action_dim) float64 actions in robot units; the same seed gives the same chunk.
 
-        ``noise_scale``: a flow policy's start noise is N(0, noise_scale^2 I): 1 samples as the paper does, 0 is a
-        deterministic chunk (docs/policy.md measures both). A regression policy ignores it."""
+        ``sampling``: how a flow policy integrates its chunk (a regression policy ignores it)."""
         cfg = self.model.cfg
         batch = self.batch(observation, instruction, embodiment)
         rng = np.random.default_rng(seed)
-        noise = torch.from_numpy(rng.standard_normal((1, cfg.chunk, cfg.max_dim), dtype=np.float32)) * noise_scale
-        actions = self.model.sample(batch, noise.to(self.device))[0, :, : self.action_dim(embodiment)]
+        noise = torch.from_numpy(rng.standard_normal((1, cfg.chunk, cfg.max_dim), dtype=np.float32))
+        noise = noise * sampling.noise_scale
+        actions = self.model.sample(batch, noise.to(self.device), sampling.flow_steps)[
+            0, :, : self.action_dim(embodiment)
+        ]
         return self.stats.unnormalize(embodiment, "action", actions.double().cpu().numpy())

@@ -13,7 +13,7 @@ import torch
 
 from tests.train.episodes import write_square_episode
 from xr1cli.errors import CheckpointError, UsageError
-from xr1cli.policy import Policy
+from xr1cli.policy import Policy, Sampling
 from xr1cli.robots.interface import Observation
 
 
@@ -53,9 +53,12 @@ def test_reloaded_checkpoint_predicts_identically_with_the_same_seed(run, tmp_pa
 def test_zero_noise_scale_makes_the_chunk_independent_of_the_seed(run):
     p = Policy.from_checkpoint(run)
     obs = _obs(1, ("front", "wrist"))
-    one, two = (p.predict_chunk(obs, "move the square", "ur5e", seed=s, noise_scale=0.0) for s in (1, 2))
+    zero = Sampling(noise_scale=0.0)
+    one, two = (p.predict_chunk(obs, "move the square", "ur5e", seed=s, sampling=zero) for s in (1, 2))
     assert np.array_equal(one, two)
     assert not np.allclose(one, p.predict_chunk(obs, "move the square", "ur5e", seed=1))  # scale 1: a sample
+    coarse = p.predict_chunk(obs, "move the square", "ur5e", seed=1, sampling=Sampling(0.0, flow_steps=1))
+    assert not np.allclose(one, coarse)  # one Euler step instead of the checkpoint's 10
 
 
 def test_chunk_is_unnormalized_into_robot_units(run):

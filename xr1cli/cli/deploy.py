@@ -59,6 +59,9 @@ def register(app: typer.Typer) -> None:
             min=0.0,
             help="A flow policy's start noise N(0, s^2 I): 1 as the paper samples, 0 deterministic (docs/policy.md).",
         ),
+        flow_steps: int | None = typer.Option(
+            None, "--flow-steps", min=1, help="A flow policy's Euler steps per chunk. Default: the checkpoint's (10)."
+        ),
         perturb: str = typer.Option(
             "", "--perturb", callback=checks.perturbations, help="Comma-separated perturbations (paper Table 3)."
         ),
@@ -117,7 +120,7 @@ def register(app: typer.Typer) -> None:
                 raise UsageError("--expert needs --robot")
             source, label, cameras, size = ExpertSource(), "scripted-expert", None, (96, 96)
         else:
-            from xr1cli.policy import Policy
+            from xr1cli.policy import Policy, Sampling
 
             policy = Policy.from_checkpoint(checkpoint)
             robot = robot or _only(policy.embodiment_names, checkpoint)
@@ -126,7 +129,8 @@ def register(app: typer.Typer) -> None:
                     f"checkpoint {checkpoint} was not trained on robot '{robot}'. "
                     f"Valid: {', '.join(policy.embodiment_names)}"
                 )
-            source, label = PolicySource(policy, robot, noise_scale), str(checkpoint)
+            sampling = Sampling(noise_scale, flow_steps)
+            source, label = PolicySource(policy, robot, sampling), str(checkpoint)
             side = policy.model.cfg.image.image_size
             cameras, size = tuple(policy.robots[robot]["cameras"]), (side, side)
         first = DEFAULT_EVAL_SEED if seed is None else seed
@@ -142,7 +146,7 @@ def register(app: typer.Typer) -> None:
             realtime=realtime or backend == "can",  # motors (and the emulator's physics) run on the wall clock
             videos=videos,
             video_height=video_height,
-            noise_scale=None if expert else noise_scale,
+            sampling=None if expert else sampling.to_json(),
         )
         if not expert:
             # Rendering (and on CAN the servo and bus threads) needs a core of its own: with torch on every core,

@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -45,7 +46,7 @@ class DeployConfig:
     video_height: int = VIDEO_HEIGHT  # [px] of a filmed video (4:3), whatever the policy's camera size
     save_rollouts: bool = True
     max_step: float | None = None  # extra per-step joint-change cap [rad]; default: the velocity limits
-    noise_scale: float | None = None  # a policy's start-noise scale (recorded in results.json; None: an expert)
+    sampling: dict[str, Any] | None = None  # a policy's Sampling.to_json() (recorded in results.json; None: an expert)
 
 
 def evaluate(
@@ -77,7 +78,7 @@ def evaluate(
         backend=backend,
         source=source_label,
         chunking=config.chunking,
-        noise_scale=config.noise_scale,
+        sampling=config.sampling,
         perturb=list(config.perturb),
         instruction_mode="seeded paraphrase",
     )

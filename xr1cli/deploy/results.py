@@ -66,7 +66,7 @@ class DeployResults:
     chunking: str
     perturb: list[str]
     instruction_mode: str
-    noise_scale: float | None = None  # how a flow policy's chunks were sampled (None: an expert)
+    sampling: dict[str, Any] | None = None  # how a flow policy's chunks were sampled (None: an expert)
     episodes: list[EpisodeResult] = field(default_factory=list)
 
     @property

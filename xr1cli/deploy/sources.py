@@ -29,10 +29,11 @@ class ChunkSource(Protocol):
 class PolicySource:
     """A trained policy (``xr1cli.policy.Policy``): the only way deploy runs a checkpoint."""
 
-    def __init__(self, policy: object, embodiment: str, noise_scale: float = 1.0) -> None:
+    def __init__(self, policy: object, embodiment: str, sampling: object | None = None) -> None:
+        """``sampling``: an ``xr1cli.policy.Sampling`` (None: the paper's)."""
         self.policy = policy
         self.embodiment = embodiment
-        self.noise_scale = noise_scale
+        self.sampling = {} if sampling is None else {"sampling": sampling}
         self.chunk = int(policy.chunk)  # type: ignore[attr-defined]
         self.name = "policy"
         self._instruction = ""
@@ -52,7 +53,7 @@ class PolicySource:
         seed = self._seed * 100_003 + self._calls
         self._calls += 1
         return self.policy.predict_chunk(  # type: ignore[attr-defined]
-            observation, self._instruction, self.embodiment, seed=seed, noise_scale=self.noise_scale
+            observation, self._instruction, self.embodiment, seed=seed, **self.sampling
         )
 
 
