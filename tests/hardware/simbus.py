@@ -17,8 +17,8 @@ import can
 
 from xr1cli.hardware import damiao as dm
 from xr1cli.hardware.config import MotorConfig
+from xr1cli.hardware.damiao_driver import silence
 from xr1cli.hardware.motorbus import MotorBus
-from xr1cli.hardware.servo import silence
 
 SERVO_HZ = 100.0
 FEEDBACK_TIMEOUT = 0.05  # [s] the defaults of hardware.toml

@@ -159,7 +159,8 @@ def test_hw_errors_are_one_line() -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["franka_dual", "ur5e_dual", "agilex_dual", "humanoid_upper", "ur5e"])
 def test_every_robot_runs_on_emulated_motors(name: str) -> None:
-    """Each robot's own hardware.toml behind CanRobot: connect, move every joint a little, close."""
+    """Each robot's own hardware.toml behind CanRobot (Damiao motors or Piper arms): connect, move every joint a
+    little, close."""
     from xr1cli.robots.description import load_robot, robot_names
 
     if name not in robot_names():
@@ -167,7 +168,8 @@ def test_every_robot_runs_on_emulated_motors(name: str) -> None:
     description = load_robot(name)
     hw = load_hardware(description)
     motors = tuple(replace(m, can_timeout=20_000) for m in hw.motors)  # motor watchdogs 1 s: not the subject here
-    hw = replace(hw, feedback_timeout=1.0, motors=motors, bus=replace(hw.bus, reply_timeout=0.02, send_timeout=0.02))
+    bus = replace(hw.bus, reply_timeout=0.02, send_timeout=0.02) if hw.bus is not None else None
+    hw = replace(hw, feedback_timeout=1.0, motors=motors, bus=bus)
     with CanRobot(description, hw, emulate=True) as robot:
         q0 = robot.observe().state(description)
         target = np.clip(q0 + 0.2, robot.action_space.low, robot.action_space.high)

@@ -60,7 +60,8 @@ def test_missing_file_is_one_line(tiny, tmp_path: Path) -> None:
 def test_every_robot_hardware_toml_validates(name: str) -> None:
     description = load_robot(name)
     hw = load_hardware(description)
-    assert [m.joint for m in hw.motors] == list(description.action_names)
+    piper = [j for p in hw.piper_arms for j in (*description.arm(p.arm).joints, f"{p.arm}_gripper")]
+    assert sorted([m.joint for m in hw.motors] + piper) == sorted(description.action_names)  # each joint: one driver
 
 
 @pytest.mark.parametrize("name", robot_names())

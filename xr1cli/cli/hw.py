@@ -1,4 +1,4 @@
-"""`xr1 hw`: CAN motor tools — scan, check, zero, emulate, template."""
+"""`xr1 hw`: CAN hardware tools — scan, check, zero, emulate, template (Damiao motors; `check` also Piper arms)."""
 
 from __future__ import annotations
 
@@ -50,6 +50,38 @@ def _load(robot: str, options: BusOptions):  # noqa: ANN202
     return description, hw, bus
 
 
+def _damiao_only(robot: str, command: str) -> None:
+    """`xr1 hw scan|zero|template` speak the Damiao protocol: a robot with no Damiao motor gets one line."""
+    from xr1cli.hardware.config import load_hardware
+    from xr1cli.robots.description import load_robot
+
+    hw = load_hardware(load_robot(robot))
+    if not hw.motors:
+        arms = ", ".join(p.arm for p in hw.piper_arms)
+        raise HardwareError(
+            f"`xr1 hw {command}` is for Damiao motors; robot '{hw.robot}' has Piper arms ({arms}): "
+            "use `xr1 hw check` to read their status"
+        )
+
+
+def _check_pipers(robot: str, options: BusOptions) -> list[str]:
+    """Read each Piper arm's status, print the table; the problems, one line each."""
+    from xr1cli.hardware.config import load_hardware
+    from xr1cli.hardware.tools import piper_check
+    from xr1cli.robots.description import load_robot
+
+    description = load_robot(robot)
+    hw = load_hardware(description, options.hardware)
+    if options.channel is not None and len(hw.piper_arms) > 1:
+        raise UsageError(f"robot '{robot}' has {len(hw.piper_arms)} buses: set their channels in a hardware.toml")
+    reports = []
+    for arm in hw.piper_arms:
+        bus = arm.bus.with_overrides(interface=options.interface, channel=options.channel)
+        reports.append(piper_check(description, arm, bus))
+    _print_pipers(reports)
+    return [f"arm '{r.arm.arm}': {'; '.join(r.problems)}" for r in reports if r.problems]
+
+
 def _scan(robot: str, options: BusOptions) -> list:
     """Scan the robot's motors and print the table; the reports."""
     from xr1cli.hardware.tools import scan
@@ -81,24 +113,39 @@ def register(app: typer.Typer) -> None:
         robot: str = ROBOT,
         bus_options: BusOptions = BusOptions(),
     ) -> None:
+        _damiao_only(robot, "scan")
         reports = _scan(robot, bus_options)
         missing = [r.motor.joint for r in reports if not r.answered]
         if missing:
             raise HardwareError(f"{len(missing)} of {len(reports)} motors did not answer: {', '.join(missing)}")
 
-    @hw.command(help="Check every motor: answers, position within limits, temperatures, faults, PMAX/VMAX/TMAX.")
+    @hw.command(
+        help="Check every motor: answers, position within limits, temperatures, faults, PMAX/VMAX/TMAX "
+        "(a Piper arm: its status, joints, temperatures, voltage and faults, listened to)."
+    )
     @with_bus_options
     def check(
         robot: str = ROBOT,
         bus_options: BusOptions = BusOptions(),
     ) -> None:
-        reports = _scan(robot, bus_options)
-        bad = [f"{r.motor.joint}: {'; '.join(r.problems)}" for r in reports if r.problems]
+        from xr1cli.hardware.config import load_hardware
+        from xr1cli.robots.description import load_robot
+
+        hw_desc = load_hardware(load_robot(robot), bus_options.hardware)
+        bad, checked = [], []
+        if hw_desc.motors:
+            reports = _scan(robot, bus_options)
+            bad += [f"{r.motor.joint}: {'; '.join(r.problems)}" for r in reports if r.problems]
+            checked.append(f"{len(reports)} motors")
+        if hw_desc.piper_arms:
+            bad += _check_pipers(robot, bus_options)
+            checked.append(f"{len(hw_desc.piper_arms)} Piper arms")
         if bad:
+            what = "motor(s)" if not hw_desc.piper_arms else "check(s)"
             raise HardwareError(
-                f"{len(bad)} motor(s) failed the check — {bad[0]}" + (" (and more above)" if len(bad) > 1 else "")
+                f"{len(bad)} {what} failed the check — {bad[0]}" + (" (and more above)" if len(bad) > 1 else "")
             )
-        console.print(f"all {len(reports)} motors OK")
+        console.print(f"all {' and '.join(checked)} OK")
 
     @hw.command(help="Make the present position of motors their zero (motors are disabled first).")
     @with_bus_options
@@ -111,6 +158,7 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         from xr1cli.hardware.tools import set_zero
 
+        _damiao_only(robot, "zero")
         _, hw_desc, bus = _load(robot, bus_options)
         joints = [m.joint for m in hw_desc.motors] if all_motors else joint
         if not yes:
@@ -151,15 +199,29 @@ def register(app: typer.Typer) -> None:
                 sim = stack.enter_context(SimRobot(description, task=task, render=False))
                 sim.reset(None)
                 plant = MujocoPlant.from_sim(sim, description, hw_desc)
-            emulator = stack.enter_context(Emulator(description, hw_desc, plant=plant))
-            url = emulator.start_slcan(slcan_port)
             scene = f" in the '{task}' scene" if task else ""
-            console.print(
-                f"emulating {len(emulator.motors)} motors of '{description.name}'{scene} on {url}",
-                highlight=False,
-                soft_wrap=True,
-            )
-            console.print(f"connect with: --interface slcan --channel {url}", highlight=False, soft_wrap=True)
+            if hw_desc.piper_arms:
+                from xr1cli.hardware.piper_station import PiperStation
+
+                if hw_desc.motors:
+                    raise HardwareError(f"robot '{robot}' mixes Damiao and Piper arms: the emulators serve one kind")
+                emulator = stack.enter_context(PiperStation(description, hw_desc, plant=plant))
+                for arm, url in emulator.start_slcan().items():
+                    console.print(
+                        f"emulating Piper arm '{arm}' of '{description.name}'{scene} on {url}: in a hardware.toml, "
+                        f'its [arms.bus] interface = "slcan", channel = "{url}"',
+                        highlight=False,
+                        soft_wrap=True,
+                    )
+            else:
+                emulator = stack.enter_context(Emulator(description, hw_desc, plant=plant))
+                url = emulator.start_slcan(slcan_port)
+                console.print(
+                    f"emulating {len(emulator.motors)} motors of '{description.name}'{scene} on {url}",
+                    highlight=False,
+                    soft_wrap=True,
+                )
+                console.print(f"connect with: --interface slcan --channel {url}", highlight=False, soft_wrap=True)
             if sim is not None:
                 from xr1cli.hardware.scene_control import SceneServer
 
@@ -204,6 +266,29 @@ def _print(reports: list, bus) -> None:  # noqa: ANN001
             pos,
             temps,
             lim,
+            "; ".join(r.problems) or "ok",
+        )
+    console.print(table)
+
+
+def _print_pipers(reports: list) -> None:
+    from rich.table import Table
+
+    table = Table(title="Piper arms")
+    for col in ("arm", "bus", "mode", "state", "J1..J6 [rad]", "stroke [m]", "V", "T max", "enabled", "problems"):
+        table.add_column(col)
+    for r in reports:
+        b = r.arm.bus
+        table.add_row(
+            r.arm.arm,
+            f"{b.interface}:{b.channel}",
+            r.ctrl_mode,
+            r.state,
+            " ".join(f"{x:+.3f}" for x in r.positions) or "-",
+            f"{r.stroke:.4f}" if r.stroke is not None else "-",
+            f"{r.voltage:.1f}" if r.voltage is not None else "-",
+            f"{r.hottest}" if r.hottest is not None else "-",
+            ",".join(map(str, r.enabled)) or "none",
             "; ".join(r.problems) or "ok",
         )
     console.print(table)

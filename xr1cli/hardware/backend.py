@@ -1,20 +1,24 @@
-"""The CAN backend: a :class:`Robot` whose joints and grippers are Damiao motors on a python-can bus.
+"""The CAN backend: a :class:`Robot` whose arms are driven over python-can buses, each arm by its driver.
 
-A servo thread runs command cycles at ``servo_hz``: one MIT frame per motor, then feedback. ``act()`` only sets
-the target; the servo thread ramps to it over one control period, which also feeds the motors' own CAN-timeout
-watchdogs. The step cap is the safety filter's, in front of the robot (:mod:`xr1cli.robots.safety`: one instance
+An arm's driver (:mod:`xr1cli.hardware.driver`) is ``damiao`` (one Damiao motor per joint, MIT mode; every Damiao
+arm on one bus) or ``piper`` (an AgileX Piper arm controller on a bus of its own), as ``hardware.toml`` says.
+A servo thread runs command cycles at ``servo_hz``: each driver sends its command frames (Damiao: one MIT frame
+per motor), then reads feedback. ``act()`` only sets the target; the servo thread ramps to it over one control
+period, which also feeds the Damiao motors' own CAN-timeout watchdogs (a driver without such a watchdog gets the
+host-side one of :mod:`xr1cli.hardware.watchdog`). The step cap is the safety filter's, in front of the robot (:mod:`xr1cli.robots.safety`: one instance
 per run, applied once); what protects the motors whatever ``act()`` is sent stays here: non-finite actions are
 refused, targets are clamped to the position limits, and no setpoint moves faster than the velocity limits (a
 larger step is ramped over as long as it takes). Safe states (``docs/hardware.md``):
 
 - ``running``: the commanded target.
-- ``hold``: every motor holds the position commanded when hold began (with its own kp/kd); at connect, the
+- ``hold``: every joint holds the position commanded when hold began (Damiao: with its own kp/kd); at connect, the
   measured position. Entered when ``act()`` gets a
   non-finite action (it raises SafetyError), or when no ``act()`` came for ``command_timeout``. Left by the next
   valid ``act()`` (ramped from the hold position).
-- ``disabled`` (latched): disable frames to every motor. Entered on an e-stop, a motor fault, a silent motor (the
-  silence rule of :func:`~xr1cli.hardware.servo.silence`), a non-finite feed-forward torque, bus-off, a burst of
-  error frames, a dead bus (sends/reads keep failing), or an internal error. A trip prints one line on stderr (and
+- ``disabled`` (latched): disable frames to every motor (a Piper arm: its emergency stop, then disable). Entered
+  on an e-stop, a fault a driver reports (a motor or arm fault, silent hardware: the silence rule of
+  :func:`~xr1cli.hardware.damiao_driver.silence`; a non-finite feed-forward torque), bus-off, a burst of error
+  frames, a dead bus (sends/reads keep failing), a stalled servo thread (the host watchdog), or an internal error. A trip prints one line on stderr (and
   logs it) naming the motor, the fault and the safe state, and is kept in ``last_trip``; ``act()`` raises
   RobotTripped (a SafetyError) naming the cause; ``observe()`` returns the frozen positions with ``stale=True``.
   Only an explicit ``rearm()`` (or a reconnect) leaves it.
@@ -22,12 +26,13 @@ Every MIT command carries a feed-forward torque, the robot's gravity at the meas
 (:mod:`xr1cli.hardware.feedforward`), through the torque check.
 Leaving the context (normal end, Ctrl-C, exception) stops the servo thread and disables every motor.
 The parts of CanRobot are mixins by concept: the servo thread and safe states (:mod:`xr1cli.hardware.servo`),
-motor bring-up (:mod:`xr1cli.hardware.bringup`). An emulated task scene is a Scene of its own
+bring-up (:mod:`xr1cli.hardware.bringup`). An emulated task scene is a Scene of its own
 (:mod:`xr1cli.hardware.emulated_scene`), which resets the world through :meth:`CanRobot.reposition`.
 """
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import math
 import threading
@@ -40,15 +45,16 @@ from typing import Any
 import numpy as np
 
 from xr1cli.errors import HardwareError, RobotTripped, SafetyError, UsageError
-from xr1cli.hardware import damiao as dm
 from xr1cli.hardware.bringup import BringUpMixin, _Kinematics
 from xr1cli.hardware.cameras import CameraSource
-from xr1cli.hardware.config import HardwareDescription, load_hardware
+from xr1cli.hardware.config import BusConfig, HardwareDescription, load_hardware
+from xr1cli.hardware.driver import ArmDriver, bus_keys, make_drivers
 from xr1cli.hardware.estop import EStop, triggered
 from xr1cli.hardware.feedforward import FeedForward
 from xr1cli.hardware.motorbus import MotorBus
 from xr1cli.hardware.servo import ERROR_BURST, ERROR_WINDOW, SafeState, ServoMixin, Trip
 from xr1cli.hardware.transport import Transport
+from xr1cli.hardware.watchdog import HostWatchdog
 from xr1cli.robots.description import RobotDescription
 from xr1cli.robots.interface import Observation, ObservationSpace, Robot
 from xr1cli.robots.safety import require_finite
@@ -59,13 +65,15 @@ _channels = itertools.count()
 
 
 class CanRobot(ServoMixin, BringUpMixin, Robot):
-    """Damiao motors behind the robot interface.
+    """CAN-driven arms behind the robot interface.
 
     Args:
         description: The embodiment.
         hardware: A :class:`HardwareDescription` or a path to a hardware.toml (default: the robot's own).
-        interface, channel, bitrate: Override the bus of the hardware description.
-        emulate: Start an in-process :class:`~xr1cli.hardware.emulator.Emulator` on a private virtual channel.
+        interface, channel, bitrate: Override the bus of the hardware description (``interface`` and ``bitrate``
+            every bus's; ``channel`` only on a robot with one bus).
+        emulate: Start an in-process emulator (:func:`~xr1cli.hardware.emulator.emulate_robot`) on private
+            virtual channels, one per bus.
         emulator: An emulator already serving the bus: its cameras are rendered, its bus is used unless
             interface/channel are given (it is not stopped on close).
         estop: A threading.Event or callable; when it says stop, the robot is disabled.
@@ -109,60 +117,69 @@ class CanRobot(ServoMixin, BringUpMixin, Robot):
             if isinstance(hardware, HardwareDescription)
             else load_hardware(description, hardware and Path(hardware))
         )
-        if emulate and emulator is None:
-            interface, channel = "virtual", channel or f"xr1-emulated-{next(_channels)}"
         self.hardware = hw if servo_hz is None else replace(hw, servo_hz=servo_hz)
         self._explicit_bus = interface is not None or channel is not None
-        self.bus_config = hw.bus.with_overrides(
-            interface=interface, channel=channel, bitrate=bitrate, reply_timeout=reply_timeout
-        )
+        self._buses = _buses(hw, interface, channel, bitrate, reply_timeout, emulate and emulator is None)
+        self.bus_config: BusConfig | None = self._buses.get("damiao")  # the Damiao motors' bus (None: no motors)
         self.estop = estop
         self._emulate, self.emulator, self._own_emulator = emulate, emulator, False
         self._lock = threading.Lock()
         self.state = SafeState.DISABLED
         self.reason = "not connected"
-        self._transport: Transport | None = None
-        self.bus: MotorBus | None = None
+        self.drivers: list[ArmDriver] = []
+        self._transport: Transport | None = None  # the Damiao motors' bus, once connected
+        self.bus: MotorBus | None = None  # the Damiao motors, once connected
+        self._watchdog: HostWatchdog | None = None
         self._thread: threading.Thread | None = None
         self._running = False
         self._cameras: dict[str, CameraSource] = {}
         self._ff: FeedForward | None = None
         self._silent_cycles = 1
-        self.tripped_cycle = -1  # bus.stats.cycles when the robot entered `disabled` (-1: not tripped)
+        self.tripped_cycle = -1  # a driver's bus cycle count when the robot entered `disabled` (-1: not tripped)
         self.last_trip: Trip | None = None  # the last trip (kept after rearm(): what deploy results record)
-        self.feedforward = np.zeros(len(self.hardware.motors))  # (n_motors,) [N·m] motor side, last sent
+        self.servo_cycles = 0  # command cycles run
+        self._gripper_rows = np.array([n.endswith("_gripper") for n in self.action_space.names])
 
     # -- lifecycle -------------------------------------------------------------------------------
+    @property
+    def feedforward(self) -> np.ndarray:
+        """(n_motors,) [N·m] the Damiao motors' feed-forward torques (motor side), as last sent."""
+        d = self._damiao()
+        return d.feedforward if d is not None else np.zeros(0)
+
+    def _damiao(self):  # noqa: ANN202 - DamiaoDriver | None
+        return next((d for d in self.drivers if d.name == "damiao"), None)
+
     def _connect(self) -> None:
-        if self.emulator is not None and self.emulator.channel is not None and not self._explicit_bus:
-            self.bus_config = self.bus_config.with_overrides(
-                interface=self.emulator.interface, channel=self.emulator.channel
-            )
+        if self.emulator is not None and not self._explicit_bus:
+            for key, (interface, channel) in self.emulator.endpoints().items():
+                self._buses[key] = self._buses[key].with_overrides(interface=interface, channel=channel)
+            self.bus_config = self._buses.get("damiao")
         try:
             if self._emulate and self.emulator is None:
-                from xr1cli.hardware.emulator import Emulator
+                from xr1cli.hardware.emulator import emulate_robot
 
-                self.emulator = Emulator(self.description, self.hardware)
-                self.emulator.start_virtual(self.bus_config.channel)
+                self.emulator = emulate_robot(
+                    self.description, self.hardware, {k: b.channel for k, b in self._buses.items()}
+                )
                 self._own_emulator = True
-            self._transport = Transport(self.bus_config)
-            # a lost reply blinds its motor until written off: keep that well inside feedback_timeout
-            max_age = min(
-                self.hardware.feedback_timeout / 2, 3 * self.bus_config.reply_timeout + 1 / self.hardware.servo_hz
-            )
-            self.bus = MotorBus(self._transport, self.hardware.motors, max_age)
+            self.drivers = make_drivers(self.description, self.hardware, self._buses)
+            for d in self.drivers:
+                d.open()
+            if (damiao := self._damiao()) is not None:
+                self._transport, self.bus, self._ff = damiao.transport, damiao.bus, damiao.ff
             self._open_cameras()
             self._fk = _Kinematics(self.description)
-            mode = self.hardware.feedforward
-            self._ff = FeedForward(self.description, self.hardware.motors, mode) if mode != "none" else None
-            self._bring_up()  # enables the motors: the servo thread must follow at once (their watchdogs run)
+            self._bring_up()  # enables the hardware: the servo thread must follow at once (Damiao watchdogs run)
             self._t0 = time.monotonic()
-            # a motor is silent after feedback_timeout *and* that many of our cycles without its fresh feedback:
-            # a stall of this process (not scheduled for a while) is not a motor's silence
+            # hardware is silent after feedback_timeout *and* that many of our cycles without its fresh feedback:
+            # a stall of this process (not scheduled for a while) is not the hardware's silence
             self._silent_cycles = max(1, math.ceil(self.hardware.feedback_timeout * self.hardware.servo_hz))
             self._running = True
             self._thread = threading.Thread(target=self._servo, name="can-servo", daemon=True)
             self._thread.start()
+            if unguarded := [d for d in self.drivers if not d.own_watchdog]:
+                self._watchdog = HostWatchdog(self, unguarded)
         except BaseException:
             self._shutdown()
             raise
@@ -171,25 +188,29 @@ class CanRobot(ServoMixin, BringUpMixin, Robot):
         self._shutdown()
 
     def _shutdown(self) -> None:
-        """Stop the servo thread, disable every motor, release the bus — each step runs even if one fails."""
+        """Stop the servo thread, disable every arm, release the buses — each step runs even if one fails."""
         self._running = False
         try:
+            if self._watchdog is not None:
+                self._watchdog.stop()
+                self._watchdog = None
             if self._thread is not None and self._thread is not threading.current_thread():
                 self._thread.join(timeout=2.0)
             self._thread = None
-            if self.bus is not None:
-                for _ in range(3):
-                    if len(self.bus.special_all(dm.Special.DISABLE, 0.02)) == len(self.bus.status):
-                        break
+            for d in self.drivers:
+                with contextlib.suppress(Exception):
+                    for _ in range(3):
+                        if d.disable(0.02):
+                            break
         finally:
             self.state, self.reason = SafeState.DISABLED, "closed"
             try:
                 for cam in self._cameras.values():
                     cam.close()
                 self._cameras = {}
-                if self._transport is not None:
-                    self._transport.close()
-                    self._transport = None
+                for d in self.drivers:
+                    d.close()
+                self._transport = None
             finally:
                 if self._own_emulator and self.emulator is not None:
                     self.emulator.stop()
@@ -220,18 +241,16 @@ class CanRobot(ServoMixin, BringUpMixin, Robot):
 
     def _observe(self) -> Observation:
         q = self._measured()
-        joints, grippers = [], []
-        for value, m in zip(q, self.hardware.motors, strict=True):
-            (grippers if m.is_gripper else joints).append(value)
-        joint_positions = np.array(joints)
+        joint_positions = q[~self._gripper_rows]
         images = {name: cam.read() for name, cam in self._cameras.items()}
         now = time.monotonic()
-        assert self.bus is not None
-        oldest = min(s.last_seen for s in self.bus.status)
+        oldest = min(d.oldest_feedback() for d in self.drivers)
         return Observation(
             images=images,
             joint_positions=joint_positions,
-            gripper=np.clip(grippers, 0.0, 1.0),  # as the simulation reports it; `xr1 hw check` shows raw values
+            gripper=np.clip(
+                q[self._gripper_rows], 0.0, 1.0
+            ),  # as the simulation reports it; `xr1 hw check` shows raw values
             timestamp=now - self._t0,
             ee_poses=self._fk.ee_poses(joint_positions),
             # tripped: positions frozen at the last reading; or a motor without fresh feedback for its timeout
@@ -241,10 +260,10 @@ class CanRobot(ServoMixin, BringUpMixin, Robot):
     def reposition(self, move: Callable[[], np.ndarray]) -> Observation:
         """Let something else move the motors (an emulated scene's reset teleports the arm), then hold there.
 
-        While ``move()`` runs the servo thread sends no MIT command (it keeps refreshing feedback), so no command
+        While ``move()`` runs the servo thread sends no command (it keeps refreshing feedback), so no command
         for the old pose drags the new one back. ``move()`` returns the joint positions (action layout, joint
-        side) the motors are at afterwards; the robot holds them (``hold``) and returns the first observation fed
-        by replies to frames sent after the move.
+        side) the joints are at afterwards; the robot holds them (``hold``) and returns the first observation fed
+        by feedback fresher than the move.
 
         Raises:
             SafetyError: the robot is disabled (or ``move()`` failed: the robot trips).
@@ -265,16 +284,15 @@ class CanRobot(ServoMixin, BringUpMixin, Robot):
                 home = np.clip(joints, self._low, self._high)
                 self._hold = home
                 self.state, self.reason = SafeState.HOLD, "reset"
-                for s in self.bus.status:  # type: ignore[union-attr]
-                    s.accept_jump = True  # the scene teleported: the next reply may move faster than VMAX
+                for d in self.drivers:
+                    d.accept_jump()  # the scene teleported: the next feedback may move faster than the joints can
             self._paused = False
             t_moved = time.monotonic()
         return self._await_feedback_after(t_moved)
 
     def _await_feedback_after(self, t: float) -> Observation:
-        assert self.bus is not None
         deadline = t + 1.0
-        while any(s.answered_sent <= t for s in self.bus.status):  # answers to frames sent after t
+        while not all(d.answered_after(t) for d in self.drivers):
             if time.monotonic() > deadline or self.state is SafeState.DISABLED:
                 raise HardwareError(f"no feedback after resetting the emulated scene ({self.reason})")
             time.sleep(0.002)
@@ -292,3 +310,29 @@ class CanRobot(ServoMixin, BringUpMixin, Robot):
     def observation_space(self) -> ObservationSpace:
         names = list(self._cameras) if self._cameras else list(self.camera_names or self.description.camera_names)
         return ObservationSpace(cameras={n: self.camera_size for n in names}, state=self.action_space)
+
+
+def _buses(
+    hw: HardwareDescription,
+    interface: str | None,
+    channel: str | None,
+    bitrate: int | None,
+    reply_timeout: float | None,
+    emulate: bool,
+) -> dict[str, BusConfig]:
+    """Each driver's bus (``damiao``, or a Piper arm's name) with the overrides: ``channel`` names one bus only;
+    ``emulate`` puts every bus on a private virtual channel."""
+    buses = bus_keys(hw)
+    if channel is not None and len(buses) > 1:
+        listed = ", ".join(f"{k}: {b.channel}" for k, b in buses.items())
+        raise UsageError(f"robot '{hw.robot}' has {len(buses)} buses ({listed}): set their channels in a hardware.toml")
+    if emulate:
+        n = next(_channels)
+        interface = "virtual"
+        names = {k: channel or f"xr1-emulated-{n}" if k == "damiao" else f"xr1-emulated-{n}-{k}" for k in buses}
+        return {k: b.with_overrides(interface=interface, channel=names[k], bitrate=bitrate, reply_timeout=reply_timeout)
+                for k, b in buses.items()}  # fmt: skip
+    return {
+        k: b.with_overrides(interface=interface, channel=channel, bitrate=bitrate, reply_timeout=reply_timeout)
+        for k, b in buses.items()
+    }

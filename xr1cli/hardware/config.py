@@ -1,8 +1,14 @@
 """Hardware descriptions: ``robots/<name>/hardware.toml`` validated into frozen dataclasses.
 
-The file maps every joint and gripper of ``robot.toml`` to a motor on a CAN bus (format: ``docs/hardware.md``).
-Joint and motor positions are related by ``q_joint = direction * q_motor + zero_offset``; a gripper's normalized
-command c in [0, 1] maps to the motor position ``open + c * (closed - open)`` (its ``gripper_open/closed`` [rad]).
+Every arm of ``robot.toml`` has a driver (format: ``docs/hardware.md``; the drivers: :mod:`xr1cli.hardware.driver`):
+
+- ``damiao`` (the default): one Damiao motor per joint and gripper, ``[[motors]]`` on the one ``[bus]`` that all
+  Damiao arms share. Joint and motor positions are related by ``q_joint = direction * q_motor + zero_offset``; a
+  gripper's normalized command c in [0, 1] maps to the motor position ``open + c * (closed - open)`` (its
+  ``gripper_open/closed`` [rad]).
+- ``piper``: an AgileX Piper arm controller on a bus of its own (``[[arms]]`` with ``driver = "piper"`` and an
+  ``[arms.bus]``): joint angles are the controller's, a gripper's c maps to the stroke ``open + c * (closed - open)``
+  [m].
 """
 
 from __future__ import annotations
@@ -13,10 +19,13 @@ from typing import Any
 
 from xr1cli.errors import HardwareError
 from xr1cli.hardware.damiao import KD_MAX, KP_MAX, MOTOR_TYPES, TIMEOUT_UNIT, MotorLimits
+from xr1cli.hardware.piper import COLLISION_LEVEL_MAX, DOCUMENTED_LIMITS, GRIPPER_EFFORT_MAX, N_JOINTS, PiperLimits
 from xr1cli.robots.description import RobotDescription
 from xr1cli.tomlfields import Fields, read_toml
 
 FEEDFORWARD = ("gravity", "bias", "none")  # [control] feedforward: xr1cli.hardware.feedforward
+DRIVERS = ("damiao", "piper")  # an arm's `driver`: xr1cli.hardware.driver
+PIPER_BITRATE = 1_000_000  # [bit/s] a Piper controller's bus
 INTERFACES = ("socketcan", "pcan", "slcan", "serial", "virtual", "kvaser", "vector", "ixxat", "gs_usb", "udp_multicast")
 
 
@@ -79,6 +88,27 @@ class MotorConfig:
 
 
 @dataclass(frozen=True)
+class PiperArmConfig:
+    """One arm driven by its AgileX Piper controller, on a bus of its own."""
+
+    arm: str  # an arm name of robot.toml
+    bus: BusConfig
+    limits: PiperLimits  # the description's joint limits within the documented ones (never wider)
+    gripper_open: float = 0.07  # [m] stroke when open (c = 0)
+    gripper_closed: float = 0.0  # [m] stroke when closed (c = 1)
+    gripper_effort: float = 1.0  # [N·m] gripping effort, 0..5
+    collision_levels: tuple[int, ...] = (5,) * N_JOINTS  # per joint 0..8 (0 = collision detection off)
+    speed_percent: int = 100  # [%] the controller's own speed cap on joint moves (the host ramps the targets)
+
+    def stroke(self, c: float) -> float:
+        """Normalized gripper command -> stroke [m]."""
+        return self.gripper_open + c * (self.gripper_closed - self.gripper_open)
+
+    def from_stroke(self, stroke: float) -> float:
+        return (stroke - self.gripper_open) / (self.gripper_closed - self.gripper_open)
+
+
+@dataclass(frozen=True)
 class CameraConfig:
     name: str
     source: int | str  # OpenCV device index or URL; "emulator" = rendered by the emulator
@@ -88,14 +118,19 @@ class CameraConfig:
 class HardwareDescription:
     robot: str
     path: Path
-    bus: BusConfig
-    motors: tuple[MotorConfig, ...]  # in action order: per arm its joints, then its gripper
+    bus: BusConfig | None  # the Damiao motors' bus (None: no Damiao arm)
+    motors: tuple[MotorConfig, ...]  # Damiao motors in action order: per arm its joints, then its gripper
     cameras: tuple[CameraConfig, ...] = ()
     servo_hz: float = 100.0  # [Hz] command + feedback cycles of the backend's servo thread
     max_step: float = 0.2  # [rad] per-step joint change cap (gripper rows: normalized units)
     feedback_timeout: float = 0.05  # [s] a motor silent this long puts the robot in its fault state
     command_timeout: float = 0.25  # [s] no act() for this long: the backend's watchdog holds position
     feedforward: str = "gravity"  # a FEEDFORWARD mode: the torque added to every MIT command (feedforward.py)
+    piper_arms: tuple[PiperArmConfig, ...] = ()  # arms driven by a Piper controller, in robot.toml's arm order
+
+    def driver_of(self, arm: str) -> str:
+        """The driver name of an arm (a :data:`DRIVERS` entry)."""
+        return "piper" if any(p.arm == arm for p in self.piper_arms) else "damiao"
 
     def motor(self, joint: str) -> MotorConfig:
         for m in self.motors:
@@ -119,30 +154,52 @@ def _get(table: dict[str, Any], key: str, kind: type | tuple[type, ...], where: 
     return Fields(table, where, HardwareError).get(key, kind, default)
 
 
+def _bus(b: dict[str, Any], where: str) -> BusConfig:
+    interface = _get(b, "interface", str, where)
+    if interface not in INTERFACES:
+        raise HardwareError(f"{where}: interface '{interface}' is not one of {', '.join(INTERFACES)}")
+    return BusConfig(
+        interface=interface,
+        channel=_get(b, "channel", str, where),
+        bitrate=_get(b, "bitrate", int, where, 1_000_000),
+        send_timeout=_get(b, "send_timeout", float, where, 0.005),
+        reply_timeout=_get(b, "reply_timeout", float, where, 0.008),
+    )
+
+
 def parse_hardware(raw: dict[str, Any], description: RobotDescription, path: Path) -> HardwareDescription:
     where = str(path)
-    b = _get(raw, "bus", dict, where)
-    interface = _get(b, "interface", str, f"{where} [bus]")
-    if interface not in INTERFACES:
-        raise HardwareError(f"{where} [bus]: interface '{interface}' is not one of {', '.join(INTERFACES)}")
-    bus = BusConfig(
-        interface=interface,
-        channel=_get(b, "channel", str, f"{where} [bus]"),
-        bitrate=_get(b, "bitrate", int, f"{where} [bus]", 1_000_000),
-        send_timeout=_get(b, "send_timeout", float, f"{where} [bus]", 0.005),
-        reply_timeout=_get(b, "reply_timeout", float, f"{where} [bus]", 0.008),
-    )
-    defaults = _get(raw, "defaults", dict, where, {})
-    motors = [_motor(m, defaults, f"{where} motors[{i}]") for i, m in enumerate(_get(raw, "motors", list, where))]
+    arm_names = [a.name for a in description.arms]
+    piper_arms = []
+    for i, a in enumerate(_get(raw, "arms", list, where, [])):
+        w = f"{where} arms[{i}]"
+        name = _get(a, "name", str, w)
+        if name not in arm_names:
+            raise HardwareError(
+                f"{w}: '{name}' is not an arm of robot '{description.name}' (valid: {', '.join(arm_names)})"
+            )
+        driver = _get(a, "driver", str, w, "damiao")
+        if driver not in DRIVERS:
+            raise HardwareError(f"{w}: driver '{driver}' is not one of {', '.join(DRIVERS)}")
+        if driver == "piper":
+            piper_arms.append(_piper_arm(a, description.arm(name), w))
+    if len({p.arm for p in piper_arms}) != len(piper_arms):
+        raise HardwareError(f"{where}: an arm is described more than once")
+    piper_names = {p.arm for p in piper_arms}
+    piper_arms.sort(key=lambda p: arm_names.index(p.arm))
+    damiao_arms = [a for a in description.arms if a.name not in piper_names]
 
-    expected = _action_joints(description)
+    bus = _bus(_get(raw, "bus", dict, where), f"{where} [bus]") if damiao_arms or "bus" in raw else None
+    defaults = _get(raw, "defaults", dict, where, {})
+    motors = [_motor(m, defaults, f"{where} motors[{i}]") for i, m in enumerate(_get(raw, "motors", list, where, []))]
+
+    expected = [j for a in damiao_arms for j in (*a.joints, f"{a.name}_gripper")]
     by_joint = {m.joint: m for m in motors}
     if len(by_joint) != len(motors):
         raise HardwareError(f"{where}: a joint is mapped to more than one motor")
     if unknown := sorted(set(by_joint) - set(expected)):
-        raise HardwareError(
-            f"{where}: '{unknown[0]}' is not a joint of robot '{description.name}' (valid: {', '.join(expected)})"
-        )
+        valid = ", ".join(expected) or "none: every arm has a Piper driver"
+        raise HardwareError(f"{where}: '{unknown[0]}' is not a joint of robot '{description.name}' (valid: {valid})")
     if missing := [j for j in expected if j not in by_joint]:
         raise HardwareError(f"{where}: no motor for '{missing[0]}' (every joint and gripper needs one)")
     for m in motors:
@@ -183,7 +240,40 @@ def parse_hardware(raw: dict[str, Any], description: RobotDescription, path: Pat
         feedback_timeout=_get(s, "feedback_timeout", float, sw, 0.05),
         command_timeout=_get(s, "command_timeout", float, sw, 0.25),
         feedforward=feedforward,
+        piper_arms=tuple(piper_arms),
     )
+
+
+def _piper_arm(raw: dict[str, Any], arm: Any, where: str) -> PiperArmConfig:
+    """An ``[[arms]]`` table with ``driver = "piper"``: its bus and what bring-up sets on the controller."""
+    bus = _bus(_get(raw, "bus", dict, where), f"{where} bus")
+    if bus.bitrate != PIPER_BITRATE:
+        raise HardwareError(f"{where} bus: a Piper controller's bus runs at {PIPER_BITRATE} bit/s, not {bus.bitrate}")
+    if arm.dof != N_JOINTS:
+        raise HardwareError(f"{where}: a Piper arm has {N_JOINTS} joints; arm '{arm.name}' has {arm.dof}")
+    joints = [tuple(x) for x in _get(raw, "joint_limits", list, where, [list(lim) for lim in arm.position_limits])]
+    if len(joints) != N_JOINTS or any(len(x) != 2 for x in joints):
+        raise HardwareError(f"{where}: joint_limits are {N_JOINTS} pairs [lower, upper] [rad]")
+    # never wider than robot.toml's limits nor than the documented ones (PiperLimits.narrowed refuses those)
+    joints = [(max(lo, dlo), min(hi, dhi)) for (lo, hi), (dlo, dhi) in zip(joints, arm.position_limits, strict=True)]
+    g_open = _get(raw, "gripper_open", float, where, 0.07)
+    g_closed = _get(raw, "gripper_closed", float, where, 0.0)
+    if g_open == g_closed:
+        raise HardwareError(f"{where}: gripper_open and gripper_closed [m] must differ")
+    try:
+        limits = DOCUMENTED_LIMITS.narrowed(joints, (min(g_open, g_closed), max(g_open, g_closed)))
+    except ValueError as e:  # PiperRangeError: wider than the documented limits, or not finite
+        raise HardwareError(f"{where}: {e}") from None
+    effort = _get(raw, "gripper_effort", float, where, 1.0)
+    if not 0 <= effort <= GRIPPER_EFFORT_MAX:
+        raise HardwareError(f"{where}: gripper_effort must be in [0, {GRIPPER_EFFORT_MAX:g}] N·m")
+    levels = tuple(_get(raw, "collision_levels", list, where, [5] * N_JOINTS))
+    if len(levels) != N_JOINTS or not all(isinstance(v, int) and 0 <= v <= COLLISION_LEVEL_MAX for v in levels):
+        raise HardwareError(f"{where}: collision_levels are {N_JOINTS} integers 0..{COLLISION_LEVEL_MAX} (0 = off)")
+    speed = _get(raw, "speed_percent", int, where, 100)
+    if not 1 <= speed <= 100:
+        raise HardwareError(f"{where}: speed_percent must be in 1..100")
+    return PiperArmConfig(arm.name, bus, limits, g_open, g_closed, effort, levels, speed)
 
 
 def _action_joints(description: RobotDescription) -> list[str]:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import heapq
+import itertools
 import random
 import threading
 import time
@@ -19,6 +20,7 @@ from typing import Any, Protocol, Self
 
 import can
 
+from xr1cli.errors import HardwareError
 from xr1cli.hardware import damiao as dm
 from xr1cli.hardware.config import HardwareDescription, load_hardware
 from xr1cli.hardware.motor_model import EmulatedMotor
@@ -53,6 +55,7 @@ class Faults:
         return left > 0
 
 
+_scenes = itertools.count()
 MAX_STEPS_PER_TURN = 4  # physics steps between two looks at the bus: replies never wait behind a long catch-up
 
 
@@ -312,6 +315,10 @@ class Emulator(PortServing):
             self.frames_out += 1
             self._port.send(msg)
 
+    def endpoints(self) -> dict[str, tuple[str, str]]:
+        """The bus it serves, by driver bus key (``damiao``): (interface, channel); empty before it starts."""
+        return {"damiao": (self.interface, self.channel)} if self.interface and self.channel else {}
+
     # -- inspection (tests, CLI) -----------------------------------------------------------------
     def motor(self, joint: str) -> EmulatedMotor:
         for m in self.motors:
@@ -333,13 +340,39 @@ class Emulator(PortServing):
         return [m.config.from_motor(q) for m, (q, _, _) in zip(self.motors, states, strict=True)]
 
 
-def emulate_scene(sim: Any, hardware: HardwareDescription | None = None, channel: str | None = None) -> Emulator:
-    """Emulated motors in front of a simulation (e.g. a reset SimRobot with its task scene), served on a
-    virtual channel of its own. Pass the result as ``CanRobot(description, emulator=...)``; read the scene's
-    data (task success, keypoints) under ``emulator.plant.lock``.
+def emulate_robot(
+    description: RobotDescription,
+    hardware: HardwareDescription,
+    channels: dict[str, str],
+    plant: MujocoPlant | None = None,
+) -> Any:
+    """The emulator of a robot's drivers, started on the in-process virtual ``channels`` (by driver bus key:
+    ``damiao``, or a Piper arm's name): Damiao motors (:class:`Emulator`) or Piper arm controllers
+    (:class:`~xr1cli.hardware.piper_station.PiperStation`), physics in ``plant`` (default: the robot alone).
+
+    Raises:
+        HardwareError: a robot that mixes drivers (no emulator serves both yet).
+    """
+    if hardware.piper_arms and hardware.motors:
+        raise HardwareError(f"robot '{description.name}' mixes Damiao and Piper arms: the emulators serve one kind")
+    if hardware.piper_arms:
+        from xr1cli.hardware.piper_station import PiperStation
+
+        station = PiperStation(description, hardware, plant=plant)
+        station.start_virtual({p.arm: channels[p.arm] for p in hardware.piper_arms})
+        return station
+    emulator = Emulator(description, hardware, plant=plant)
+    emulator.start_virtual(channels["damiao"])
+    return emulator
+
+
+def emulate_scene(sim: Any, hardware: HardwareDescription | None = None, channel: str | None = None) -> Any:
+    """Emulated hardware in front of a simulation (e.g. a reset SimRobot with its task scene), served on
+    virtual channels of its own (``channel``: the Damiao bus's). Pass the result as ``CanRobot(description,
+    emulator=...)``; read the scene's data (task success, keypoints) under ``emulator.plant.lock``.
     """
     description = sim.description
     hardware = hardware or load_hardware(description)
-    emulator = Emulator(description, hardware, plant=MujocoPlant.from_sim(sim, description, hardware))
-    emulator.start_virtual(channel or f"xr1-scene-{id(emulator):x}")
-    return emulator
+    tag = f"xr1-scene-{next(_scenes)}"
+    channels = {"damiao": channel or tag, **{p.arm: f"{tag}-{p.arm}" for p in hardware.piper_arms}}
+    return emulate_robot(description, hardware, channels, MujocoPlant.from_sim(sim, description, hardware))

@@ -2,9 +2,11 @@
 
 One thread serves one arm's bus (the in-process ``virtual`` bus, or an emulated SLCAN adapter on a loopback TCP
 port, as :class:`~xr1cli.hardware.emulator.Emulator` does for Damiao motors). It decodes the host's commands with
-:mod:`xr1cli.hardware.piper`, moves its joints by a first-order model (no MuJoCo plant yet: joints track their
-targets with time constant ``tau`` [s], at most ``max_speed`` [rad/s] scaled by the commanded speed [%]), and
-sends the feedback frames of :mod:`xr1cli.hardware.piper_feedback` every ``feedback_period`` [s], unasked.
+:mod:`xr1cli.hardware.piper`, moves its joint setpoints by a first-order model (they track their targets with
+time constant ``tau`` [s], at most ``max_speed`` [rad/s] scaled by the commanded speed [%]), and sends the
+feedback frames of :mod:`xr1cli.hardware.piper_feedback` every ``feedback_period`` [s], unasked. Alone, the
+setpoints are the joints; with ``measure`` (a :class:`~xr1cli.hardware.piper_station.PiperStation`: MuJoCo behind
+the arms) the setpoints drive the simulated joint servos and the feedback reports the simulated joints.
 
 The state machine, as far as the SDK documents it: power-on in standby with every motor disabled; 0x151 selects
 the control mode; joints move only in CAN command mode, move mode J, with their motor enabled (0x471) and the arm
@@ -28,6 +30,7 @@ import math
 import random
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import can
@@ -65,6 +68,8 @@ class PiperArmEmulator(PortServing):
         max_speed: Per-joint speed at 100 % [rad/s].
         feedback_period: Period of every feedback frame [s] (the arm's ~200 Hz).
         seed: Seeds the random faults.
+        measure: Returns the measured (joint angles [rad], gripper stroke [m]) reported as feedback (default: the
+            setpoints themselves).
     """
 
     def __init__(
@@ -75,8 +80,10 @@ class PiperArmEmulator(PortServing):
         max_speed: tuple[float, ...] = PIPER_MAX_SPEED,
         feedback_period: float = pf.FEEDBACK_PERIOD,
         seed: int = 0,
+        measure: Callable[[], tuple[list[float], float]] | None = None,
     ) -> None:
         self.faults = faults or PiperFaults()
+        self.measure = measure
         self.tau, self.max_speed, self.feedback_period = tau, max_speed, feedback_period
         self.lock = threading.Lock()  # guards the arm state below (the serving thread and inspectors)
         self.q = list(q0)  # [rad]
@@ -224,6 +231,7 @@ class PiperArmEmulator(PortServing):
     # -- feedback --------------------------------------------------------------------------------
     def _feedback(self) -> None:
         f = self.faults
+        measured = self.measure() if self.measure is not None else None  # not under self.lock: it takes the plant's
         with self.lock:
             status = pf.ArmStatus(
                 ctrl_mode=self.mode.ctrl_mode,
@@ -233,16 +241,15 @@ class PiperArmEmulator(PortServing):
                 limit_bits=sum(1 << (j - 1) for j in f.limit_joints),
                 comm_bits=sum(1 << (j - 1) for j in f.lost_joints),
             )
-            frames = [pf.encode_status(status), *pf.encode_joint_feedback(self.q)]
+            q, stroke = measured if measured is not None else (self.q, self.stroke)
+            frames = [pf.encode_status(status), *pf.encode_joint_feedback(q)]
             grip_flags = pf.GripperFlag.ZEROED | (pf.GripperFlag.ENABLED if self.enabled[pp.N_JOINTS] else 0)
-            frames.append(pf.encode_gripper_feedback(pf.GripperFeedback(self.stroke, 0.0, grip_flags)))
+            frames.append(pf.encode_gripper_feedback(pf.GripperFeedback(stroke, 0.0, grip_flags)))
             for m in range(1, pp.N_JOINTS + 1):
                 if m in f.lost_joints:
                     continue
                 # position_raw: our guess at the SDK's unstated unit (0.001 rad); hosts use 0x2A5-0x2A7
-                frames.append(
-                    pf.encode_high_speed(pf.MotorHighSpeed(m, self.dq[m - 1], 0.0, round(self.q[m - 1] * 1000)))
-                )
+                frames.append(pf.encode_high_speed(pf.MotorHighSpeed(m, self.dq[m - 1], 0.0, round(q[m - 1] * 1000))))
                 flags = pf.DriverFlag.ENABLED if self.enabled[m - 1] else pf.DriverFlag(0)
                 flags |= f.driver_flags.get(m, pf.DriverFlag(0))
                 if f.collision_joint == m:

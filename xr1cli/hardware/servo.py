@@ -1,8 +1,9 @@
 """The servo-thread side of :class:`~xr1cli.hardware.backend.CanRobot`: command cycles and the safe states.
 
-:class:`ServoMixin` runs one command cycle per ``1 / servo_hz``: safety checks (e-stop, bus health, command and
-feedback timeouts, motor faults), one MIT frame per motor with its feed-forward torque, then feedback. It is a
-mixin of CanRobot and works on its attributes (bus, transport, limits, lock, hold/ramp targets).
+:class:`ServoMixin` runs one command cycle per ``1 / servo_hz``: safety checks (e-stop, each bus's health, the
+command timeout), one command per arm driver (:mod:`xr1cli.hardware.driver`: the drivers send their frames and
+read feedback), then each driver's faults and silence. It is a mixin of CanRobot and works on its attributes
+(drivers, limits, lock, hold/ramp targets).
 """
 
 from __future__ import annotations
@@ -17,12 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from xr1cli.errors import SafetyError
-from xr1cli.hardware import damiao as dm
+from xr1cli.hardware.driver import ERROR_BURST, ERROR_WINDOW
 from xr1cli.hardware.estop import triggered
-from xr1cli.hardware.feedforward import limit_torques
-from xr1cli.hardware.motorbus import MotorStatus
 
-ERROR_BURST, ERROR_WINDOW = 10, 0.1  # this many error frames within this many [s] disable the robot
+__all__ = ["ERROR_BURST", "ERROR_WINDOW", "SafeState", "ServoMixin", "Trip"]
 log = logging.getLogger(__name__)
 log.addHandler(
     logging.NullHandler()
@@ -50,21 +49,6 @@ class Trip:
         return {"reason": self.reason, "motor": self.motor, "safe_state": self.safe_state, "cycle": self.cycle}
 
 
-def silence(s: MotorStatus, now: float, feedback_timeout: float, cycles: int) -> str | None:
-    """Why motor ``s`` counts as silent at ``now`` [s], or None: the silence rule (docs/hardware.md).
-
-    Silent is ``feedback_timeout`` [s] *and* ``cycles`` servo cycles (a stall of this process is not a motor's
-    silence) without any valid reply to the frames sent to it. A motor that does answer, but whose replies are late
-    or being resynchronized after a burst of lost ones, gets ``2 * cycles - 1`` cycles without fresh feedback
-    (9 at the defaults: inside the 100 ms bound): lost replies on a busy bus are not a broken motor.
-    """
-    if s.quiet_cycles >= cycles and now - s.last_heard > feedback_timeout:
-        return "no reply at all"
-    if s.silent_cycles >= 2 * cycles - 1 and now - s.last_seen > feedback_timeout:
-        return "its replies are late or lost"
-    return None
-
-
 class SafeState(enum.StrEnum):
     RUNNING = "running"
     HOLD = "hold"
@@ -82,7 +66,7 @@ class ServoMixin:
             if self.state is SafeState.DISABLED:
                 return
             self.state, self.reason, self._disables_left = SafeState.DISABLED, reason, 3
-            self.tripped_cycle = self.bus.stats.cycles if self.bus is not None else -1
+            self.tripped_cycle = max((d.cycles for d in self.drivers), default=-1)
             self.last_trip = Trip(reason, motor, SafeState.DISABLED.value, self.tripped_cycle, time.monotonic())
         line = self.last_trip.line(self.description.name)
         with contextlib.suppress(Exception):  # a closed stderr must not keep the robot from its safe state
@@ -90,7 +74,7 @@ class ServoMixin:
         log.error(line)
 
     def rearm(self) -> None:
-        """Leave the latched ``disabled`` state on purpose: clear the motors' faults, enable them again and hold
+        """Leave the latched ``disabled`` state on purpose: clear the hardware's faults, enable it again and hold
         the measured position (``hold``, as after connect). Nothing re-arms by itself.
 
         Raises:
@@ -99,19 +83,19 @@ class ServoMixin:
         """
         if self.state is not SafeState.DISABLED:
             return
-        if self.bus is None or self._thread is None or not self._thread.is_alive():
+        if not self.drivers or self._thread is None or not self._thread.is_alive():
             raise SafetyError(f"robot '{self.description.name}' cannot be re-armed ({self.reason}): reconnect it")
         if triggered(self.estop):
             raise SafetyError(f"robot '{self.description.name}': the e-stop still says stop; release it first")
         with self._cycle_lock:  # no servo cycle while the motors are brought up again
-            self._transport.reset_health()  # type: ignore[union-attr]
-            self.bus.special_all(dm.Special.CLEAR_FAULT, 0.05)
-            self.bus.forget_pending()  # frames sent while it was disabled (or silent) answer nothing now
             try:
-                self._bring_up()  # refresh, fault check, enable, hold the measured position
+                for d in self.drivers:
+                    d.clear_faults()
+                self._bring_up()  # each driver's bring-up (fault check, enable), then hold the measured position
             except BaseException:
-                with contextlib.suppress(Exception):
-                    self.bus.special_all(dm.Special.DISABLE, 0.02)
+                for d in self.drivers:
+                    with contextlib.suppress(Exception):
+                        d.disable(0.02)
                 self.state = SafeState.DISABLED
                 raise
             self.tripped_cycle = -1
@@ -153,8 +137,9 @@ class ServoMixin:
             except Exception as e:  # noqa: BLE001 - any bug here must end in the disabled state
                 self.trip(f"internal error in the servo cycle: {e!r}")
                 self._running = False
-                with contextlib.suppress(Exception):
-                    self.bus.special_all(dm.Special.DISABLE, 0.002)  # type: ignore[union-attr]
+                for d in self.drivers:
+                    with contextlib.suppress(Exception):
+                        d.disable(0.002)
                 return
             next_t += period
             delay = next_t - time.monotonic()
@@ -164,18 +149,11 @@ class ServoMixin:
                 next_t = time.monotonic()
 
     def _cycle(self) -> None:
-        bus, transport = self.bus, self._transport
-        assert bus is not None and transport is not None
         if triggered(self.estop):
             self.trip("e-stop")
-        transport.check_state()
-        health = transport.health
-        if health.bus_off:
-            self.trip("CAN bus off")
-        elif health.dead:
-            self.trip(f"CAN bus dead ({health.last_error})")
-        elif (burst := health.error_burst(ERROR_WINDOW)) >= ERROR_BURST:
-            self.trip(f"CAN error frames ({burst} in {ERROR_WINDOW * 1000:.0f} ms)")
+        for d in self.drivers:
+            if (why := d.bus_fault()) is not None:
+                self.trip(why if len(self.drivers) == 1 else f"{why} ({d.label})")
         now = time.monotonic()
         last_cycle, self._last_cycle = self._last_cycle, now
         if self.state is SafeState.RUNNING and now - self._t_act > self.hardware.command_timeout:
@@ -183,7 +161,8 @@ class ServoMixin:
         if self.state is SafeState.DISABLED:
             if self._disables_left > 0:
                 self._disables_left -= 1
-                bus.special_all(dm.Special.DISABLE, 0.002)
+                for d in self.drivers:
+                    d.disable(0.002)
             return
         with self._lock:
             if self.state is SafeState.HOLD:
@@ -196,49 +175,17 @@ class ServoMixin:
                     self._ramp_start += stalled
                 q, dq = self._ramp(now)
             self._setpoint = q.copy()  # what this cycle commands (joint side): where a new ramp or a hold starts
-        if self._paused:  # a remote scene reset: feedback only (motors keep their last command a moment)
-            for s in bus.status:
-                s.accept_jump = True
-            bus.refresh_all(self.bus_config.reply_timeout)
-        else:
+        for d in self.drivers:
+            if self._paused:  # a remote scene reset: feedback only (the hardware keeps its last command a moment)
+                d.refresh()
+                continue
             try:
-                tau = self._feedforward_torques()
+                d.command(q[d.rows], dq[d.rows])
             except SafetyError as e:
                 self.trip(str(e))
                 return
-            commands = [
-                dm.MitCommand(m.to_motor(qi), m.velocity_to_motor(dqi), m.kp, m.kd, float(ti))
-                for m, qi, dqi, ti in zip(self.hardware.motors, q, dq, tau, strict=True)
-            ]
-            bus.command(commands)
-            self.feedforward = tau
+        self.servo_cycles += 1
         now = time.monotonic()
-        for s in bus.status:
-            fb = s.feedback
-            if fb is not None and fb.state.is_fault:
-                self.trip(f"motor '{s.config.joint}' reports {fb.state.name}", s.config.joint)
-            elif fb is not None and fb.state is dm.MotorState.DISABLED:
-                self.trip(f"motor '{s.config.joint}' is disabled (power loss or reset?)", s.config.joint)
-            elif (why := silence(s, now, self.hardware.feedback_timeout, self._silent_cycles)) is not None:
-                silent = (now - s.last_seen) * 1000
-                self.trip(
-                    f"no fresh feedback from motor '{s.config.joint}' for {silent:.0f} ms "
-                    f"({s.silent_cycles} cycles; {why})",
-                    s.config.joint,
-                )
-
-    def _feedforward_torques(self) -> np.ndarray:
-        """Motor-side feed-forward torques (n_motors,) [N·m] at the last measured state, safety-limited.
-
-        Raises:
-            SafetyError: a torque is not finite (the model at that state is broken: nothing is sent).
-        """
-        assert self.bus is not None
-        status = self.bus.status
-        if self._ff is None:
-            return np.zeros(len(status))
-        q = np.array([s.config.from_motor(s.feedback.q) for s in status])  # type: ignore[union-attr]
-        dq = np.array([s.config.direction * s.feedback.dq for s in status])  # type: ignore[union-attr]
-        limits = [s.limits.tmax if s.config.torque_limit is None else min(s.config.torque_limit, s.limits.tmax)
-                  for s in status]  # fmt: skip
-        return limit_torques(self._ff.motor_torques(q, dq), limits, [s.config.joint for s in status])
+        for d in self.drivers:
+            if (fault := d.check(now, self._silent_cycles)) is not None:
+                self.trip(fault.reason, fault.joint)

@@ -1,14 +1,16 @@
-"""Bench tools behind `xr1 hw`: scan which motors answer, check them, set zero. Motors are never enabled here."""
+"""Bench tools behind `xr1 hw`: scan which Damiao motors answer, check them, set zero; read a Piper arm's status.
+Nothing is ever enabled here."""
 
 from __future__ import annotations
 
 import contextlib
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 
 from xr1cli.errors import HardwareError, UsageError, unknown_choice
 from xr1cli.hardware import damiao as dm
-from xr1cli.hardware.config import BusConfig, HardwareDescription, MotorConfig
+from xr1cli.hardware.config import BusConfig, HardwareDescription, MotorConfig, PiperArmConfig
 from xr1cli.hardware.motorbus import MotorBus
 from xr1cli.hardware.transport import Transport
 from xr1cli.robots.description import RobotDescription
@@ -108,3 +110,67 @@ def set_zero(hardware: HardwareDescription, bus: BusConfig, joints: list[str]) -
                 raise HardwareError(f"motor '{s.config.joint}' (0x{s.config.can_id:02X}) did not answer after set zero")
             out[s.config.joint] = s.feedback.q
         return out
+
+
+@dataclass(frozen=True)
+class PiperReport:
+    """What a Piper arm's controller says about itself, listened to (nothing is sent to it)."""
+
+    arm: PiperArmConfig
+    answered: bool
+    ctrl_mode: str = "-"
+    state: str = "-"
+    positions: tuple[float, ...] = ()  # [rad] J1..J6
+    stroke: float | None = None  # [m]
+    voltage: float | None = None  # [V] lowest bus voltage of the joint drivers
+    hottest: int | None = None  # [degC] hottest driver or motor
+    enabled: tuple[int, ...] = ()  # joints whose driver reports enabled
+    problems: tuple[str, ...] = ()
+
+
+def piper_check(description: RobotDescription, arm: PiperArmConfig, bus: BusConfig) -> PiperReport:
+    """Listen to one Piper arm for up to ``BENCH_TIMEOUT``: its status, joints, temperatures, voltage and faults."""
+    from xr1cli.hardware.piper_driver import MAX_TEMPERATURE as PIPER_MAX_TEMPERATURE
+    from xr1cli.hardware.piper_driver import PiperFeedback, describe_status
+    from xr1cli.hardware.piper_feedback import DRIVER_FAULTS, GRIPPER_FAULTS, DriverFlag
+
+    joints = description.arm(arm.arm).joints
+    fb = PiperFeedback(tuple(description.arm(arm.arm).velocity_limits))
+    transport = Transport(bus)
+    try:
+        deadline = time.monotonic() + BENCH_TIMEOUT
+        while not fb.complete() and (left := deadline - time.monotonic()) > 0:
+            if (msg := transport.recv(min(left, 0.01))) is not None:
+                fb.take(msg.arbitration_id, bytes(msg.data), time.monotonic())
+    finally:
+        transport.close()
+    if fb.status is None:
+        return PiperReport(arm, False, problems=("no status feedback",))
+    problems = []
+    if fb.status.is_fault:
+        problems.append(describe_status(fb.status, tuple(joints), fb.low).reason)
+    for j, (x, (lo, hi)) in enumerate(zip(fb.q, arm.limits.joints, strict=True)):
+        if not lo - 0.01 <= x <= hi + 0.01:
+            problems.append(f"J{j + 1} at {x:+.3f} rad outside [{lo:+.3f}, {hi:+.3f}]")
+    for m, low in sorted(fb.low.items()):
+        if faults := low.flags & DRIVER_FAULTS:
+            problems.append(f"J{m} driver: {faults!s}")
+    if bad := fb.gripper_flags & GRIPPER_FAULTS:
+        problems.append(f"gripper: {bad!s}")
+    hottest = max((max(m.driver_temperature, m.motor_temperature) for m in fb.low.values()), default=None)
+    if hottest is not None and hottest >= PIPER_MAX_TEMPERATURE:
+        problems.append(f"hot ({hottest} degC)")
+    if len(fb.low) < 6:
+        problems.append(f"motor feedback from {len(fb.low)} of 6 joints")
+    return PiperReport(
+        arm,
+        True,
+        fb.status.ctrl_mode.name,
+        fb.status.state.name,
+        tuple(float(x) for x in fb.q),
+        fb.stroke if fb.t_gripper > 0 else None,
+        min((m.voltage for m in fb.low.values()), default=None),
+        hottest,
+        tuple(m for m, low in sorted(fb.low.items()) if DriverFlag.ENABLED in low.flags),
+        tuple(problems),
+    )

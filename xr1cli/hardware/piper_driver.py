@@ -1,0 +1,364 @@
+"""The ``piper`` arm driver: an AgileX Piper arm controller on a bus of its own (protocol: :mod:`~xr1cli.hardware.piper`).
+
+Bring-up: wait for the arm's feedback (it sends every frame ~200 Hz, unasked); refuse a leader arm or one in
+teaching mode, and any fault (an emergency stop left by an earlier session, with every motor disabled, is resumed:
+that is the state xr1 leaves an arm in); set the collision levels of ``hardware.toml`` and read them back; select
+CAN command mode + joint moves; send the measured position as the first target, then enable every joint and the
+gripper (retried until every driver reports enabled).
+
+Each servo cycle reads what the arm sent, then sends 0x151 (mode), 0x155-0x157 (joint targets, clamped into the
+limits of ``hardware.toml``, never wider than the documented ones; non-finite never reaches here: the robot
+refuses it) and 0x159 (gripper). Feedback that cannot be this arm's is ignored and counted: frames that do not
+decode, joint angles outside the documented range (with margin) or moving faster than the joint can. A fault is
+believed when two frames in a row report it (a single corrupted frame is not a fault; the arm repeats every 5 ms).
+
+Safe state (``disable``): 0x150 emergency stop (the arm stops where it is), 0x471 disable every joint, 0x159
+disable the gripper. The controller has no documented command timeout, so the robot runs the host watchdog
+(:mod:`xr1cli.hardware.watchdog`) for this driver.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from xr1cli.errors import HardwareError
+from xr1cli.hardware import piper as pp
+from xr1cli.hardware import piper_feedback as pf
+from xr1cli.hardware.config import BusConfig, HardwareDescription, PiperArmConfig
+from xr1cli.hardware.driver import ArmDriver, Fault
+from xr1cli.robots.description import Arm
+
+TRIES = 3  # idempotent bring-up steps (collision levels, mode, enable) are tried this many times
+STEP_TIMEOUT = 0.2  # [s] per try: the arm reports every 5 ms
+MAX_TEMPERATURE = 80  # [degC] driver or motor temperature that disables the robot
+ANGLE_MARGIN = 0.2  # [rad] feedback this far past the documented limits cannot be a joint angle
+JUMP_SLACK = 0.05  # [rad] feedback may move the joint's speed limit * elapsed plus this between two frames
+STROKE_RANGE = (-0.005, 0.08)  # [m] gripper feedback outside this is not a stroke
+EVERY_KIND = {0, 1, 2, "status", "gripper"}  # what a cycle must have heard to count as fed
+
+
+@dataclass
+class PiperFeedback:
+    """What one arm last said, decoded and checked for plausibility (the host's view of the arm)."""
+
+    speed_limits: tuple[float, ...]  # [rad/s] per joint
+    q: np.ndarray = field(default_factory=lambda: np.full(pp.N_JOINTS, np.nan))  # [rad]
+    t_pair: np.ndarray = field(default_factory=lambda: np.zeros(3))  # [s] time.monotonic() of 0x2A5-0x2A7
+    stroke: float = float("nan")  # [m]
+    t_gripper: float = 0.0
+    gripper_flags: pf.GripperFlag = pf.GripperFlag(0)
+    prev_gripper_flags: pf.GripperFlag = pf.GripperFlag(0)
+    status: pf.ArmStatus | None = None
+    prev_status: pf.ArmStatus | None = None
+    t_status: float = 0.0
+    low: dict[int, pf.MotorLowSpeed] = field(default_factory=dict)  # motor 1-6 -> the latest
+    prev_low: dict[int, pf.MotorLowSpeed] = field(default_factory=dict)  # the one before
+    t_low: np.ndarray = field(default_factory=lambda: np.zeros(pp.N_JOINTS))
+    collision_levels: tuple[int, ...] | None = None  # the last 0x47B answer
+    accept_jump: bool = True  # the first reading (and the one after a scene reset) may be anywhere
+    pairs_heard: set[int] = field(default_factory=set)  # pair indices heard since a jump was allowed
+    heard: set[object] = field(default_factory=set)  # pair indices, "status", "gripper" heard since the last cycle
+    garbage: int = 0  # frames that cannot be this arm's
+    frames: int = 0
+
+    def take(self, arb: int, data: bytes, now: float) -> None:
+        """Decode one received frame into this state (or count it as garbage)."""
+        self.frames += 1
+        if arb in pf.HIGH_SPEED_IDS:
+            return  # speed and current: not used for control (the joint angles of 0x2A5-0x2A7 are)
+        try:
+            if arb in pf.JOINT_FEEDBACK_IDS:
+                self._pair(pf.JOINT_FEEDBACK_IDS.index(arb), pp.decode_joint_pair(data), now)
+            elif arb == pf.STATUS_ID:
+                self.prev_status, self.status, self.t_status = self.status, pf.decode_status(data), now
+                self.heard.add("status")
+            elif arb == pf.GRIPPER_FEEDBACK_ID:
+                g = pf.decode_gripper_feedback(data)
+                if not STROKE_RANGE[0] <= g.stroke <= STROKE_RANGE[1]:
+                    raise pp.PiperFrameError(f"gripper stroke {g.stroke} m")
+                self.stroke, self.t_gripper = g.stroke, now
+                self.heard.add("gripper")
+                self.prev_gripper_flags, self.gripper_flags = self.gripper_flags, g.flags
+            elif arb in pf.LOW_SPEED_IDS:
+                m = pf.decode_low_speed(arb, data)
+                if m.motor in self.low:
+                    self.prev_low[m.motor] = self.low[m.motor]
+                self.low[m.motor], self.t_low[m.motor - 1] = m, now
+            elif arb == pp.COLLISION_LEVEL_FEEDBACK_ID:
+                self.collision_levels = pp.decode_collision_levels(data)
+        except (pp.PiperFrameError, ValueError):
+            self.garbage += 1
+
+    def _pair(self, k: int, angles: tuple[float, float], now: float) -> None:
+        lo_hi = pp.DOCUMENTED_LIMITS.joints
+        for j, x in zip((2 * k, 2 * k + 1), angles, strict=True):
+            lo, hi = lo_hi[j]
+            if not lo - ANGLE_MARGIN <= x <= hi + ANGLE_MARGIN:
+                raise pp.PiperFrameError(f"J{j + 1} angle {x} rad")
+            reach = self.speed_limits[j] * (now - self.t_pair[k]) + JUMP_SLACK
+            if not self.accept_jump and np.isfinite(self.q[j]) and abs(x - self.q[j]) > reach:
+                raise pp.PiperFrameError(f"J{j + 1} moved faster than it can")
+        self.q[2 * k : 2 * k + 2] = angles
+        self.t_pair[k] = now
+        self.pairs_heard.add(k)
+        self.heard.add(k)
+        if len(self.pairs_heard) == 3:
+            self.accept_jump = False
+
+    def complete(self) -> bool:
+        """Every feedback kind the driver relies on arrived at least once."""
+        return (
+            self.status is not None
+            and bool(np.all(self.t_pair > 0))
+            and self.t_gripper > 0
+            and len(self.low) == pp.N_JOINTS
+        )
+
+    def enabled(self) -> bool:
+        return (
+            all(pf.DriverFlag.ENABLED in self.low[m].flags for m in range(1, pp.N_JOINTS + 1) if m in self.low)
+            and pf.GripperFlag.ENABLED in self.gripper_flags
+        )
+
+    def disabled(self) -> bool:
+        return not any(pf.DriverFlag.ENABLED in m.flags for m in self.low.values()) and (
+            pf.GripperFlag.ENABLED not in self.gripper_flags
+        )
+
+
+def describe_status(s: pf.ArmStatus, joint_names: tuple[str, ...], low: dict[int, pf.MotorLowSpeed]) -> Fault:
+    """An arm status that is a fault, as one line naming the joint where the arm says which."""
+    if s.joints_lost:
+        j = s.joints_lost[0]
+        return Fault(f"joint {j} ('{joint_names[j - 1]}') lost to the controller (arm state {s.state.name})",
+                     joint_names[j - 1])  # fmt: skip
+    if s.joints_beyond_limit:
+        j = s.joints_beyond_limit[0]
+        return Fault(f"joint {j} ('{joint_names[j - 1]}') beyond its limit (arm state {s.state.name})",
+                     joint_names[j - 1])  # fmt: skip
+    hit = [m for m, f in sorted(low.items()) if pf.DriverFlag.COLLISION in f.flags]
+    if s.state is pf.ArmState.COLLISION and hit:
+        return Fault(f"reports COLLISION on joint {hit[0]} ('{joint_names[hit[0] - 1]}')", joint_names[hit[0] - 1])
+    return Fault(f"reports {s.state.name}")
+
+
+class PiperDriver(ArmDriver):
+    """One Piper arm: its six joints and gripper (``rows`` of the action vector), on its own bus."""
+
+    name = "piper"
+    own_watchdog = False  # the controller keeps its last targets when commands stop
+
+    def __init__(
+        self, config: PiperArmConfig, bus: BusConfig, rows: np.ndarray, hardware: HardwareDescription, arm: Arm
+    ) -> None:
+        self.config, self.bus_config, self.rows, self.hardware = config, bus, rows, hardware
+        self.joint_names = tuple(arm.joints)
+        self.label = f"arm '{config.arm}' on {bus.interface}:{bus.channel}"
+        self.fb = PiperFeedback(tuple(arm.velocity_limits))
+        lo, hi = np.array(config.limits.joints).T
+        self._low, self._high = lo, hi  # [rad] (6,) what targets are clamped into
+        self._mode = pp.encode_mode(pp.ModeCommand(speed_percent=config.speed_percent))
+        self._silent = 0  # cycles in a row in which some joint pair did not arrive
+        self._cycles = 0
+        self._running = False  # enabled and commanded: a disabled joint is a fault
+
+    # -- frames ------------------------------------------------------------------------------------
+    def _send(self, frames: tuple[pp.Frame, ...] | list[pp.Frame]) -> bool:
+        assert self.transport is not None
+        return all([self.transport.send(arb, data) for arb, data in frames])
+
+    def _read(self) -> None:
+        assert self.transport is not None
+        while (msg := self.transport.recv(0)) is not None:
+            self.fb.take(msg.arbitration_id, bytes(msg.data), time.monotonic())
+
+    def _await(self, done, timeout: float) -> bool:  # noqa: ANN001 - () -> bool
+        assert self.transport is not None
+        deadline = time.monotonic() + timeout
+        while not done():
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return False
+            msg = self.transport.recv(min(left, 0.01))
+            if msg is not None:
+                self.fb.take(msg.arbitration_id, bytes(msg.data), time.monotonic())
+        return True
+
+    def _fail(self, what: str) -> HardwareError:
+        health = self.transport.health if self.transport is not None else None
+        last = f"; last bus error: {health.last_error}" if health is not None and health.last_error else ""
+        return HardwareError(f"{self.label}: {what}{last}")
+
+    # -- bring-up ----------------------------------------------------------------------------------
+    def bring_up(self) -> None:
+        self._running = False
+        self.fb.accept_jump = True
+        if not self._await(self.fb.complete, 0.5):
+            raise self._fail("sends no feedback (status, joint angles, gripper and motor frames) within 500 ms")
+        status = self.fb.status
+        assert status is not None
+        if status.ctrl_mode in (pp.CtrlMode.TEACHING, pp.CtrlMode.LINKAGE_TEACHING_INPUT):
+            raise self._fail(f"is in {status.ctrl_mode.name} mode (a leader arm, or teaching): not commandable")
+        if status.state is pf.ArmState.EMERGENCY_STOP and self.fb.disabled():
+            self._resume()  # xr1's own safe state, every motor already off: resuming moves nothing
+        elif status.is_fault:
+            raise self._fail(describe_status(status, self.joint_names, self.fb.low).reason + "; fix it, then clear it")
+        q = self.fb.q
+        outside = [j for j in range(pp.N_JOINTS) if not self._low[j] - 0.01 <= q[j] <= self._high[j] + 0.01]
+        if outside:
+            j = outside[0]
+            raise self._fail(
+                f"joint '{self.joint_names[j]}' is at {q[j]:+.3f} rad, outside its limits "
+                f"[{self._low[j]:+.3f}, {self._high[j]:+.3f}] of {self.hardware.path.name}: move it inside by hand"
+            )
+        levels = tuple(self.config.collision_levels)
+        self._step(
+            "set its collision levels",
+            lambda: self._send([pp.encode_collision_levels(levels), pp.encode_collision_query()]),
+            lambda: self.fb.collision_levels == levels,
+        )
+        self._step(
+            "enter CAN command mode with joint moves",
+            lambda: self._send([self._mode]),
+            lambda: self._fresh_status(pp.CtrlMode.CAN_COMMAND, pp.MoveMode.JOINT),
+        )
+        hold = self.measured()
+        self._step(
+            "enable every joint and the gripper",
+            lambda: self._send([*self._frames(hold), pp.encode_enable(pp.ALL_MOTORS, True)]),
+            self.fb.enabled,
+        )
+        self._running = True
+        self._silent = 0
+
+    def _fresh_status(self, ctrl: pp.CtrlMode, move: pp.MoveMode) -> bool:
+        s = self.fb.status
+        return s is not None and s.ctrl_mode is ctrl and s.move_mode is move
+
+    def _step(self, what: str, send, done) -> None:  # noqa: ANN001 - () -> bool each
+        for _ in range(TRIES):
+            send()
+            if self._await(done, STEP_TIMEOUT):
+                return
+        raise self._fail(f"did not {what} ({TRIES} tries, {STEP_TIMEOUT * 1000:.0f} ms each)")
+
+    def _resume(self) -> None:
+        self._step(
+            "leave its emergency stop",
+            lambda: self._send([pp.encode_emergency(pp.Emergency.RESUME)]),
+            lambda: self.fb.status is not None and self.fb.status.state is not pf.ArmState.EMERGENCY_STOP,
+        )
+
+    def clear_faults(self) -> None:
+        assert self.transport is not None
+        self.transport.reset_health()
+        self._read()
+        if self.fb.status is not None and self.fb.status.state is pf.ArmState.EMERGENCY_STOP:
+            self._resume()
+        self.fb.prev_status = None
+
+    # -- cycles ------------------------------------------------------------------------------------
+    def _frames(self, q: np.ndarray) -> list[pp.Frame]:
+        """The command frames for targets ``q`` (7,): joints [rad] clamped into the limits, gripper normalized."""
+        joints = np.clip(q[: pp.N_JOINTS], self._low, self._high)
+        lo, hi = self.config.limits.gripper
+        stroke = float(np.clip(self.config.stroke(float(q[pp.N_JOINTS])), lo, hi))
+        return [
+            self._mode,
+            *pp.encode_joint_targets(joints.tolist(), self.config.limits),
+            pp.encode_gripper(pp.GripperCommand(stroke, self.config.gripper_effort), self.config.limits),
+        ]
+
+    def command(self, q: np.ndarray, dq: np.ndarray) -> None:
+        self._read()
+        frames = self._frames(q)  # PiperRangeError (a SafetyError): nothing is sent
+        self._send(frames)
+        self._after_cycle()
+
+    def refresh(self) -> None:
+        self.accept_jump()
+        self._read()
+        self._after_cycle()
+
+    def _after_cycle(self) -> None:
+        self._cycles += 1
+        self._silent = 0 if self.fb.heard >= EVERY_KIND else self._silent + 1
+        self.fb.heard = set()
+
+    def measured(self) -> np.ndarray:
+        if not np.all(np.isfinite(self.fb.q)) or not np.isfinite(self.fb.stroke):
+            raise self._fail("no joint or gripper feedback yet")
+        return np.append(self.fb.q, self.config.from_stroke(self.fb.stroke))
+
+    def check(self, now: float, silent_cycles: int) -> Fault | None:
+        fb, arm, names = self.fb, f"arm '{self.config.arm}'", self.joint_names
+        timeout = self.hardware.feedback_timeout
+        oldest = self.oldest_feedback()
+        if self._silent >= silent_cycles and now - oldest > timeout:
+            return Fault(
+                f"{arm}: no fresh feedback (joint angles, gripper, status) for {(now - oldest) * 1000:.0f} ms "
+                f"({self._silent} cycles)"
+            )
+        if fb.status is not None and fb.status.is_fault and fb.prev_status is not None and fb.prev_status.is_fault:
+            f = describe_status(fb.status, names, fb.low)
+            return Fault(f"{arm} {f.reason}" if f.reason.startswith("reports") else f"{arm}: {f.reason}", f.joint)
+        for m in range(1, pp.N_JOINTS + 1):
+            cur, prev = fb.low.get(m), fb.prev_low.get(m)
+            if cur is None or prev is None:
+                continue
+            joint = names[m - 1]
+            if (bad := cur.faults & prev.faults) != pf.DriverFlag(0):
+                return Fault(f"{arm}: joint {m} ('{joint}') driver reports {bad!s}", joint)
+            if self._running and pf.DriverFlag.ENABLED not in cur.flags | prev.flags:
+                return Fault(f"{arm}: joint {m} ('{joint}') is disabled (power loss or reset?)", joint)
+            hot = min(max(cur.driver_temperature, cur.motor_temperature), max(prev.driver_temperature,
+                                                                              prev.motor_temperature))  # fmt: skip
+            if hot >= MAX_TEMPERATURE:
+                return Fault(f"{arm}: joint {m} ('{joint}') is hot ({hot} degC)", joint)
+            if now - float(fb.t_low[m - 1]) > max(4 * timeout, 4 * silent_cycles / self.hardware.servo_hz):
+                return Fault(f"{arm}: no motor feedback from joint {m} ('{joint}')", joint)
+        if bad := fb.gripper_flags & fb.prev_gripper_flags & pf.GRIPPER_FAULTS:
+            return Fault(f"{arm}: gripper reports {bad!s}", f"{self.config.arm}_gripper")
+        return None
+
+    def oldest_feedback(self) -> float:
+        return min(float(self.fb.t_pair.min()), self.fb.t_gripper, self.fb.t_status)
+
+    def answered_after(self, t: float) -> bool:
+        return bool(np.all(self.fb.t_pair > t)) and self.fb.t_gripper > t
+
+    def accept_jump(self) -> None:
+        self.fb.accept_jump = True
+        self.fb.pairs_heard = set()
+        self.fb.heard = set()
+
+    def _safe_frames(self) -> list[pp.Frame]:
+        lo, hi = self.config.limits.gripper
+        stroke = float(np.clip(self.fb.stroke, lo, hi)) if np.isfinite(self.fb.stroke) else lo
+        return [
+            pp.encode_emergency(pp.Emergency.STOP),
+            pp.encode_enable(pp.ALL_MOTORS, False),
+            pp.encode_gripper(pp.GripperCommand(stroke, 0.0, pp.GripperCode.DISABLE), self.config.limits),
+        ]
+
+    def disable(self, timeout: float) -> bool:
+        if self.transport is None:
+            return True
+        self._running = False
+        sent = time.monotonic()
+        self._send(self._safe_frames())
+        if timeout <= 0:
+            return False
+        return self._await(lambda: bool(np.all(self.fb.t_low > sent)) and self.fb.disabled(), timeout)
+
+    def emergency_disable(self) -> None:
+        if self.transport is not None:
+            self._running = False
+            self._send(self._safe_frames())
+
+    @property
+    def cycles(self) -> int:
+        return self._cycles
