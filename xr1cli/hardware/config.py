@@ -125,6 +125,7 @@ class HardwareDescription:
     max_step: float = 0.2  # [rad] per-step joint change cap (gripper rows: normalized units)
     feedback_timeout: float = 0.05  # [s] a motor silent this long puts the robot in its fault state
     command_timeout: float = 0.25  # [s] no act() for this long: the backend's watchdog holds position
+    stream_timeout: float = 0.07  # [s] no servo cycle this long: the host watchdog disables arms without their own
     feedforward: str = "gravity"  # a FEEDFORWARD mode: the torque added to every MIT command (feedforward.py)
     piper_arms: tuple[PiperArmConfig, ...] = ()  # arms driven by a Piper controller, in robot.toml's arm order
 
@@ -239,6 +240,7 @@ def parse_hardware(raw: dict[str, Any], description: RobotDescription, path: Pat
         max_step=_get(s, "max_step", float, sw, 0.2),
         feedback_timeout=_get(s, "feedback_timeout", float, sw, 0.05),
         command_timeout=_get(s, "command_timeout", float, sw, 0.25),
+        stream_timeout=_get(s, "stream_timeout", float, sw, 0.07),
         feedforward=feedforward,
         piper_arms=tuple(piper_arms),
     )

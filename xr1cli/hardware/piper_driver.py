@@ -32,7 +32,7 @@ from xr1cli.hardware.driver import ArmDriver, Fault
 from xr1cli.robots.description import Arm
 
 TRIES = 3  # idempotent bring-up steps (collision levels, mode, enable) are tried this many times
-STEP_TIMEOUT = 0.2  # [s] per try: the arm reports every 5 ms
+STEP_TIMEOUT = 0.5  # [s] per try: the arm reports every 5 ms; a loaded host reads its answer late
 MAX_TEMPERATURE = 80  # [degC] driver or motor temperature that disables the robot
 ANGLE_MARGIN = 0.2  # [rad] feedback this far past the documented limits cannot be a joint angle
 JUMP_SLACK = 0.05  # [rad] feedback may move the joint's speed limit * elapsed plus this between two frames
@@ -87,6 +87,7 @@ class PiperFeedback:
                 if m.motor in self.low:
                     self.prev_low[m.motor] = self.low[m.motor]
                 self.low[m.motor], self.t_low[m.motor - 1] = m, now
+                self.heard.add(arb)
             elif arb == pp.COLLISION_LEVEL_FEEDBACK_ID:
                 self.collision_levels = pp.decode_collision_levels(data)
         except (pp.PiperFrameError, ValueError):
@@ -161,7 +162,8 @@ class PiperDriver(ArmDriver):
         lo, hi = np.array(config.limits.joints).T
         self._low, self._high = lo, hi  # [rad] (6,) what targets are clamped into
         self._mode = pp.encode_mode(pp.ModeCommand(speed_percent=config.speed_percent))
-        self._silent = 0  # cycles in a row in which some joint pair did not arrive
+        self._silent = 0  # cycles in a row in which some joint pair, the status or the gripper did not arrive
+        self._silent_low = np.zeros(pp.N_JOINTS, dtype=int)  # per motor: cycles in a row without its 0x26x frame
         self._cycles = 0
         self._running = False  # enabled and commanded: a disabled joint is a fault
 
@@ -196,8 +198,12 @@ class PiperDriver(ArmDriver):
     def bring_up(self) -> None:
         self._running = False
         self.fb.accept_jump = True
-        if not self._await(self.fb.complete, 0.5):
-            raise self._fail("sends no feedback (status, joint angles, gripper and motor frames) within 500 ms")
+        assert self.transport is not None
+        self.transport.drain()  # a backlog (cameras opened first, a re-arm) would delay, or overflow, what we await
+        if not self._await(self.fb.complete, 2 * STEP_TIMEOUT):
+            raise self._fail(
+                f"sends no feedback (status, joint angles, gripper and motor frames) within {2000 * STEP_TIMEOUT:.0f} ms"
+            )
         status = self.fb.status
         assert status is not None
         if status.ctrl_mode in (pp.CtrlMode.TEACHING, pp.CtrlMode.LINKAGE_TEACHING_INPUT):
@@ -239,7 +245,9 @@ class PiperDriver(ArmDriver):
         return s is not None and s.ctrl_mode is ctrl and s.move_mode is move
 
     def _step(self, what: str, send, done) -> None:  # noqa: ANN001 - () -> bool each
+        assert self.transport is not None
         for _ in range(TRIES):
+            self._read()  # what came so far (the arm repeats everything but the answer awaited: none is lost)
             send()
             if self._await(done, STEP_TIMEOUT):
                 return
@@ -286,6 +294,8 @@ class PiperDriver(ArmDriver):
     def _after_cycle(self) -> None:
         self._cycles += 1
         self._silent = 0 if self.fb.heard >= EVERY_KIND else self._silent + 1
+        for m, arb in enumerate(pf.LOW_SPEED_IDS):
+            self._silent_low[m] = 0 if arb in self.fb.heard else self._silent_low[m] + 1
         self.fb.heard = set()
 
     def measured(self) -> np.ndarray:
@@ -311,17 +321,17 @@ class PiperDriver(ArmDriver):
                 continue
             joint = names[m - 1]
             if (bad := cur.faults & prev.faults) != pf.DriverFlag(0):
-                return Fault(f"{arm}: joint {m} ('{joint}') driver reports {bad!s}", joint)
+                return Fault(f"{arm}: joint {m} ('{joint}') driver reports {bad.name}", joint)
             if self._running and pf.DriverFlag.ENABLED not in cur.flags | prev.flags:
                 return Fault(f"{arm}: joint {m} ('{joint}') is disabled (power loss or reset?)", joint)
             hot = min(max(cur.driver_temperature, cur.motor_temperature), max(prev.driver_temperature,
                                                                               prev.motor_temperature))  # fmt: skip
             if hot >= MAX_TEMPERATURE:
                 return Fault(f"{arm}: joint {m} ('{joint}') is hot ({hot} degC)", joint)
-            if now - float(fb.t_low[m - 1]) > max(4 * timeout, 4 * silent_cycles / self.hardware.servo_hz):
+            if self._silent_low[m - 1] >= 2 * silent_cycles and now - float(fb.t_low[m - 1]) > 2 * timeout:
                 return Fault(f"{arm}: no motor feedback from joint {m} ('{joint}')", joint)
         if bad := fb.gripper_flags & fb.prev_gripper_flags & pf.GRIPPER_FAULTS:
-            return Fault(f"{arm}: gripper reports {bad!s}", f"{self.config.arm}_gripper")
+            return Fault(f"{arm}: gripper reports {bad.name}", f"{self.config.arm}_gripper")
         return None
 
     def oldest_feedback(self) -> float:

@@ -154,9 +154,9 @@ def piper_check(description: RobotDescription, arm: PiperArmConfig, bus: BusConf
             problems.append(f"J{j + 1} at {x:+.3f} rad outside [{lo:+.3f}, {hi:+.3f}]")
     for m, low in sorted(fb.low.items()):
         if faults := low.flags & DRIVER_FAULTS:
-            problems.append(f"J{m} driver: {faults!s}")
+            problems.append(f"J{m} driver: {faults.name}")
     if bad := fb.gripper_flags & GRIPPER_FAULTS:
-        problems.append(f"gripper: {bad!s}")
+        problems.append(f"gripper: {bad.name}")
     hottest = max((max(m.driver_temperature, m.motor_temperature) for m in fb.low.values()), default=None)
     if hottest is not None and hottest >= PIPER_MAX_TEMPERATURE:
         problems.append(f"hot ({hottest} degC)")

@@ -3,7 +3,8 @@
 Damiao motors disable themselves when no frame came for their CAN timeout. An AgileX Piper controller documents
 no such timeout: it keeps its last targets. So when the servo thread stops commanding (stuck in a driver, starved,
 dead), this thread trips the robot and sends those drivers' safe-state frames itself (through the same
-thread-safe transport), within :data:`STALL_LIMIT` plus one :data:`POLL` of the last completed cycle.
+thread-safe transport), within ``[control] stream_timeout`` (default 70 ms) plus one :data:`POLL` of the last
+servo cycle.
 A stall of the whole process stops this thread too: that is beyond what a host can guard (docs/hardware.md).
 """
 
@@ -15,15 +16,14 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-STALL_LIMIT = 0.08  # [s] no completed servo cycle for this long: the command stream has stopped
 POLL = 0.01  # [s]
 
 
 class HostWatchdog:
     """Watches ``robot._last_cycle`` (when the servo thread last started a cycle) from a daemon thread."""
 
-    def __init__(self, robot: Any, drivers: Sequence[Any], stall_limit: float = STALL_LIMIT) -> None:
-        self.robot, self.drivers, self.stall_limit = robot, list(drivers), stall_limit
+    def __init__(self, robot: Any, drivers: Sequence[Any]) -> None:
+        self.robot, self.drivers, self.stall_limit = robot, list(drivers), robot.hardware.stream_timeout
         self.fired = False
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._watch, name="host-watchdog", daemon=True)
