@@ -289,7 +289,9 @@ class PiperDriver(ArmDriver):
     def refresh(self) -> None:
         self.accept_jump()
         self._read()
-        self._after_cycle()
+        self._cycles += 1  # no silence counted: the scene is being reset under the arms (feedback may pause)
+        self._silent, self._silent_low[:] = 0, 0
+        self.fb.heard = set()
 
     def _after_cycle(self) -> None:
         self._cycles += 1

@@ -71,15 +71,21 @@ class PiperStation:
         self.plant = plant or MujocoPlant(description, self.hardware)
         faults = faults or {}
         self._bindings = {p.arm: _ArmBinding(self.plant.model, description, p) for p in self.hardware.piper_arms}
+        # the joints after the last physics step, per arm: what feedback reports without waiting for plant.lock
+        # (a camera rendering the scene holds it for a while; a real controller's feedback never waits)
+        self._latest_lock = threading.Lock()
+        self._latest: dict[str, tuple[list[float], float]] = {}
+        with self.plant.lock:
+            self._snapshot()
         self.arms: dict[str, PiperArmEmulator] = {}
-        for name, b in self._bindings.items():
-            q, stroke = self._measure(b)
+        for name in self._bindings:
+            q, stroke = self._latest[name]
             emu = PiperArmEmulator(
                 q0=tuple(q),
                 faults=faults.get(name),
                 tau=SETPOINT_TAU,
                 feedback_period=FEEDBACK_PERIOD,
-                measure=lambda b=b: self._measure(b),
+                measure=lambda name=name: self._measured(name),
             )
             emu.stroke = emu.stroke_target = stroke
             self.arms[name] = emu
@@ -147,6 +153,7 @@ class PiperStation:
                     while plant.time + dt <= now and steps < MAX_STEPS_PER_TURN:
                         plant.step()
                         steps += 1
+                    self._snapshot()
                 time.sleep(max(min(plant.time + dt - (time.monotonic() - t0), dt), 0.0))
             except Exception as e:  # noqa: BLE001 - the emulated arms keep running; counted like the Damiao one
                 self.errors += 1
@@ -154,16 +161,26 @@ class PiperStation:
                 time.sleep(dt)
 
     def _measure(self, b: _ArmBinding) -> tuple[list[float], float]:
-        with self.plant.lock:
-            d = self.plant.data
-            return [float(d.qpos[a]) for a in b.qpos], 2 * float(d.qpos[b.finger])
+        """An arm's joint angles [rad] and gripper stroke [m] in the plant now (call under ``plant.lock``)."""
+        d = self.plant.data
+        return [float(d.qpos[a]) for a in b.qpos], 2 * float(d.qpos[b.finger])
+
+    def _snapshot(self) -> None:
+        latest = {name: self._measure(b) for name, b in self._bindings.items()}
+        with self._latest_lock:
+            self._latest = latest
+
+    def _measured(self, name: str) -> tuple[list[float], float]:
+        with self._latest_lock:
+            return self._latest[name]
 
     # -- a scene behind the arms -------------------------------------------------------------------
     def latch_positions(self) -> None:
         """After the scene teleported (an emulated reset): each arm's setpoints and targets jump to where its
         joints now are. Call under ``plant.lock``."""
+        self._snapshot()
         for name, emu in self.arms.items():
-            q, stroke = self._measure(self._bindings[name])
+            q, stroke = self._measured(name)
             with emu.lock:
                 emu.q, emu.target = list(q), list(q)
                 emu.stroke = emu.stroke_target = stroke
@@ -171,7 +188,8 @@ class PiperStation:
     def joint_positions(self) -> list[float]:
         """Per arm its joint angles [rad], then its gripper command (normalized): the action layout."""
         out: list[float] = []
-        for b in self._bindings.values():
-            q, stroke = self._measure(b)
-            out += [*q, b.config.from_stroke(stroke)]
+        with self.plant.lock:
+            for b in self._bindings.values():
+                q, stroke = self._measure(b)
+                out += [*q, b.config.from_stroke(stroke)]
         return out
