@@ -24,6 +24,7 @@ from xr1cli.hardware.plant import MujocoPlant
 from xr1cli.robots.description import RobotDescription
 
 MAX_STEPS_PER_TURN = 4  # physics steps between two looks at the clock (as the Damiao emulator)
+YIELD = 0.0005  # [s] the physics thread's shortest sleep per turn
 SETPOINT_TAU = 0.02  # [s] the emulated controllers' setpoint time constant
 # [s] every feedback frame's period: half the real arm's 200 Hz. Two arms at 200 Hz are ~6800 frames/s built and
 # decoded in Python, which a loaded 2-core host does not keep up with; 100 Hz still feeds every 100 Hz servo cycle
@@ -154,7 +155,9 @@ class PiperStation:
                         plant.step()
                         steps += 1
                     self._snapshot()
-                time.sleep(max(min(plant.time + dt - (time.monotonic() - t0), dt), 0.0))
+                # always yield a little: a physics thread that is behind must not keep the arms' threads (which
+                # answer the host) from the interpreter; it falls behind and skips ahead instead
+                time.sleep(max(min(plant.time + dt - (time.monotonic() - t0), dt), YIELD))
             except Exception as e:  # noqa: BLE001 - the emulated arms keep running; counted like the Damiao one
                 self.errors += 1
                 self.last_error = repr(e)

@@ -11,12 +11,14 @@ A stall of the whole process stops this thread too: that is beyond what a host c
 from __future__ import annotations
 
 import contextlib
+import sys
 import threading
 import time
 from collections.abc import Sequence
 from typing import Any
 
 POLL = 0.01  # [s]
+SWITCH_INTERVAL = 0.001  # [s] the interpreter's thread switch interval while a watchdog runs (see __init__)
 
 
 class HostWatchdog:
@@ -24,6 +26,10 @@ class HostWatchdog:
 
     def __init__(self, robot: Any, drivers: Sequence[Any]) -> None:
         self.robot, self.drivers, self.stall_limit = robot, list(drivers), robot.hardware.stream_timeout
+        # the interpreter hands over between threads every 5 ms by default: with a busy main thread (a policy, an
+        # expert planning) and several bus threads waiting, the servo thread waited 80+ ms for its turn. 1 ms keeps
+        # it within the limit (process-wide; it stays set: other robots in this process only gain)
+        sys.setswitchinterval(min(sys.getswitchinterval(), SWITCH_INTERVAL))
         self.fired = False
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._watch, name="host-watchdog", daemon=True)
@@ -33,11 +39,16 @@ class HostWatchdog:
         from xr1cli.hardware.servo import SafeState
 
         robot = self.robot
+        paused_at = 0.0  # [s] the last time a reposition paused the commands (the stream is stopped on purpose)
         while not self._stop.wait(POLL):
             if robot.state is SafeState.DISABLED and self.fired:
                 continue
-            stalled = time.monotonic() - robot._last_cycle
-            if stalled > self.stall_limit and not robot._paused:
+            now = time.monotonic()
+            if robot._paused:
+                paused_at = now
+                continue
+            stalled = now - max(robot._last_cycle, paused_at)
+            if stalled > self.stall_limit:
                 robot.trip(f"command stream stopped: no servo cycle for {stalled * 1000:.0f} ms (host watchdog)")
                 self.fired = True
                 for d in self.drivers:
