@@ -210,6 +210,7 @@ def register(app: typer.Typer) -> None:
                     console.print(
                         f"emulating Piper arm '{arm}' of '{description.name}'{scene} on {url}: in a hardware.toml, "
                         f'its [arms.bus] interface = "slcan", channel = "{url}"',
+                        markup=False,
                         highlight=False,
                         soft_wrap=True,
                     )

@@ -208,9 +208,15 @@ class CanRobot(ServoMixin, BringUpMixin, Robot):
                 for cam in self._cameras.values():
                     cam.close()
                 self._cameras = {}
-                for d in self.drivers:
-                    d.close()
+                errors = []
+                for d in self.drivers:  # every bus is released, even after one failed to close
+                    try:
+                        d.close()
+                    except HardwareError as e:
+                        errors.append(e)
                 self._transport = None
+                if errors:
+                    raise errors[0]
             finally:
                 if self._own_emulator and self.emulator is not None:
                     self.emulator.stop()
