@@ -169,7 +169,7 @@ def test_every_robot_runs_on_emulated_motors(name: str) -> None:
     hw = load_hardware(description)
     motors = tuple(replace(m, can_timeout=20_000) for m in hw.motors)  # motor watchdogs 1 s: not the subject here
     bus = replace(hw.bus, reply_timeout=0.02, send_timeout=0.02) if hw.bus is not None else None
-    hw = replace(hw, feedback_timeout=1.0, motors=motors, bus=bus)
+    hw = replace(hw, feedback_timeout=1.0, stream_timeout=1.0, motors=motors, bus=bus)  # Piper: host watchdog 1 s
     with CanRobot(description, hw, emulate=True) as robot:
         q0 = robot.observe().state(description)
         target = np.clip(q0 + 0.2, robot.action_space.low, robot.action_space.high)

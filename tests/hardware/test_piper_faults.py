@@ -202,4 +202,3 @@ def test_joint_limits_never_wider_than_documented(magic, tmp_path) -> None:
     path.write_text(wide.replace("gripper_open = 0.07       # [m]", "gripper_open = 0.09       # [m]", 1))
     with pytest.raises(HardwareError, match="wider than the arm's"):
         load_hardware(magic, path)
-
