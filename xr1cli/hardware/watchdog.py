@@ -1,0 +1,61 @@
+"""The host-side watchdog for arms that do not stop by themselves when commands stop (a Piper controller).
+
+Damiao motors disable themselves when no frame came for their CAN timeout. An AgileX Piper controller documents
+no such timeout: it keeps its last targets. So when the servo thread stops commanding (stuck in a driver, starved,
+dead), this thread trips the robot and sends those drivers' safe-state frames itself (through the same
+thread-safe transport), within ``[control] stream_timeout`` (default 70 ms) plus one :data:`POLL` of the last
+servo cycle.
+A stall of the whole process stops this thread too: that is beyond what a host can guard (docs/hardware.md).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from typing import Any
+
+POLL = 0.01  # [s]
+SWITCH_INTERVAL = 0.001  # [s] the interpreter's thread switch interval while a watchdog runs (see __init__)
+
+
+class HostWatchdog:
+    """Watches ``robot._last_cycle`` (when the servo thread last started a cycle) from a daemon thread."""
+
+    def __init__(self, robot: Any, drivers: Sequence[Any]) -> None:
+        self.robot, self.drivers, self.stall_limit = robot, list(drivers), robot.hardware.stream_timeout
+        # the interpreter hands over between threads every 5 ms by default: with a busy main thread (a policy, an
+        # expert planning) and several bus threads waiting, the servo thread waited 80+ ms for its turn. 1 ms keeps
+        # it within the limit (process-wide; it stays set: other robots in this process only gain)
+        sys.setswitchinterval(min(sys.getswitchinterval(), SWITCH_INTERVAL))
+        self.fired = False
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._watch, name="host-watchdog", daemon=True)
+        self._thread.start()
+
+    def _watch(self) -> None:
+        from xr1cli.hardware.servo import SafeState
+
+        robot = self.robot
+        paused_at = 0.0  # [s] the last time a reposition paused the commands (the stream is stopped on purpose)
+        while not self._stop.wait(POLL):
+            if robot.state is SafeState.DISABLED and self.fired:
+                continue
+            now = time.monotonic()
+            if robot._paused:
+                paused_at = now
+                continue
+            stalled = now - max(robot._last_cycle, paused_at)
+            if stalled > self.stall_limit:
+                robot.trip(f"command stream stopped: no servo cycle for {stalled * 1000:.0f} ms (host watchdog)")
+                self.fired = True
+                for d in self.drivers:
+                    with contextlib.suppress(Exception):
+                        d.emergency_disable()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not threading.current_thread():
+            self._thread.join(timeout=1.0)
