@@ -48,10 +48,11 @@ from xr1cli.errors import HardwareError, RobotTripped, SafetyError, UsageError
 from xr1cli.hardware.bringup import BringUpMixin, _Kinematics
 from xr1cli.hardware.cameras import CameraSource
 from xr1cli.hardware.config import BusConfig, HardwareDescription, load_hardware
-from xr1cli.hardware.driver import ArmDriver, bus_keys, make_drivers
+from xr1cli.hardware.driver import ArmDriver
 from xr1cli.hardware.estop import EStop, triggered
 from xr1cli.hardware.feedforward import FeedForward
 from xr1cli.hardware.motorbus import MotorBus
+from xr1cli.hardware.robot_drivers import bus_keys, make_drivers
 from xr1cli.hardware.servo import ERROR_BURST, ERROR_WINDOW, SafeState, ServoMixin, Trip
 from xr1cli.hardware.transport import Transport
 from xr1cli.hardware.watchdog import HostWatchdog

@@ -12,7 +12,7 @@ caller of connect/close/rearm with the servo cycle lock held), except :meth:`Arm
 | ``damiao`` | :mod:`xr1cli.hardware.damiao_driver` (one Damiao motor per joint, MIT mode) | :mod:`~xr1cli.hardware.emulator` |
 | ``piper`` | :mod:`xr1cli.hardware.piper_driver` (an AgileX Piper arm controller) | :mod:`~xr1cli.hardware.piper_station` |
 
-A third protocol is one new module implementing :class:`ArmDriver` (registered in :func:`make_drivers`) and an
+A third protocol is one new module implementing :class:`ArmDriver` (registered in :func:`xr1cli.hardware.robot_drivers.make_drivers`) and an
 emulator of its own.
 """
 
@@ -27,8 +27,7 @@ import numpy as np
 from xr1cli.hardware.transport import Transport
 
 if TYPE_CHECKING:
-    from xr1cli.hardware.config import BusConfig, HardwareDescription
-    from xr1cli.robots.description import RobotDescription
+    from xr1cli.hardware.config import BusConfig
 
 ERROR_BURST, ERROR_WINDOW = 10, 0.1  # this many error frames within this many [s] disable the robot
 
@@ -146,41 +145,3 @@ class ArmDriver(abc.ABC):
         if self.transport is not None:
             transport, self.transport = self.transport, None
             transport.close()
-
-
-def make_drivers(
-    description: RobotDescription, hardware: HardwareDescription, buses: dict[str, BusConfig]
-) -> list[ArmDriver]:
-    """The drivers of a robot, in action order: one for its Damiao motors (if any), one per Piper arm.
-
-    ``buses`` maps a driver's bus key (``damiao``, or a Piper arm's name) to the bus it uses (overrides applied).
-    """
-    drivers: list[ArmDriver] = []
-    rows = action_rows(description)
-    if hardware.motors:
-        from xr1cli.hardware.damiao_driver import DamiaoDriver
-
-        damiao_rows = np.array([rows[m.joint] for m in hardware.motors])
-        drivers.append(DamiaoDriver(description, hardware, buses["damiao"], damiao_rows))
-    for arm in hardware.piper_arms:
-        from xr1cli.hardware.piper_driver import PiperDriver
-
-        a = description.arm(arm.arm)
-        arm_rows = np.array([rows[j] for j in (*a.joints, f"{a.name}_gripper")])
-        drivers.append(PiperDriver(arm, buses[arm.arm], arm_rows, hardware, a))
-    return drivers
-
-
-def bus_keys(hardware: HardwareDescription) -> dict[str, BusConfig]:
-    """Each driver's bus as hardware.toml gives it: ``damiao`` (the motors' ``[bus]``) and each Piper arm's."""
-    out: dict[str, BusConfig] = {}
-    if hardware.motors and hardware.bus is not None:
-        out["damiao"] = hardware.bus
-    for arm in hardware.piper_arms:
-        out[arm.arm] = arm.bus
-    return out
-
-
-def action_rows(description: RobotDescription) -> dict[str, int]:
-    """Action-vector row of every joint and ``<arm>_gripper``."""
-    return {name: i for i, name in enumerate(description.action_names)}

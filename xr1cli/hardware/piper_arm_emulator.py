@@ -37,7 +37,7 @@ import can
 
 from xr1cli.hardware import piper as pp
 from xr1cli.hardware import piper_feedback as pf
-from xr1cli.hardware.emulator import Port, PortServing, VirtualPort
+from xr1cli.hardware.ports import Port, PortServing, VirtualPort
 
 PIPER_MAX_SPEED = (3.1416, 3.4034, 3.1416, 3.927, 3.927, 3.927)  # [rad/s] as robots/agilex_dual/robot.toml
 GRIPPER_MAX_SPEED = 0.1  # [m/s] stroke rate (an approximation)
