@@ -17,13 +17,14 @@ install: $(BIN)/xr1
 demo: install
 	$(BIN)/xr1 demo
 
-# The whole suite (what CI runs), on two workers (pytest-xdist; the machine has 2 cores): about 10 minutes.
+# The whole suite (what CI runs): about 18 minutes on 2 cores. One process: under pytest-xdist (-n 2, about 60 %
+# of the time) the real-time keyboard-teleop and Ctrl-C recording tests missed their timing on a loaded host.
 test: install
-	$(BIN)/pytest -q -n 2 --durations=15
+	$(BIN)/pytest -q --durations=15
 
 # Without the tests marked slow: about 3.5 minutes.
 test-fast: install
-	$(BIN)/pytest -q -n 2 -m 'not slow'
+	$(BIN)/pytest -q -m 'not slow'
 
 lint: install
 	$(BIN)/ruff check xr1cli tests benchmarks
