@@ -25,6 +25,7 @@ from xr1cli.hardware.piper_station import PiperStation
 from xr1cli.robots.description import load_robot
 
 from .conftest import physics_for
+from .test_faults import wait_for as _wait_for
 
 HANG = 3.0  # [s] wall clock: only a hang takes this long
 SAFE_WITHIN = 0.1  # [s]
@@ -59,12 +60,8 @@ def robot(magic, station):
 
 
 def wait_for(predicate: Callable[[], bool], timeout: float = HANG) -> float:
-    start = time.monotonic()
-    while not predicate():
-        if time.monotonic() - start > timeout:
-            raise AssertionError("condition not reached")
-        time.sleep(0.002)
-    return time.monotonic() - start
+    """The Damiao suite's wait, with this suite's hang limit."""
+    return _wait_for(predicate, timeout)
 
 
 def _arm_safe(emu) -> bool:
