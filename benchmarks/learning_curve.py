@@ -30,9 +30,9 @@ from pathlib import Path
 
 from xr1cli.cli.demo import DemoPlan
 from xr1cli.deploy.results import wilson_interval
+from xr1cli.train.checkpoint import export_weights
 
 LABELS = {"both": "XR-1", "none": "baseline (--uvmc none)"}
-CHECKPOINT_FILES = ("config.json", "model.safetensors", "stats.json", "summary.md")
 
 
 @dataclass(frozen=True)
@@ -62,15 +62,6 @@ def record(plan: DemoPlan, out: Path) -> Path:
             "--episodes", str(plan.episodes), "--seed", "0", "--out", str(data))  # fmt: skip
         (data / ".complete").write_text("")
     return data
-
-
-def snapshot(run: Path, dest: Path) -> Path:
-    """A deployable copy of the checkpoint ``run`` as it is now (no training state)."""
-    dest.mkdir(parents=True, exist_ok=True)
-    for name in CHECKPOINT_FILES:
-        if (run / name).exists():
-            shutil.copy2(run / name, dest / name)
-    return dest
 
 
 def evaluate(curve: Curve, ckpt: Path, episodes: int) -> list[bool]:
@@ -104,7 +95,7 @@ def train_and_evaluate(curve: Curve, data: Path, out: Path, method: str, seed: i
         else:
             cpu += xr1("finetune", "--out", str(fine), "--resume", "--stop-at", str(step), "--no-progress")
         episodes = p.eval_episodes if step == curve.at[-1] else curve.curve_episodes
-        outcomes = evaluate(curve, snapshot(fine, run / f"step{step}"), episodes)
+        outcomes = evaluate(curve, export_weights(fine, run / f"step{step}"), episodes)
         rows.append(
             {"method": method, "seed": seed, "step": step, "cpu_minutes": cpu / 60,
              "successes": sum(outcomes), "episodes": len(outcomes), "outcomes": outcomes}

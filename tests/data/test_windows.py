@@ -160,7 +160,7 @@ def test_frame_cache_is_bounded(robot_dir):
     )
     for i in range(len(big)):
         big[i]
-    assert big.cache.misses == 2  # each episode decoded once
+    assert big.cache.misses == 2  # each episode read once
 
 
 def test_camera_slots_per_embodiment_with_a_missing_camera(tmp_path):
@@ -188,3 +188,18 @@ def test_given_stats_must_cover_the_embodiments(robot_dir):
         robot_dir, CFG, stats=DatasetStats.from_json(json.loads(json.dumps(own.to_json()))), embodiment_check=False
     )
     np.testing.assert_array_equal(ds[3]["state"], WindowDataset(robot_dir, CFG, embodiment_check=False)[3]["state"])
+
+
+def test_the_folders_of_a_mix_share_one_bounded_cache(tmp_path):
+    """cache_bytes bounds the process: a mix of many folders must not hold a cache per folder (a 12-folder base-model
+    mix once took 13 GB per process and was killed for memory)."""
+    for name in ("a", "b"):
+        write_episode(tmp_path / name, robot_meta(), n=6, seed=ord(name), name=name)
+    mixed = mix_datasets([tmp_path / "a", tmp_path / "b"], [1.0, 1.0], CFG)
+    first, second = mixed.datasets
+    assert first.cache is second.cache
+    first[0], second[0]
+    assert first.cache.misses == 2 and len(first.cache._items) == 2  # one entry per episode, keyed by folder
+    assert first.cache.nbytes == sum(len(b) for cam in first._jpeg(0) for b in cam) + sum(
+        len(b) for cam in second._jpeg(0) for b in cam
+    )

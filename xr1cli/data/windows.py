@@ -14,8 +14,9 @@ Batch (from :func:`collate_windows`), with B samples, K = ``max_cameras`` slots,
   grippers and padding (``DatasetStats.action_anchor``); relative-action policies predict actions minus it.
 - ``instruction`` list[str]; ``embodiment`` list[str]; ``dataset`` (B,) int64: index of the mixed dataset.
 
-Images are decoded once per episode (every frame, every camera, resized to ``image_size``) and kept as uint8 in
-an LRU cache bounded by ``cache_bytes``; each DataLoader worker process holds its own cache. Resizing, camera
+An episode's JPEG payloads are read once and kept compressed in an LRU cache bounded by ``cache_bytes`` (one per
+process, shared by the folders of a mix; each DataLoader worker holds its own); a window decodes only its frames,
+resized to ``image_size``. Resizing, camera
 slots and masks, image conversion, state normalization and padding are :mod:`xr1cli.data.preprocess`, which
 inference (``xr1cli/policy.py``) uses too; :meth:`WindowDataset.robots` is the layout a checkpoint stores for it.
 """
@@ -25,6 +26,7 @@ from __future__ import annotations
 import logging
 import math
 from collections import OrderedDict
+from collections.abc import Callable, Hashable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -63,7 +65,7 @@ class WindowConfig:
     image_size: tuple[int, int] = (96, 96)  # (H, W) [px]
     max_dim: int = MAX_DIM  # state/action padding
     max_cameras: int = MAX_CAMERAS  # camera slots K
-    cache_bytes: int = 4 << 30  # decoded-frame cache per process [bytes]: 150 two-camera 96 px episodes ~ 1 GB
+    cache_bytes: int = 4 << 30  # compressed-image cache per process [bytes]: 1,080 episodes of 2-3 cameras ~ 1.7 GB
     decode_threads: int = 2  # threads decoding one episode's JPEGs
 
     def gap_frames(self, fps: float, human_video: bool = False) -> int:
@@ -72,25 +74,31 @@ class WindowConfig:
 
 
 class FrameCache:
-    """LRU of decoded episodes: key -> (T, K, H, W, 3) uint8. Always keeps the most recent one."""
+    """LRU of episodes' compressed images: key -> one list of JPEG payloads per present camera, bounded by bytes.
+
+    Compressed, because a cross-embodiment mix does not fit decoded: 1,080 episodes here are ~25 GB as 96-px uint8
+    frames but ~1.7 GB as JPEG, so the whole mix stays cached and a window decodes only its own frames (a few JPEGs:
+    about 1 % of a training step). One cache serves every dataset of a mix (:func:`mix_datasets`), so
+    ``cache_bytes`` bounds the process, not each folder. Always keeps the most recent entry."""
 
     def __init__(self, max_bytes: int) -> None:
         self.max_bytes = max_bytes
-        self._items: OrderedDict[int, np.ndarray] = OrderedDict()
+        self._items: OrderedDict[Hashable, tuple[list[list[bytes]], int]] = OrderedDict()
         self.nbytes = 0
         self.misses = 0
 
-    def get(self, key: int, load: Any) -> np.ndarray:
+    def get(self, key: Hashable, load: Callable[[], list[list[bytes]]]) -> list[list[bytes]]:
         if key in self._items:
             self._items.move_to_end(key)
-            return self._items[key]
+            return self._items[key][0]
         self.misses += 1
         value = load()
-        self._items[key] = value
-        self.nbytes += value.nbytes
+        size = sum(len(b) for cam in value for b in cam)
+        self._items[key] = (value, size)
+        self.nbytes += size
         while self.nbytes > self.max_bytes and len(self._items) > 1:
-            _, old = self._items.popitem(last=False)
-            self.nbytes -= old.nbytes
+            _, (_, old) = self._items.popitem(last=False)
+            self.nbytes -= old
         return value
 
 
@@ -154,6 +162,7 @@ class WindowDataset(Dataset):
         stats: DatasetStats | None = None,
         dataset_id: int = 0,
         embodiment_check: bool = True,
+        cache: FrameCache | None = None,
     ) -> None:
         self.config = config or WindowConfig()
         self.index = (
@@ -171,7 +180,7 @@ class WindowDataset(Dataset):
                 )
         self.stats = stats if stats is not None else dataset_stats(self.index)
         self.dataset_id = dataset_id
-        self.cache = FrameCache(self.config.cache_bytes)
+        self.cache = cache if cache is not None else FrameCache(self.config.cache_bytes)
         self.slots = embodiment_slots(self.index.episodes, self.config.max_cameras)
         self.episodes: list[_Episode] = []
         bad: list[str] = []
@@ -238,49 +247,55 @@ class WindowDataset(Dataset):
         phases = [self.episodes[int(e)].phases[int(t)] if self.episodes[int(e)].phases else "" for e, t in self.samples]
         return tasks, phases
 
-    def frames(self, e: int) -> np.ndarray:
-        """(T, P, H, W, 3) uint8 frames of episode ``e``'s P present cameras (in slot order), from the cache.
+    def _jpeg(self, e: int) -> list[list[bytes]]:
+        """Episode ``e``'s JPEG payloads, one list per present camera (slot order), from the cache."""
+        return self.cache.get((str(self.index.root), e), lambda: self._read(self.episodes[e]))
 
-        Only present cameras are kept: empty slots would be a third of the cache for a two-camera robot, and a
-        cache that does not hold the dataset re-decodes whole episodes on most steps."""
-        return self.cache.get(e, lambda: self._decode(self.episodes[e]))
-
-    def slot_frames(self, e: int, t: int) -> np.ndarray:
-        """(K, H, W, 3) uint8: frame ``t`` of episode ``e`` in its K camera slots (zeros where none)."""
-        return slot_frames(self.frames(e)[t], self.episodes[e].present)
-
-    def _decode(self, ep: _Episode) -> np.ndarray:
-        cfg = self.config
-        h, w = cfg.image_size
-        out = np.zeros((ep.info.n_frames, int(ep.present.sum()), h, w, 3), np.uint8)
-        column = np.cumsum(ep.present) - 1  # slot k -> its column among the present cameras
-        jpeg = read_jpeg(ep.info.path, [c for k, c in enumerate(ep.slots) if ep.present[k]])
-        for k, cam in enumerate(ep.slots):
-            if not ep.present[k]:
-                continue
+    def _read(self, ep: _Episode) -> list[list[bytes]]:
+        cams = [c for k, c in enumerate(ep.slots) if ep.present[k]]
+        jpeg = read_jpeg(ep.info.path, cams)
+        for cam in cams:
             if len(jpeg[cam]) != ep.info.n_frames:
                 raise DataError(
                     f"{ep.info.path}: camera '{cam}' has {len(jpeg[cam])} images, expected {ep.info.n_frames}"
                 )
-        jobs = [
-            (t, int(column[k]), cam, data)
-            for k, cam in enumerate(ep.slots)
-            if ep.present[k]
-            for t, data in enumerate(jpeg[cam])
-        ]
+        return [jpeg[c] for c in cams]
 
-        def work(part: list[tuple[int, int, str, bytes]]) -> None:
-            for t, k, cam, data in part:
-                out[t, k] = fit_frame(decode_jpeg(data, f"{ep.info.path} /camera/{cam}"), (h, w))
+    def _decode(self, e: int, cam: int, data: bytes) -> np.ndarray:
+        ep = self.episodes[e]
+        name = [c for k, c in enumerate(ep.slots) if ep.present[k]][cam]
+        return fit_frame(decode_jpeg(data, f"{ep.info.path} /camera/{name}"), self.config.image_size)
+
+    def frames(self, e: int) -> np.ndarray:
+        """(T, P, H, W, 3) uint8: every frame of episode ``e``'s P present cameras (in slot order), decoded."""
+        jpeg = self._jpeg(e)
+        h, w = self.config.image_size
+        out = np.zeros((self.episodes[e].info.n_frames, len(jpeg), h, w, 3), np.uint8)
+        jobs = [(t, k) for k in range(len(jpeg)) for t in range(len(jpeg[k]))]
+
+        def work(part: list[tuple[int, int]]) -> None:
+            for t, k in part:
+                out[t, k] = self._decode(e, k, jpeg[k][t])
 
         # cv2 releases the GIL while decoding: a few threads use the cores even without DataLoader workers.
-        n = max(1, min(cfg.decode_threads, len(jobs) // 64))
+        n = max(1, min(self.config.decode_threads, len(jobs) // 64))
         if n == 1:
             work(jobs)
         else:
             with ThreadPoolExecutor(n) as pool:
                 list(pool.map(work, [jobs[i::n] for i in range(n)]))
         return out
+
+    def slot_frames(self, e: int, t: int) -> np.ndarray:
+        """(K, H, W, 3) uint8: frame ``t`` of episode ``e`` in its K camera slots (zeros where none)."""
+        jpeg = self._jpeg(e)
+        h, w = self.config.image_size
+        frame = (
+            np.stack([self._decode(e, k, cam[t]) for k, cam in enumerate(jpeg)])
+            if jpeg
+            else np.zeros((0, h, w, 3), np.uint8)
+        )
+        return slot_frames(frame, self.episodes[e].present)
 
     def __getitem__(self, i: int) -> dict[str, Any]:
         e, t = (int(v) for v in self.samples[i])
@@ -339,7 +354,8 @@ def mix_datasets(
     """Window datasets for several folders, normalized with their pooled per-embodiment statistics."""
     indexes = [index_dataset(r, embodiment_check=embodiment_check) for r in roots]
     stats = DatasetStats.merge([dataset_stats(ix) for ix in indexes if ix.episodes])
-    return MixedWindows([WindowDataset(ix, config, stats=stats) for ix in indexes], weights)
+    cache = FrameCache((config or WindowConfig()).cache_bytes)  # one per process, shared by the folders
+    return MixedWindows([WindowDataset(ix, config, stats=stats, cache=cache) for ix in indexes], weights)
 
 
 __all__ = [

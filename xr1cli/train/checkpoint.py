@@ -213,3 +213,23 @@ def load_training_state(run: Path) -> tuple[dict[str, torch.Tensor], dict[str, A
         if not isinstance(state, dict) or not isinstance(info, dict) or not isinstance(info.get("step"), int):
             raise ValueError("state.pt or state.json does not hold what a snapshot holds")
         return load_weights(d / "model.safetensors"), state, info
+
+
+WEIGHT_FILES = ("config.json", "model.safetensors", "stats.json", "summary.md", "metrics.jsonl")
+
+
+def export_weights(run: Path, dest: Path, stage1: str | None = None) -> Path:
+    """A deployable copy of the run folder ``run`` as it is now: weights, config, stats and logs, no training state
+    (what a shipped model or a learning curve's intermediate checkpoint needs; ``--resume`` cannot continue it).
+
+    ``stage1``: where the copy's stage-1 checkpoint is, relative to ``dest`` (a shipped model names the codes shipped
+    beside it, e.g. ``../xr1-sim-codes``, instead of the training machine's path)."""
+    dest.mkdir(parents=True, exist_ok=True)
+    for name in WEIGHT_FILES:
+        if (run / name).exists():
+            shutil.copy2(run / name, dest / name)
+    if stage1 is not None:
+        config = json.loads((dest / "config.json").read_text())
+        config["stage1"] = stage1
+        write_json(dest / "config.json", config)
+    return dest

@@ -296,6 +296,8 @@ def finetune_spec(
         )
     model = dataclasses.replace(model, **overrides).validate()
     stage1 = ck.config.get("stage1")
+    if stage1 is not None and not Path(stage1).is_absolute():  # a shipped model names its codes beside it
+        stage1 = str((Path(source) / stage1).resolve())
     if keep_uvmc and stage1 is None:
         raise UsageError(f"--keep-uvmc: {source} names no stage-1 checkpoint to compute UVMC targets")
     return RunSpec(FINETUNE, model, tuple(ck.config["vocabulary"]), data, keep_uvmc, stage1, str(source))
