@@ -4,7 +4,8 @@ One run is one draw of a distribution; this script trains the demo with N traini
 demonstrations (recorded once, shared) and evaluates each on the same unseen seeds (paired), then prints a table.
 
 Usage: `.venv/bin/python benchmarks/demo_seeds.py [--seeds 0 1 2] [--out /tmp/demo_seeds] [--quick]`
-(~15 min per seed on the 2-core machine; `--quick` is the tiny version, about a minute per seed).
+(~15 min per seed on the 2-core machine; `--quick` is the tiny version, about a minute per seed; `--from-scratch`:
+the demo's all-three-stages path instead of fine-tuning the shipped base model).
 `--smoke`: `--quick` with one seed in a temporary folder (removed; `--out` to keep it), the test suite's check
 that the script still runs (numbers meaningless).
 """
@@ -22,14 +23,15 @@ import time
 from pathlib import Path
 
 
-def run_seed(out: Path, seed: int, shared: Path | None, quick: bool, uvmc: str) -> dict:
+def run_seed(out: Path, seed: int, shared: Path | None, a: argparse.Namespace) -> dict:
     folder = out / f"seed-{seed}"
     folder.mkdir(parents=True, exist_ok=True)
     if shared is not None and not (folder / "episodes").exists():
         (folder / "episodes").symlink_to(shared.resolve(), target_is_directory=True)
     start = time.perf_counter()
-    cmd = [sys.executable, "-m", "xr1cli.cli.main", "demo", "--out", str(folder), "--seed", str(seed), "--uvmc", uvmc]
-    subprocess.run([*cmd, *(["--quick"] if quick else [])], check=True, env={**os.environ, "MUJOCO_GL": "egl"})
+    cmd = [sys.executable, "-m", "xr1cli.cli.main", "demo", "--out", str(folder), "--seed", str(seed), "--uvmc", a.uvmc]
+    flags = [f for f, on in (("--quick", a.quick), ("--from-scratch", a.from_scratch)) if on]
+    subprocess.run([*cmd, *flags], check=True, env={**os.environ, "MUJOCO_GL": "egl"})
     agg = json.loads((folder / "deploy" / "results.json").read_text())["aggregate"]
     return {"seed": seed, "minutes": (time.perf_counter() - start) / 60, **agg}
 
@@ -38,7 +40,8 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     p.add_argument("--out", type=Path, help="work folder (default: /tmp/demo_seeds; --smoke: a temporary one)")
-    p.add_argument("--quick", action="store_true", help="tiny models (smoke run)")
+    p.add_argument("--quick", action="store_true", help="the demo's tiny budget (smoke run)")
+    p.add_argument("--from-scratch", action="store_true", help="stages 1-3 on the task's data, not the base model")
     p.add_argument("--uvmc", default="both", help="both (XR-1) | none (the baseline)")
     p.add_argument("--episodes-from", type=Path, help="reuse this finished recording instead of recording")
     p.add_argument("--smoke", action="store_true", help="--quick, one seed, a temporary folder: does it still run")
@@ -56,7 +59,7 @@ def run(a: argparse.Namespace, out: Path) -> int:
     rows = []
     for i, seed in enumerate(a.seeds):
         shared = a.episodes_from if i == 0 else a.out / f"seed-{a.seeds[0]}" / "episodes"
-        rows.append(run_seed(a.out, seed, shared, a.quick, a.uvmc))
+        rows.append(run_seed(a.out, seed, shared, a))
         print(json.dumps(rows[-1]), flush=True)
     print("\n| training seed | success | 95 % CI | median reach [mm] | minutes |\n|---|---|---|---|---|")
     for r in rows:

@@ -129,3 +129,10 @@ def test_decode_actions_ignores_padded_noise():
     assert pad.any()
     torch.testing.assert_close(a[valid], b[valid])
     assert (a[~valid] == 0).all()
+
+
+def test_a_batch_that_uses_no_more_entries_than_code_positions_is_reported_collapsed():
+    from xr1cli.models.quantizer import collapse_note
+
+    assert "COLLAPSED" in collapse_note(13 / 128, 128, 13)  # 16 samples x 13 positions, 13 distinct entries
+    assert collapse_note(40 / 128, 128, 13) == "" and collapse_note(0.0, 128, 13) == ""

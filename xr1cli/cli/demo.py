@@ -1,7 +1,9 @@
 """`xr1 demo`: the smallest honest run of the whole system on one task.
 
-Scripted demonstrations -> stage 1 (codes) -> stage 2 (pretrain) -> stage 3 (finetune) -> closed-loop deploy on
-unseen seeds in simulation, then the success rate. Every step is an `xr1` command, printed before it runs.
+What a user does: scripted demonstrations of the task -> stage 3 (finetune) of the shipped base model
+(``checkpoints/xr1-sim-base``: stages 1 and 2 trained once across robots and tasks) -> closed-loop deploy on unseen
+seeds in simulation, then the success rate. ``--from-scratch``: stage 1 (codes) -> stage 2 (pretrain) -> stage 3
+on the task's demonstrations alone. Every step is an `xr1` command, printed before it runs.
 """
 
 from __future__ import annotations
@@ -16,10 +18,12 @@ import typer
 
 from xr1cli.cli import checks
 from xr1cli.cli.common import console
-from xr1cli.errors import unknown_choice
+from xr1cli.errors import UsageError, unknown_choice
 from xr1cli.pipeline import Step, cli, record_step, run_steps, share_cores, training_done
 
 DEMO_OUT = Path("demo_out")
+CHECKPOINTS = Path(__file__).resolve().parents[2] / "checkpoints"  # the repository's (an editable install's)
+BASE_MODELS = {"both": CHECKPOINTS / "xr1-sim-base", "none": CHECKPOINTS / "xr1-sim-base-nouvmc"}
 
 
 @dataclass(frozen=True)
@@ -41,10 +45,22 @@ class DemoPlan:
     train_seed: int = 0  # every training stage's --seed: the run is a function of it (recording and eval seeds fixed)
     uvmc: str = "both"  # none: the same policy without latent tokens and without stage 1 (the baseline)
     action_head: str | None = None  # None: the preset's (flow or regression, docs/policy.md)
+    base: Path | None = None  # stage 3 starts from this policy checkpoint; None: from scratch (stages 1 and 2 first)
+
+    @staticmethod
+    def from_base(base: Path) -> DemoPlan:
+        """Fine-tune a shipped base model: stages 1 and 2 are already paid for, so the budget goes to stage 3."""
+        return DemoPlan(base=base, episodes=BASE_EPISODES, finetune_steps=BASE_FINETUNE_STEPS)
+
+    @property
+    def method(self) -> str:
+        name = "XR-1" if self.uvmc == "both" else "baseline without UVMC (--uvmc none)"
+        return f"{name}, fine-tuned from {self.base}" if self.base else f"{name}, from scratch (stages 1-3)"
 
     @staticmethod
     def quick() -> DemoPlan:
-        """A minute-long smoke run of the same pipeline (tiny models; the success rate means nothing)."""
+        """A minute-long smoke run of the same pipeline (tiny models from scratch, or a few steps of a base model's
+        stage 3; the success rate means nothing)."""
         return DemoPlan(
             task="press_button",
             episodes=3,
@@ -57,12 +73,30 @@ class DemoPlan:
         )
 
 
+BASE_EPISODES = 100  # the budget goes to stage 3 of a model that has seen the task family (docs/base-model.md)
+BASE_FINETUNE_STEPS = 1000
+
+
 def demo_steps(plan: DemoPlan, out: Path) -> list[Step]:
     data, codes, pre, fine, dep = (out / n for n in ("episodes", "codes", "pretrain", "finetune", "deploy"))
     record = cli(
         "record", robot=plan.robot, task=plan.task, teleop="scripted", episodes=plan.episodes, seed=0, out=data
     )
     seed = plan.train_seed
+    deploy = cli(
+        "deploy", "--overwrite", backend="sim", checkpoint=fine, task=plan.task, robot=plan.robot, episodes=plan.eval_episodes,
+        seed=plan.eval_seed, out=dep, chunking=plan.chunking,
+    )  # fmt: skip
+    lr = {} if plan.finetune_lr is None else {"lr": plan.finetune_lr}
+    if plan.base is not None:
+        finetune = cli(
+            "finetune", data=data, out=fine, steps=plan.finetune_steps, seed=seed, **{"from": plan.base}, **lr
+        )
+        return [
+            record_step("record demonstrations", record, data),
+            Step("stage 3: finetune the base model", finetune, done=lambda: training_done(fine), resumable=fine),
+            Step("deploy in simulation", deploy),
+        ]
     learn = cli("learn-codes", data=data, out=codes, preset=plan.preset_codes, steps=plan.codes_steps, seed=seed)
     codes_opt = {} if plan.uvmc == "none" else {"codes": codes}
     head = {} if plan.action_head is None else {"action_head": plan.action_head}
@@ -70,12 +104,7 @@ def demo_steps(plan: DemoPlan, out: Path) -> list[Step]:
         "pretrain", data=data, out=pre, preset=plan.preset_policy, steps=plan.pretrain_steps, seed=seed,
         uvmc=plan.uvmc, **codes_opt, **head,
     )  # fmt: skip
-    lr = {} if plan.finetune_lr is None else {"lr": plan.finetune_lr}
     finetune = cli("finetune", data=data, out=fine, steps=plan.finetune_steps, seed=seed, **{"from": pre}, **lr)
-    deploy = cli(
-        "deploy", "--overwrite", backend="sim", checkpoint=fine, task=plan.task, robot=plan.robot, episodes=plan.eval_episodes,
-        seed=plan.eval_seed, out=dep, chunking=plan.chunking,
-    )  # fmt: skip
     stage1 = [] if plan.uvmc == "none" else [
         Step("stage 1: learn codes", learn, done=lambda: training_done(codes), resumable=codes)
     ]  # fmt: skip
@@ -90,16 +119,25 @@ def demo_steps(plan: DemoPlan, out: Path) -> list[Step]:
 
 def register(app: typer.Typer) -> None:
     @app.command(
-        help="The whole system on one task: scripted demonstrations, stage 1 -> 2 -> 3, deploy on unseen seeds "
-        "in simulation, the success rate. Interrupted? Run it again: finished steps are kept."
+        help="The whole system on one task: scripted demonstrations, stage 3 of the shipped base model "
+        "(--from-scratch: stages 1 -> 2 -> 3), deploy on unseen seeds in simulation, the success rate. "
+        "Interrupted? Run it again: finished steps are kept."
     )
     def demo(
         out: Path = typer.Option(DEMO_OUT, "--out", help="Output folder (episodes, checkpoints, deploy results)."),
-        quick: bool = typer.Option(False, "--quick", help="A one-minute smoke run with tiny models."),
+        quick: bool = typer.Option(
+            False, "--quick", help="A one-minute smoke run: a tiny budget (with --from-scratch: tiny models)."
+        ),
         fresh: bool = typer.Option(False, "--fresh", help="Delete --out first and start over."),
-        seed: int = typer.Option(0, "--seed", help="Training seed of the three stages (the run is a function of it)."),
+        seed: int = typer.Option(0, "--seed", help="Training seed of every stage (the run is a function of it)."),
         uvmc: str = typer.Option(
             "both", "--uvmc", help="both (XR-1) | none: the baseline, the same policy without UVMC or stage 1."
+        ),
+        from_scratch: bool = typer.Option(
+            False, "--from-scratch", help="Train stages 1 and 2 on the task's demonstrations instead of the base model."
+        ),
+        base: Path = typer.Option(
+            None, "--base", help="Base model to fine-tune (default: checkpoints/xr1-sim-base, -nouvmc for --uvmc none)."
         ),
         task: str = typer.Option(None, "--task", callback=checks.task, help="Task (default press_button)."),
         robot: str = typer.Option(None, "--robot", callback=checks.robot, help="Robot (default ur5e)."),
@@ -109,14 +147,17 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         if uvmc not in ("both", "none"):
             raise unknown_choice("demo --uvmc", uvmc, ("both", "none"))
-        plan = DemoPlan.quick() if quick else DemoPlan()
         given = {k: v for k, v in (("task", task), ("robot", robot), ("action_head", action_head)) if v is not None}
+        _check_pairing(given.get("robot", DemoPlan.robot), given.get("task", DemoPlan.task))
+        plan = _plan(quick, from_scratch, base, uvmc)
+        if plan.base is not None and "action_head" in given:
+            raise UsageError("--action-head is the base model's; it can only be chosen with --from-scratch")
         plan = dataclasses.replace(plan, train_seed=seed, uvmc=uvmc, **given)
-        _check_pairing(plan.robot, plan.task)
         share_cores()
         if fresh and out.exists():
             shutil.rmtree(out)
         out.mkdir(parents=True, exist_ok=True)
+        _claim_folder(out, plan)
         seconds = run_steps(demo_steps(plan, out), console.print)
         results = json.loads((out / "deploy" / "results.json").read_text())
         agg = results["aggregate"]
@@ -125,13 +166,36 @@ def register(app: typer.Typer) -> None:
             f"{plan.task} on {plan.robot}: {agg['successes']}/{agg['episodes']} unseen seeds succeeded = "
             f"{100 * agg['success_rate']:.0f} % (95 % CI {100 * lo:.0f}-{100 * hi:.0f} %), training seed {seed}"
         )
-        method = "XR-1" if uvmc == "both" else "baseline without UVMC (--uvmc none)"
-        codebook = _codebook_lines(out / "codes") if uvmc == "both" else []
-        summary = [f"# xr1 demo{' (--quick)' if quick else ''}: {method}", "", headline, "", *codebook]
+        codebook = _codebook_lines(out / "codes") if uvmc == "both" and plan.base is None else []
+        summary = [f"# xr1 demo{' (--quick)' if quick else ''}: {plan.method}", "", headline, "", *codebook]
         summary += ["", "| step | seconds |", "|---|---|", *(f"| {name} | {s:.0f} |" for name, s in seconds.items())]
         (out / "summary.md").write_text("\n".join(summary) + "\n")
-        console.print(f"[bold green]{headline}[/bold green]")
+        console.print(f"[bold green]{headline}[/bold green] ({plan.method})")
         console.print(f"total {sum(seconds.values()) / 60:.1f} min; summary: {out / 'summary.md'}")
+
+
+def _plan(quick: bool, from_scratch: bool, base: Path | None, uvmc: str) -> DemoPlan:
+    """The demo's recipe: fine-tune the shipped base model unless --from-scratch (--quick: the same, tiny budget)."""
+    if from_scratch:
+        if base is not None:
+            raise UsageError("--base is the model to fine-tune; it cannot go with --from-scratch")
+        return DemoPlan.quick() if quick else DemoPlan()
+    base = base or BASE_MODELS[uvmc]
+    if not (base / "config.json").is_file():
+        raise UsageError(
+            f"no base model in {base} (a git clone of xr1 ships it; train one: docs/base-model.md), "
+            "or run the demo with --from-scratch"
+        )
+    return dataclasses.replace(DemoPlan.quick(), base=base) if quick else DemoPlan.from_base(base)
+
+
+def _claim_folder(out: Path, plan: DemoPlan) -> None:
+    """The folder's kept steps belong to one plan: a run of another one (seed, task, method) is refused, never mixed."""
+    mine = json.dumps(dataclasses.asdict(plan), default=str, sort_keys=True)
+    marker = out / "plan.json"
+    if marker.is_file() and marker.read_text() != mine:
+        raise UsageError(f"{out} holds a demo run of another plan (task, seed or method); use --fresh or another --out")
+    marker.write_text(mine)
 
 
 def _check_pairing(robot: str, task: str) -> None:
@@ -147,11 +211,15 @@ def _codebook_lines(codes: Path) -> list[str]:
     rows = [json.loads(line) for line in (codes / "metrics.jsonl").read_text().splitlines() if line.strip()]
     last = rows[-1] if rows else {}
     active = sum(r.get("codebook_active", 0.0) for r in rows) / max(1, len(rows))
+    from xr1cli.models.quantizer import collapse_note
+
     lines = [f"Stage-1 codebook active in {100 * active:.0f} % of the logged steps."]
+    model = json.loads((codes / "config.json").read_text())["model"]
     for branch in ("motion", "vision"):
         if f"{branch}_usage" in last:
+            note = collapse_note(last[f"{branch}_usage"], model["quantizer"]["entries"], model["n_codes"])
             lines.append(
                 f"{branch} codes at step {last['step']}: {100 * last[f'{branch}_usage']:.0f} % of the entries used, "
-                f"perplexity {last[f'{branch}_perplexity']:.1f}"
+                f"perplexity {last[f'{branch}_perplexity']:.1f} {note}".rstrip()
             )
     return lines

@@ -139,6 +139,14 @@ class CodebookStatus:
         return f"active from step {self.active_from} of {self.steps} ({100 * self.active_fraction:.0f} % of the run)"
 
 
+def collapse_note(usage: float, entries: int, n_codes: int) -> str:
+    """A warning when a batch used no more codebook entries than one sample has code positions: then the codes
+    hardly depend on the input (each position keeps to its own entry), however active the codebook is."""
+    if 0 < round(usage * entries) <= n_codes:
+        return f"COLLAPSED ({round(usage * entries)} entries for {n_codes} code positions: the codes hardly depend on the input)"
+    return ""
+
+
 def code_statistics(indices: torch.Tensor, valid: torch.Tensor, entries: int) -> tuple[float, float]:
     """(usage, perplexity) of the valid indices: fraction of entries used, exp(entropy of their histogram)."""
     idx = indices[valid]

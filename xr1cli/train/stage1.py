@@ -14,6 +14,7 @@ from torch import nn
 from xr1cli.checkpoints import STAGE1
 from xr1cli.errors import CheckpointError, UsageError
 from xr1cli.models.presets import Stage1Config
+from xr1cli.models.quantizer import collapse_note
 from xr1cli.models.uvmc import UVMCModel
 from xr1cli.train.config import TrainConfig
 from xr1cli.train.flow_stage import flow_draws, metrics_lines, weighted_total
@@ -67,8 +68,10 @@ def summary_lines(model: nn.Module, metrics: dict[str, float], config: dict[str,
 def _codebook_line(model: UVMCModel, metrics: dict[str, float]) -> str:
     """When the codebook became active, and its usage and perplexity at the last logged step."""
     status = model.codebook_status()
+    q = model.cfg.quantizer
     stats = [
         f"{branch} usage {metrics[f'{branch}_usage']:.0%}, perplexity {metrics[f'{branch}_perplexity']:.1f}"
+        + (f" {note}" if (note := collapse_note(metrics[f"{branch}_usage"], q.entries, model.cfg.n_codes)) else "")
         for branch in ("motion", "vision")
         if f"{branch}_usage" in metrics
     ]

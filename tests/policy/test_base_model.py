@@ -1,0 +1,57 @@
+"""The shipped base models (checkpoints/xr1-sim-base, -nouvmc): weights only, small, loadable, fine-tunable.
+
+They are what `make demo` fine-tunes, so a fresh clone must be able to load them for every embodiment they were
+trained on and to run stage 3 from them at their own preset (docs/base-model.md)."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.cli.helpers import run_cli
+from xr1cli.cli.demo import BASE_MODELS
+from xr1cli.policy import Policy
+from xr1cli.robots.interface import Observation
+from xr1cli.train.checkpoint import WEIGHT_FILES
+
+MODELS = sorted(BASE_MODELS.items())
+
+
+@pytest.mark.parametrize(("uvmc", "base"), MODELS)
+def test_the_base_model_is_weights_only_small_and_has_a_model_card(uvmc, base):
+    files = {p.name for p in base.iterdir()}
+    assert files == {*WEIGHT_FILES, "README.md"}  # no training_state: it cannot be resumed, only fine-tuned
+    assert sum(p.stat().st_size for p in base.iterdir()) < 50e6
+    config = json.loads((base / "config.json").read_text())
+    assert config["stage"] == "stage2" and config["model"]["uvmc"] == uvmc
+    card = (base / "README.md").read_text().lower()
+    assert "held out" in card and "pick_place on ur5e" in card
+    assert "pick_place-ur5e" not in {Path(d).name for d in config["data"]["dirs"]}  # the held-out pairing
+
+
+@pytest.mark.parametrize(("uvmc", "base"), MODELS)
+def test_the_base_model_predicts_a_chunk_for_every_embodiment_it_was_trained_on(uvmc, base):
+    p = Policy.from_checkpoint(base)
+    robots = json.loads((base / "config.json").read_text())["robots"]
+    assert {"ur5e", "ur5e_dual", "agilex_dual"} <= set(robots)
+    rng = np.random.default_rng(0)
+    for name, layout in robots.items():
+        arms = len(layout["arm_dofs"])
+        images = {c: rng.integers(0, 256, (96, 96, 3), dtype=np.uint8) for c in layout["cameras"]}
+        obs = Observation(images, rng.uniform(-1, 1, sum(layout["arm_dofs"])), rng.uniform(0, 1, arms), 0.0)
+        chunk = p.predict_chunk(obs, "press the red button", name, seed=0)
+        assert chunk.shape == (p.chunk, layout["action_dim"]) and np.isfinite(chunk).all()
+
+
+@pytest.mark.slow
+def test_demo_quick_fine_tunes_the_shipped_base_model(tmp_path):
+    r = run_cli("demo", "--quick", "--out", str(tmp_path))
+    assert r.code == 0, r.err
+    config = json.loads((tmp_path / "finetune" / "config.json").read_text())
+    assert config["init"]["from"] == str(BASE_MODELS["both"]) and config["train"]["steps"] == 20
+    assert config["model"] == json.loads((BASE_MODELS["both"] / "config.json").read_text())["model"]  # its preset
+    assert not (tmp_path / "codes").exists() and not (tmp_path / "pretrain").exists()
+    assert "fine-tuned from" in (tmp_path / "summary.md").read_text()
+    refused = run_cli("demo", "--quick", "--from-scratch", "--out", str(tmp_path))
+    assert refused.code != 0 and "another plan" in refused.err
