@@ -46,12 +46,17 @@ def test_the_base_model_predicts_a_chunk_for_every_embodiment_it_was_trained_on(
 
 @pytest.mark.slow
 def test_demo_quick_fine_tunes_the_shipped_base_model(tmp_path):
-    r = run_cli("demo", "--quick", "--out", str(tmp_path))
+    r = run_cli("demo", "--quick", "--base", str(BASE_MODELS["both"]), "--out", str(tmp_path))
     assert r.code == 0, r.err
     config = json.loads((tmp_path / "finetune" / "config.json").read_text())
     assert config["init"]["from"] == str(BASE_MODELS["both"]) and config["train"]["steps"] == 20
     assert config["model"] == json.loads((BASE_MODELS["both"] / "config.json").read_text())["model"]  # its preset
     assert not (tmp_path / "codes").exists() and not (tmp_path / "pretrain").exists()
     assert "fine-tuned from" in (tmp_path / "summary.md").read_text()
-    refused = run_cli("demo", "--quick", "--from-scratch", "--out", str(tmp_path))
+    refused = run_cli("demo", "--quick", "--out", str(tmp_path))  # from scratch into the same folder
     assert refused.code != 0 and "another plan" in refused.err
+
+
+def test_demo_refuses_a_base_model_of_the_other_method(tmp_path):
+    r = run_cli("demo", "--uvmc", "none", "--base", str(BASE_MODELS["both"]), "--out", str(tmp_path))
+    assert r.code != 0 and "trained with --uvmc both, not none" in r.err and not (tmp_path / "episodes").exists()

@@ -1,9 +1,9 @@
 """`xr1 demo`: the smallest honest run of the whole system on one task.
 
-What a user does: scripted demonstrations of the task -> stage 3 (finetune) of the shipped base model
-(``checkpoints/xr1-sim-base``: stages 1 and 2 trained once across robots and tasks) -> closed-loop deploy on unseen
-seeds in simulation, then the success rate. ``--from-scratch``: stage 1 (codes) -> stage 2 (pretrain) -> stage 3
-on the task's demonstrations alone. Every step is an `xr1` command, printed before it runs.
+Scripted demonstrations -> stage 1 (codes) -> stage 2 (pretrain) -> stage 3 (finetune) -> closed-loop deploy on
+unseen seeds in simulation, then the success rate. ``--base CKPT``: what a user of a released model does instead,
+stage 3 of a base model (e.g. the shipped ``checkpoints/xr1-sim-base``: stages 1 and 2 trained once across robots
+and tasks) on the task's demonstrations. Every step is an `xr1` command, printed before it runs.
 """
 
 from __future__ import annotations
@@ -119,25 +119,25 @@ def demo_steps(plan: DemoPlan, out: Path) -> list[Step]:
 
 def register(app: typer.Typer) -> None:
     @app.command(
-        help="The whole system on one task: scripted demonstrations, stage 3 of the shipped base model "
-        "(--from-scratch: stages 1 -> 2 -> 3), deploy on unseen seeds in simulation, the success rate. "
-        "Interrupted? Run it again: finished steps are kept."
+        help="The whole system on one task: scripted demonstrations, stage 1 -> 2 -> 3 (--base: stage 3 of a base "
+        "model), deploy on unseen seeds in simulation, the success rate. Interrupted? Run it again: finished steps "
+        "are kept."
     )
     def demo(
         out: Path = typer.Option(DEMO_OUT, "--out", help="Output folder (episodes, checkpoints, deploy results)."),
         quick: bool = typer.Option(
-            False, "--quick", help="A one-minute smoke run: a tiny budget (with --from-scratch: tiny models)."
+            False, "--quick", help="A one-minute smoke run: tiny models (with --base: a few steps of it)."
         ),
         fresh: bool = typer.Option(False, "--fresh", help="Delete --out first and start over."),
         seed: int = typer.Option(0, "--seed", help="Training seed of every stage (the run is a function of it)."),
         uvmc: str = typer.Option(
             "both", "--uvmc", help="both (XR-1) | none: the baseline, the same policy without UVMC or stage 1."
         ),
-        from_scratch: bool = typer.Option(
-            False, "--from-scratch", help="Train stages 1 and 2 on the task's demonstrations instead of the base model."
-        ),
         base: Path = typer.Option(
-            None, "--base", help="Base model to fine-tune (default: checkpoints/xr1-sim-base, -nouvmc for --uvmc none)."
+            None,
+            "--base",
+            help="Fine-tune this base model instead of training stages 1 and 2 (shipped: checkpoints/xr1-sim-base, "
+            "checkpoints/xr1-sim-base-nouvmc for --uvmc none).",
         ),
         task: str = typer.Option(None, "--task", callback=checks.task, help="Task (default press_button)."),
         robot: str = typer.Option(None, "--robot", callback=checks.robot, help="Robot (default ur5e)."),
@@ -149,9 +149,9 @@ def register(app: typer.Typer) -> None:
             raise unknown_choice("demo --uvmc", uvmc, ("both", "none"))
         given = {k: v for k, v in (("task", task), ("robot", robot), ("action_head", action_head)) if v is not None}
         _check_pairing(given.get("robot", DemoPlan.robot), given.get("task", DemoPlan.task))
-        plan = _plan(quick, from_scratch, base, uvmc)
+        plan = _plan(quick, base, uvmc)
         if plan.base is not None and "action_head" in given:
-            raise UsageError("--action-head is the base model's; it can only be chosen with --from-scratch")
+            raise UsageError("--action-head is the base model's; it can only be chosen without --base")
         plan = dataclasses.replace(plan, train_seed=seed, uvmc=uvmc, **given)
         share_cores()
         if fresh and out.exists():
@@ -174,18 +174,16 @@ def register(app: typer.Typer) -> None:
         console.print(f"total {sum(seconds.values()) / 60:.1f} min; summary: {out / 'summary.md'}")
 
 
-def _plan(quick: bool, from_scratch: bool, base: Path | None, uvmc: str) -> DemoPlan:
-    """The demo's recipe: fine-tune the shipped base model unless --from-scratch (--quick: the same, tiny budget)."""
-    if from_scratch:
-        if base is not None:
-            raise UsageError("--base is the model to fine-tune; it cannot go with --from-scratch")
+def _plan(quick: bool, base: Path | None, uvmc: str) -> DemoPlan:
+    """The demo's recipe: all three stages, or stage 3 of ``base`` (--quick: the same, a tiny budget)."""
+    if base is None:
         return DemoPlan.quick() if quick else DemoPlan()
-    base = base or BASE_MODELS[uvmc]
     if not (base / "config.json").is_file():
-        raise UsageError(
-            f"no base model in {base} (a git clone of xr1 ships it; train one: docs/base-model.md), "
-            "or run the demo with --from-scratch"
-        )
+        raise UsageError(f"--base {base}: no checkpoint there (config.json missing)")
+    trained = json.loads((base / "config.json").read_text()).get("model", {}).get("uvmc", "both")
+    if (trained == "none") != (uvmc == "none"):
+        other = BASE_MODELS["none" if uvmc == "none" else "both"]
+        raise UsageError(f"--base {base} was trained with --uvmc {trained}, not {uvmc} (the shipped one: {other})")
     return dataclasses.replace(DemoPlan.quick(), base=base) if quick else DemoPlan.from_base(base)
 
 
