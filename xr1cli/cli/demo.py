@@ -206,11 +206,11 @@ def _check_pairing(robot: str, task: str) -> None:
 
 def _codebook_lines(codes: Path) -> list[str]:
     """Stage 1's codebook: from which step it quantized, and its usage and perplexity at the last logged step."""
+    from xr1cli.models.quantizer import collapse_note
+
     rows = [json.loads(line) for line in (codes / "metrics.jsonl").read_text().splitlines() if line.strip()]
     last = rows[-1] if rows else {}
     active = sum(r.get("codebook_active", 0.0) for r in rows) / max(1, len(rows))
-    from xr1cli.models.quantizer import collapse_note
-
     lines = [f"Stage-1 codebook active in {100 * active:.0f} % of the logged steps."]
     model = json.loads((codes / "config.json").read_text())["model"]
     for branch in ("motion", "vision"):

@@ -77,8 +77,8 @@ class FrameCache:
     """LRU of episodes' compressed images: key -> one list of JPEG payloads per present camera, bounded by bytes.
 
     Compressed, because a cross-embodiment mix does not fit decoded: 1,080 episodes here are ~25 GB as 96-px uint8
-    frames but ~1.7 GB as JPEG, so the whole mix stays cached and a window decodes only its own frames (a few JPEGs:
-    about 1 % of a training step). One cache serves every dataset of a mix (:func:`mix_datasets`), so
+    frames but ~1.7 GB as JPEG, so the whole mix stays cached and a window decodes only its own frames (4 JPEGs for
+    two cameras, ~0.17 ms each here: ~2.5 % of a stage-3 step at batch 16). One cache serves every dataset of a mix (:func:`mix_datasets`), so
     ``cache_bytes`` bounds the process, not each folder. Always keeps the most recent entry."""
 
     def __init__(self, max_bytes: int) -> None:
@@ -114,6 +114,10 @@ class _Episode:
     dim: int  # action dimension (0: human video)
     gap: int
     phases: tuple[str, ...] = ()  # (T,) /phase labels, or () where unknown
+
+    def __post_init__(self) -> None:
+        # the present cameras' names in slot order: the columns of the cached JPEG lists, named by every decode
+        self.cameras = tuple(c for k, c in enumerate(self.slots) if self.present[k])
 
 
 def embodiment_slots(infos: list[EpisodeInfo], max_cameras: int) -> dict[str, tuple[tuple[str, bool], ...]]:
@@ -252,19 +256,17 @@ class WindowDataset(Dataset):
         return self.cache.get((str(self.index.root), e), lambda: self._read(self.episodes[e]))
 
     def _read(self, ep: _Episode) -> list[list[bytes]]:
-        cams = [c for k, c in enumerate(ep.slots) if ep.present[k]]
-        jpeg = read_jpeg(ep.info.path, cams)
-        for cam in cams:
+        jpeg = read_jpeg(ep.info.path, ep.cameras)
+        for cam in ep.cameras:
             if len(jpeg[cam]) != ep.info.n_frames:
                 raise DataError(
                     f"{ep.info.path}: camera '{cam}' has {len(jpeg[cam])} images, expected {ep.info.n_frames}"
                 )
-        return [jpeg[c] for c in cams]
+        return [jpeg[c] for c in ep.cameras]
 
     def _decode(self, e: int, cam: int, data: bytes) -> np.ndarray:
         ep = self.episodes[e]
-        name = [c for k, c in enumerate(ep.slots) if ep.present[k]][cam]
-        return fit_frame(decode_jpeg(data, f"{ep.info.path} /camera/{name}"), self.config.image_size)
+        return fit_frame(decode_jpeg(data, f"{ep.info.path} /camera/{ep.cameras[cam]}"), self.config.image_size)
 
     def frames(self, e: int) -> np.ndarray:
         """(T, P, H, W, 3) uint8: every frame of episode ``e``'s P present cameras (in slot order), decoded."""
