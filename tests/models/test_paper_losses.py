@@ -81,9 +81,14 @@ def test_alignment_gradient_reaches_both_branches_unless_detached(detach):
     assert (motion == 0) if detach else (motion > 0)
 
 
-def test_alignment_default_is_the_papers():
-    cfg = get_preset("cpu")
-    assert (cfg.align.weight, cfg.align.posterior, cfg.align.detach_motion) == (10.0, "channel", False)
+def test_alignment_is_the_papers_with_the_motion_branch_detached_at_the_small_presets():
+    """Weight 10 and the channel posterior everywhere; the gradient reaches both branches at the paper's sizes, the
+    vision branch only at tiny and cpu (with both, 300-step cpu runs collapsed to one code per position, KL 0)."""
+    for name in ("paper", "xr1-light", "cpu", "tiny"):
+        cfg = get_preset(name)
+        assert (cfg.align.weight, cfg.align.posterior) == (10.0, "channel")
+        assert cfg.align.detach_motion is (name in ("cpu", "tiny"))
+    assert with_overrides(get_preset("cpu"), align_detach_motion=False).align.detach_motion is False
 
 
 def test_beta_weights_both_vq_terms():

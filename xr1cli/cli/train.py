@@ -43,8 +43,12 @@ def register(app: typer.Typer) -> None:
         align_posterior: str = typer.Option(
             "channel", "--align-posterior", help="channel (default) | distance.", callback=checks.align_posterior
         ),
-        align_detach_motion: bool = typer.Option(
-            False, "--align-detach-motion", help="No alignment gradient into the motion branch (default: both)."
+        align_gradient: str = typer.Option(
+            None,
+            "--align-gradient",
+            help="Branches the alignment trains: vision (tiny, cpu) | both (paper, xr1-light; as the paper). "
+            "Default: the preset's.",
+            callback=checks.choice("--align-gradient", ("vision", "both")),
         ),
         codebook: str = typer.Option(
             "shared", "--codebook", help="shared (default) | separate (one per branch).", callback=checks.codebook
@@ -80,7 +84,7 @@ def register(app: typer.Typer) -> None:
                 code_dim=code_dim,
                 align=not no_align,
                 align_posterior=align_posterior,
-                align_detach_motion=align_detach_motion,
+                align_detach_motion=None if align_gradient is None else align_gradient == "vision",
                 codebook_warmup=codebook_warmup,
                 reseed_dead=reseed_dead,
                 batch_size=run.train["batch_size"],

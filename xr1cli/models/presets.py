@@ -91,7 +91,10 @@ class AlignConfig:
     weight: float = 10.0
     enabled: bool = True
     temperature: float = 1.0  # distance posterior only
-    detach_motion: bool = False  # True: motion codes are a fixed target (no alignment gradient into the motion branch)
+    # True: the motion codes are a fixed target (no alignment gradient into the motion branch). The reference and the
+    # paper let it reach both; the small presets detach, because with both branches the KL has a trivial minimum
+    # (both encoders emit one input-independent code per position) that short runs fall into (docs/stage1.md)
+    detach_motion: bool = False
 
 
 @dataclass(frozen=True)
@@ -191,6 +194,7 @@ PRESETS: tuple[Stage1Config, ...] = (
         motion=MotionConfig(32, vit(32, 1, 2), groups=4),
         expert=ExpertConfig(vit(32, 2, 2)),
         quantizer=QuantizerConfig(entries=32, dim=16, init="data", normalize=True, warmup_steps=10),
+        align=AlignConfig(detach_motion=True),
         batch_size=4,
         steps=20,
     ),
@@ -200,6 +204,7 @@ PRESETS: tuple[Stage1Config, ...] = (
         motion=MotionConfig(96, vit(96, 2, 4)),
         expert=ExpertConfig(vit(128, 3, 4)),
         quantizer=QuantizerConfig(entries=128, dim=64, init="data", normalize=True, warmup_steps=300),
+        align=AlignConfig(detach_motion=True),
         batch_size=16,
         steps=3000,
     ),
