@@ -12,13 +12,18 @@ the stage-1 checkpoint straight to the task data with L_uvmc + L_act, given stag
 
 from __future__ import annotations
 
+import concurrent.futures
 import json
+import multiprocessing
+import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from xr1cli.pipeline import Step, cli, record_step, training_done
+from xr1cli.errors import XR1Error
+from xr1cli.pipeline import Step, cli, record_step, run_steps, training_done
 
 BASELINE = "baseline (no UVMC)"
 DT = "XR-1 DT"
@@ -59,10 +64,12 @@ QUICK = BenchPlan(
     episodes=100, codes_steps=60, pretrain_steps=200, finetune_steps=600, eval_episodes=20,
 )  # fmt: skip
 # Sized to resolve a 15-point gap: 2 training seeds x 50 paired eval seeds = 100 episodes per method, all six rows.
-# Estimated ~2 h here from the demo's step times (~8.5 min per method and seed); not yet run end to end (docs/bench.md).
+# open_drawer, not press_button: on press_button the demo's recipe already gives XR-1 100 % and the baseline 96 %
+# (README), so no gap could show. 300 stage-1 steps: the codes are quantized from step 30 and do not collapse
+# (docs/stage1.md). Run with --jobs 2 here: the two training seeds side by side (docs/bench.md has its time).
 STANDARD = BenchPlan(
-    pairs=(("ur5e", "press_button"),),
-    episodes=150, codes_steps=60, pretrain_steps=100, finetune_steps=1000, eval_episodes=50,
+    pairs=(("ur5e", "open_drawer"),),
+    episodes=150, codes_steps=300, pretrain_steps=100, finetune_steps=1000, eval_episodes=50,
     ablations=True, train_seeds=(0, 1),
 )  # fmt: skip
 # Not run here: ~9 h per training seed on the 2-core VM at the quick run's per-step rates (docs/bench.md).
@@ -90,31 +97,39 @@ def method_root(out: Path, method: str, seed: int) -> Path:
     return out / slug(method) / f"seed-{seed}"
 
 
-def bench_steps(plan: BenchPlan, out: Path) -> list[Step]:
-    data = {p: out / "data" / f"{p[0]}-{p[1]}" for p in plan.pairs}
-    quiet = "--no-progress"
-    steps = [
+def _data(plan: BenchPlan, out: Path) -> dict[tuple[str, str], Path]:
+    return {p: out / "data" / f"{p[0]}-{p[1]}" for p in plan.pairs}
+
+
+def record_steps(plan: BenchPlan, out: Path) -> list[Step]:
+    """The scripted demonstrations of every pair: recorded once, shared by every method and training seed."""
+    return [
         record_step(
             f"record {robot}/{task}",
             cli("record", robot=robot, task=task, teleop="scripted", episodes=plan.episodes, seed=0, out=folder),
             folder,
         )
-        for (robot, task), folder in data.items()
+        for (robot, task), folder in _data(plan, out).items()
     ]
-    folders = list(data.values())
-    for seed in plan.train_seeds:
-        for codes in sorted({c for _, c, _ in plan.all_methods().values() if c}):
-            run = out / f"{codes}-seed-{seed}"
-            flags = (quiet, "--no-align") if codes == "codes-noalign" else (quiet,)
-            learn = cli(
-                "learn-codes", *flags, data=folders, out=run, preset=plan.preset, steps=plan.codes_steps, seed=seed
-            )
-            steps.append(
-                Step(f"stage 1 ({codes}, seed {seed})", learn, done=lambda r=run: training_done(r), resumable=run)
-            )
-        for method, spec in plan.all_methods().items():
-            steps += _method_steps(plan, out, data, method, spec, seed)
+
+
+def seed_steps(plan: BenchPlan, out: Path, seed: int) -> list[Step]:
+    """Everything one training seed trains and evaluates: independent of the other seeds' steps (own folders)."""
+    data, quiet = _data(plan, out), "--no-progress"
+    folders, steps = list(data.values()), []
+    for codes in sorted({c for _, c, _ in plan.all_methods().values() if c}):
+        run = out / f"{codes}-seed-{seed}"
+        flags = (quiet, "--no-align") if codes == "codes-noalign" else (quiet,)
+        learn = cli("learn-codes", *flags, data=folders, out=run, preset=plan.preset, steps=plan.codes_steps, seed=seed)
+        steps.append(Step(f"stage 1 ({codes}, seed {seed})", learn, done=lambda r=run: training_done(r), resumable=run))
+    for method, spec in plan.all_methods().items():
+        steps += _method_steps(plan, out, data, method, spec, seed)
     return steps
+
+
+def bench_steps(plan: BenchPlan, out: Path) -> list[Step]:
+    """The whole suite in one order: the recordings, then each training seed's steps."""
+    return record_steps(plan, out) + [step for seed in plan.train_seeds for step in seed_steps(plan, out, seed)]
 
 
 def _method_steps(plan: BenchPlan, out: Path, data: dict, method: str, spec: tuple, seed: int) -> list[Step]:
@@ -261,3 +276,77 @@ def markdown(table: dict) -> str:
 
 def _mm(value: float | None) -> str:
     return "–" if value is None else f"{value:.0f}"
+
+
+def run_bench(plan: BenchPlan, out: Path, jobs: int, log: Callable[[str], None]) -> None:
+    """Run the suite: the recordings here, then the training seeds one after another (``jobs`` 1) or up to
+    ``jobs`` of them side by side, each in a process of its own with its own log (OUT/logs/seed-S.log).
+
+    Why processes: a training step uses one torch thread well on a small machine (pipeline.share_cores), so on 2
+    cores two seeds side by side finish in about the time of one; their steps share nothing but the recordings."""
+    for step in record_steps(plan, out):
+        _timed(step, log)
+    if jobs == 1 or len(plan.train_seeds) == 1:
+        for seed in plan.train_seeds:
+            for step in seed_steps(plan, out, seed):
+                _timed(step, log)
+        return
+    logs = out / "logs"
+    logs.mkdir(exist_ok=True)
+    threads = max(1, (os.cpu_count() or 2) // jobs // 2)
+    ctx = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+        running = {}
+        for seed in plan.train_seeds:
+            path = logs / f"seed-{seed}.log"
+            log(f"[bold]▶ training seed {seed}[/bold] in its own process ({threads} torch thread): log {path}")
+            running[pool.submit(_seed_worker, plan, out, seed, threads, path)] = seed
+        last: dict[int, str] = {}
+        while running:
+            done, _ = concurrent.futures.wait(running, timeout=30)
+            for seed in running.values():
+                line = _last_step(logs / f"seed-{seed}.log")
+                if line and line != last.get(seed):
+                    log(f"  seed {seed}: {line}")
+                    last[seed] = line
+            for future in done:
+                seed = running.pop(future)
+                try:
+                    minutes = future.result() / 60
+                except XR1Error as e:
+                    raise XR1Error(f"training seed {seed}: {e} (log: {logs / f'seed-{seed}.log'})") from None
+                log(f"[dim]  training seed {seed} finished ({minutes:.1f} min)[/dim]")
+
+
+def _timed(step: Step, log: Callable[[str], None]) -> None:
+    seconds = run_steps([step], log)
+    log(f"[dim]  ({seconds[step.name]:.0f} s)[/dim]")
+
+
+def _seed_worker(plan: BenchPlan, out: Path, seed: int, threads: int, log_path: Path) -> float:
+    """One training seed's steps in this (spawned) process, its output appended to ``log_path``; seconds taken."""
+    import sys
+    import time
+
+    import torch
+    from rich.console import Console
+
+    with open(log_path, "a", buffering=1) as f:
+        os.dup2(f.fileno(), 1)
+        os.dup2(f.fileno(), 2)
+        sys.stdout.reconfigure(line_buffering=True)  # type: ignore[union-attr]
+        if "OMP_NUM_THREADS" not in os.environ:
+            torch.set_num_threads(threads)
+        console = Console(file=sys.stdout, width=120)
+        start = time.perf_counter()
+        for step in seed_steps(plan, out, seed):
+            _timed(step, console.print)
+        return time.perf_counter() - start
+
+
+def _last_step(path: Path) -> str:
+    """The newest "▶ step" line of a seed's log, for the parent's progress lines."""
+    if not path.is_file():
+        return ""
+    lines = [line for line in path.read_text(errors="replace").splitlines() if line.startswith("▶ ")]
+    return lines[-1][2:].split(": xr1 ")[0] if lines else ""

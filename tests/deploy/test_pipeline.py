@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from tests.cli.helpers import run_cli
-from xr1cli.benchsuite import BenchPlan, bench_steps, collect, markdown
-from xr1cli.pipeline import cli, record_step, run_steps, training_done
+from xr1cli.benchsuite import BenchPlan, collect, markdown, run_bench
+from xr1cli.pipeline import cli, record_step, training_done
 
 
 def test_cli_builds_argv():
@@ -55,7 +55,10 @@ def test_bench_table_for_a_tiny_suite(tmp_path):
         pairs=(("ur5e", "press_button"),), episodes=2, codes_steps=5, pretrain_steps=5, finetune_steps=5,
         eval_episodes=2, preset="tiny", ablations=True, train_seeds=(0, 1),
     )  # fmt: skip
-    run_steps(bench_steps(plan, tmp_path), lambda s: None)
+    lines = []
+    run_bench(plan, tmp_path, jobs=2, log=lines.append)  # the two training seeds side by side, one process each
+    assert any("training seed 1 finished" in line for line in lines)
+    assert "stage 3" in (tmp_path / "logs" / "seed-0.log").read_text()
     table = collect(plan, tmp_path)
     assert set(table["methods"]) == {"XR-1", "baseline (no UVMC)", "XR-1 motion-only", "XR-1 vision-only",
                                      "XR-1 w/o alignment", "XR-1 DT"}  # fmt: skip

@@ -216,12 +216,19 @@ def register(app: typer.Typer) -> None:
             help="motion-only, vision-only, w/o alignment, DT (default: the suite's).",
         ),
         seeds: int = typer.Option(None, "--seeds", min=1, help="Training seeds per method (default: the suite's)."),
+        jobs: int = typer.Option(
+            1,
+            "--jobs",
+            min=1,
+            help="Training seeds run side by side, each in its own process with its own log (2 on a 2-core "
+            "machine: one torch thread each).",
+        ),
     ) -> None:
         import dataclasses
         import json
 
-        from xr1cli.benchsuite import FULL, QUICK, STANDARD, bench_steps, collect, markdown
-        from xr1cli.pipeline import run_steps, share_cores
+        from xr1cli.benchsuite import FULL, QUICK, STANDARD, collect, markdown, run_bench
+        from xr1cli.pipeline import share_cores
 
         if quick and full:
             raise UsageError("--quick and --full: choose one suite")
@@ -233,10 +240,7 @@ def register(app: typer.Typer) -> None:
             train_seeds=plan.train_seeds if seeds is None else tuple(range(seeds)),
         )
         out.mkdir(parents=True, exist_ok=True)
-        steps = bench_steps(plan, out)
-        for step in steps:
-            seconds = run_steps([step], console.print)
-            console.print(f"[dim]  ({seconds[step.name]:.0f} s)[/dim]")
+        run_bench(plan, out, jobs, console.print)
         table = collect(plan, out)
         (out / "results.json").write_text(json.dumps(table, indent=2))
         (out / "results.md").write_text(markdown(table))
