@@ -58,11 +58,18 @@ def summary_lines(model: nn.Module, metrics: dict[str, float], config: dict[str,
         "",
         f"- preset: `{cfg.name}`, {n_params / 1e6:.2f}M parameters, uvmc `{cfg.uvmc}`",
         f"- codebook: {q.entries} x {q.dim}, {q.codebook}; {cfg.n_codes} codes per branch (per camera for vision)",
-        f"- alignment: {'off' if not cfg.align.enabled else f'{cfg.align.posterior} posterior, weight {cfg.align.weight:g}'}",
+        f"- alignment: {_align_line(cfg)}",
         f"- data: {', '.join(config.get('data', {}).get('dirs', [])) or '(in-memory)'}",
         f"- codebook {_codebook_line(m, metrics)}",
     ]
     return lines + metrics_lines(metrics)
+
+
+def _align_line(cfg: Any) -> str:
+    if not cfg.align.enabled:
+        return "off"
+    into = "the vision branch (motion codes a fixed target)" if cfg.align.detach_motion else "both branches"
+    return f"{cfg.align.posterior} posterior, weight {cfg.align.weight:g}, gradient into {into}"
 
 
 def _codebook_line(model: UVMCModel, metrics: dict[str, float]) -> str:
