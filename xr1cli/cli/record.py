@@ -1,4 +1,5 @@
-"""`xr1 record`: demonstrations by keyboard teleoperation or scripted experts, one MCAP episode per trial."""
+"""`xr1 record`: demonstrations by keyboard or leader-arm teleoperation or scripted experts, one MCAP episode per
+trial."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import typer
 
 from xr1cli.cli import checks
 from xr1cli.cli.common import console, err_console
+from xr1cli.errors import HardwareError
 from xr1cli.progress import TaskProgress
 
 
@@ -30,13 +32,13 @@ def _teleop(value: str) -> str:
 
 
 def register(app: typer.Typer) -> None:
-    @app.command(help="Record demonstrations: keyboard teleoperation or scripted experts.")
+    @app.command(help="Record demonstrations: keyboard or leader-arm teleoperation, or scripted experts.")
     def record(
         robot: str = typer.Option(
             ..., "--robot", callback=checks.robot, help="Robot name (see `xr1 robots list`) or folder."
         ),
         task: str = typer.Option(..., "--task", callback=checks.task, help="Task name (see `xr1 tasks list`)."),
-        teleop: str = typer.Option("scripted", "--teleop", callback=_teleop, help="keyboard | scripted."),
+        teleop: str = typer.Option("scripted", "--teleop", callback=_teleop, help="keyboard | scripted | leader."),
         episodes: int = typer.Option(1, "--episodes", help="Trials to run (scripted: successful ones are kept)."),
         out: Path = typer.Option(Path("episodes"), "--out", help="Folder the episodes (.mcap) are written to."),
         seed: int = typer.Option(0, "--seed", help="Seed of the first trial; trial i uses seed + i."),
@@ -50,6 +52,12 @@ def register(app: typer.Typer) -> None:
         ),
         preview: Path | None = typer.Option(
             None, "--preview", help="Keyboard: PNG of the external camera, refreshed live (default OUT/preview.png)."
+        ),
+        emulate: bool = typer.Option(
+            False, "--emulate", help="Leader: emulated leader arms (virtual buses) replay the task's scripted expert."
+        ),
+        hardware: Path | None = typer.Option(
+            None, "--hardware", exists=True, dir_okay=False, help="Leader: a hardware.toml with [[leaders]]."
         ),
     ) -> None:
         from xr1cli.teleop.recorder import RecordConfig, record, validate
@@ -65,6 +73,8 @@ def register(app: typer.Typer) -> None:
             camera_size=camera_size,
             perturb=checks.split_names(perturb),
             preview=preview,
+            emulate=emulate,
+            hardware=hardware,
         )
         validate(config)
         if teleop == "keyboard":
@@ -82,6 +92,8 @@ def register(app: typer.Typer) -> None:
             f" in {out}" + (" — interrupted" if summary.interrupted else ""),
             highlight=False,
         )
+        if summary.fault:
+            raise HardwareError(summary.fault)
         if summary.interrupted:
             # typer.Exit(130) (and KeyboardInterrupt, which typer maps to it) come back from the non-standalone
             # app as a return value that main() drops (exit 0); Abort reaches main() and exits 130.

@@ -9,6 +9,9 @@ Every arm of ``robot.toml`` has a driver (format: ``docs/hardware.md``; the driv
 - ``piper``: an AgileX Piper arm controller on a bus of its own (``[[arms]]`` with ``driver = "piper"`` and an
   ``[arms.bus]``): joint angles are the controller's, a gripper's c maps to the stroke ``open + c * (closed - open)``
   [m].
+
+Leader arms (``[[leaders]]``, for ``xr1 record --teleop leader``) are Piper arms in teaching-input mode, each on a
+bus of its own: xr1 only listens to them (:mod:`xr1cli.hardware.leader`); ``follows`` names the arm they drive.
 """
 
 from __future__ import annotations
@@ -109,6 +112,23 @@ class PiperArmConfig:
 
 
 @dataclass(frozen=True)
+class LeaderConfig:
+    """A leader arm: a Piper in teaching-input mode that sends joint and gripper command frames, on its own bus."""
+
+    name: str
+    follows: str  # the arm of robot.toml whose joint targets it gives, J1..J6 in that arm's joint order
+    bus: BusConfig
+    timeout: float = 0.1  # [s] no complete set of joint + gripper frames this long: the leader is stale (a fault)
+    gripper_open: float = 0.07  # [m] the leader's stroke that maps to gripper command 0
+    gripper_closed: float = 0.0  # [m] the leader's stroke that maps to gripper command 1
+
+    def command(self, stroke: float) -> float:
+        """The leader's gripper stroke [m] -> the normalized gripper command in [0, 1]."""
+        c = (stroke - self.gripper_open) / (self.gripper_closed - self.gripper_open)
+        return min(max(c, 0.0), 1.0)
+
+
+@dataclass(frozen=True)
 class CameraConfig:
     name: str
     source: int | str  # OpenCV device index or URL; "emulator" = rendered by the emulator
@@ -128,6 +148,9 @@ class HardwareDescription:
     stream_timeout: float = 0.07  # [s] no servo cycle this long: the host watchdog disables arms without their own
     feedforward: str = "gravity"  # a FEEDFORWARD mode: the torque added to every MIT command (feedforward.py)
     piper_arms: tuple[PiperArmConfig, ...] = ()  # arms driven by a Piper controller, in robot.toml's arm order
+    leaders: tuple[
+        LeaderConfig, ...
+    ] = ()  # leader arms for teleoperation, in robot.toml's order of the arms they follow
 
     def driver_of(self, arm: str) -> str:
         """The driver name of an arm (a :data:`DRIVERS` entry)."""
@@ -243,7 +266,58 @@ def parse_hardware(raw: dict[str, Any], description: RobotDescription, path: Pat
         stream_timeout=_get(s, "stream_timeout", float, sw, 0.07),
         feedforward=feedforward,
         piper_arms=tuple(piper_arms),
+        leaders=_leaders(raw, description, piper_arms, bus, where),
     )
+
+
+def _leaders(
+    raw: dict[str, Any],
+    description: RobotDescription,
+    piper_arms: list[PiperArmConfig],
+    bus: BusConfig | None,
+    where: str,
+) -> tuple[LeaderConfig, ...]:
+    """``[[leaders]]``: each follows a distinct 6-joint arm, on a 1 Mbit/s bus that no follower arm uses."""
+    arm_names = [a.name for a in description.arms]
+    taken = {(p.bus.interface, p.bus.channel): f"arm '{p.arm}'" for p in piper_arms}
+    if bus is not None:
+        taken[(bus.interface, bus.channel)] = "the Damiao motors' [bus]"
+    leaders: list[LeaderConfig] = []
+    for i, t in enumerate(_get(raw, "leaders", list, where, [])):
+        w = f"{where} leaders[{i}]"
+        name = _get(t, "name", str, w)
+        follows = _get(t, "follows", str, w)
+        if follows not in arm_names:
+            raise HardwareError(
+                f"{w}: follows '{follows}', not an arm of robot '{description.name}' (valid: {', '.join(arm_names)})"
+            )
+        if description.arm(follows).dof != N_JOINTS:
+            raise HardwareError(
+                f"{w}: a Piper leader has {N_JOINTS} joints; arm '{follows}' has {description.arm(follows).dof}"
+            )
+        b = _bus(_get(t, "bus", dict, w), f"{w} bus")
+        if b.bitrate != PIPER_BITRATE:
+            raise HardwareError(f"{w} bus: a Piper leader's bus runs at {PIPER_BITRATE} bit/s, not {b.bitrate}")
+        if (b.interface, b.channel) in taken:
+            raise HardwareError(
+                f"{w}: bus {b.interface}:{b.channel} is already {taken[(b.interface, b.channel)]}'s;"
+                " a leader needs a bus of its own"
+            )
+        taken[(b.interface, b.channel)] = f"leader '{name}'"
+        timeout = _get(t, "timeout", float, w, 0.1)
+        if not 0 < timeout <= 10:
+            raise HardwareError(f"{w}: timeout must be in (0, 10] s, got {timeout:g}")
+        g_open = _get(t, "gripper_open", float, w, 0.07)
+        g_closed = _get(t, "gripper_closed", float, w, 0.0)
+        lo, hi = DOCUMENTED_LIMITS.gripper
+        if g_open == g_closed or not all(lo <= g <= hi for g in (g_open, g_closed)):
+            raise HardwareError(f"{w}: gripper_open and gripper_closed [m] must differ and lie in [{lo:g}, {hi:g}]")
+        leaders.append(LeaderConfig(name, follows, b, timeout, g_open, g_closed))
+    for key, what in (("name", "are named '{}'"), ("follows", "follow arm '{}'")):
+        values = [getattr(x, key) for x in leaders]
+        if dup := next((v for v in values if values.count(v) > 1), None):
+            raise HardwareError(f"{where}: two leaders {what.format(dup)}")
+    return tuple(sorted(leaders, key=lambda x: arm_names.index(x.follows)))
 
 
 def _piper_arm(raw: dict[str, Any], arm: Any, where: str) -> PiperArmConfig:

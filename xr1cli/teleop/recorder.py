@@ -3,7 +3,8 @@
 A trial steps the simulation at the embodiment's control rate; frame i gets timestamp i / control_hz (the
 writer's fixed clock), whatever the wall clock did. A scripted trial runs the task's expert to the end of its plan
 (or the task's time limit) and labels every frame with the expert's segment (``/phase``); a keyboard trial runs
-until the operator saves, discards or quits.
+until the operator saves, discards or quits; a leader-arm trial (:mod:`xr1cli.teleop.leader`) follows the leader
+arms read from their CAN buses (or emulated ones replaying the expert) until the time limit or the task is done.
 
 Interrupting (Ctrl-C) never loses a completed episode: those are renamed into place as each one finishes. The
 episode in progress is kept or discarded as ``on_interrupt`` decides (asks on a TTY; keeps it otherwise).
@@ -14,21 +15,23 @@ what was kept: the complete episodes, and the partial one with the command that 
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from xr1cli.data.episode import EpisodeMeta, EpisodeWriter
-from xr1cli.errors import StorageError, UsageError, unknown_choice
+from xr1cli.errors import HardwareError, StorageError, UsageError, unknown_choice
 from xr1cli.robots.description import RobotDescription, load_robot
 from xr1cli.teleop.trial import Outcome
 
 if TYPE_CHECKING:
+    from xr1cli.hardware.config import HardwareDescription
     from xr1cli.sim.backend import SimRobot
     from xr1cli.teleop.experts.policy import ExpertPolicy
 
-TELEOPS = ("keyboard", "scripted")
+TELEOPS = ("keyboard", "scripted", "leader")
 
 
 @dataclass(frozen=True)
@@ -37,7 +40,7 @@ class RecordConfig:
 
     robot: str
     task: str
-    teleop: str  # "keyboard" | "scripted"
+    teleop: str  # "keyboard" | "scripted" | "leader"
     episodes: int
     out: Path
     seed: int = 0
@@ -45,6 +48,8 @@ class RecordConfig:
     camera_size: int = 96  # [px] square images
     perturb: tuple[str, ...] = ()
     preview: Path | None = None  # keyboard only: PNG refreshed a few times a second (default OUT/preview.png)
+    emulate: bool = False  # leader only: emulated leader arms replay the task's scripted expert
+    hardware: Path | None = None  # leader only: the hardware.toml with the [[leaders]] (default the robot's)
 
 
 @dataclass
@@ -54,6 +59,7 @@ class RecordSummary:
     succeeded: int = 0  # kept episodes whose task succeeded
     discarded: int = 0
     interrupted: bool = False
+    fault: str = ""  # the hardware fault (one line) that ended the session, if one did
 
 
 # Progress callback: (trials done, episodes kept, trials asked for).
@@ -72,8 +78,10 @@ def validate(config: RecordConfig) -> RobotDescription:
         raise unknown_choice("teleop", config.teleop, TELEOPS)
     description = load_robot(config.robot)
     require_supported(description, get_task(config.task))
-    if config.teleop == "scripted" and config.task not in EXPERTS:
+    if (config.teleop == "scripted" or config.emulate) and config.task not in EXPERTS:
         raise unknown_choice("task with a scripted expert", config.task, EXPERTS)
+    if config.teleop != "leader" and (config.emulate or config.hardware is not None):
+        raise UsageError("--emulate and --hardware are for --teleop leader")
     if config.episodes < 1:
         raise UsageError(f"--episodes must be at least 1, got {config.episodes}")
     if not 16 <= config.camera_size <= 1024:
@@ -83,7 +91,21 @@ def validate(config: RecordConfig) -> RobotDescription:
     get_perturbations(config.perturb)
     if config.out.exists() and not config.out.is_dir():
         raise UsageError(f"--out {config.out} exists and is not a folder")
+    if config.teleop == "leader":
+        leader_hardware(description, config.hardware)
     return description
+
+
+def leader_hardware(description: RobotDescription, path: Path | None) -> HardwareDescription:
+    """The hardware description with the leaders; HardwareError (one line) when it has none."""
+    from xr1cli.hardware.config import load_hardware
+
+    hardware = load_hardware(description, path)
+    if not hardware.leaders:
+        raise HardwareError(
+            f"{hardware.path} describes no leader arms ([[leaders]], docs/piper.md); --teleop leader needs them"
+        )
+    return hardware
 
 
 def make_meta(description: RobotDescription, sim: SimRobot, task: str, seed: int, source: str) -> EpisodeMeta:
@@ -115,6 +137,7 @@ def record(
         camera_size=(config.camera_size, config.camera_size),
         perturb=config.perturb,
     )
+    stack = contextlib.ExitStack()
     if config.teleop == "scripted":
         from xr1cli.teleop.experts import ExpertPolicy, make_expert
 
@@ -123,13 +146,19 @@ def record(
         def trial(writer: EpisodeWriter, seed: int) -> Outcome:
             success = scripted_trial(sim, policy, writer, seed)
             return Outcome(success=success, keep=success or config.keep_failed)
+    elif config.teleop == "leader":
+        from xr1cli.teleop.leader import EmulatedLeaders, LeaderSession
+
+        hardware = leader_hardware(description, config.hardware)
+        emulated = EmulatedLeaders(hardware.leaders, config.task) if config.emulate else None
+        trial = stack.enter_context(LeaderSession(sim, hardware, emulated)).trial
     else:
         from xr1cli.teleop.keyboard import KeyboardSession
 
         trial = KeyboardSession(sim, preview=config.preview or config.out / "preview.png").trial
 
     summary = RecordSummary()
-    with sim:
+    with stack, sim:
         for i in range(config.episodes):
             seed = config.seed + i
             writer: EpisodeWriter | None = None
@@ -153,6 +182,9 @@ def record(
                 raise StorageError(f"{e}; {_kept(summary, config.out, writer)}") from None
             if progress is not None:
                 progress(summary.trials, len(summary.kept), config.episodes)
+            if outcome.fault:
+                summary.fault = outcome.fault
+                break
             if outcome.quit:
                 break
     return summary
@@ -171,7 +203,7 @@ def _kept(summary: RecordSummary, out: Path, writer: EpisodeWriter | None) -> st
     return text
 
 
-def _source(config: RecordConfig) -> str:
+def _source(config: RecordConfig) -> str:  # leader teleop is teleoperation like the keyboard's
     return "scripted" if config.teleop == "scripted" else "teleop"
 
 

@@ -1,7 +1,7 @@
 """What a recording trial is: a callable that runs one episode and says how it ended.
 
 Both the session that drives trials (:mod:`xr1cli.teleop.recorder`) and the trials themselves (the keyboard's,
-:mod:`xr1cli.teleop.keyboard`; the scripted expert's) use these; keeping them here means neither imports the other
+:mod:`xr1cli.teleop.keyboard`; the leader arms', :mod:`xr1cli.teleop.leader`; the scripted expert's) use these; keeping them here means neither imports the other
 for them.
 """
 
@@ -21,6 +21,7 @@ class Outcome:
     keep: bool
     quit: bool = False
     note: str = ""
+    fault: str = ""  # a hardware fault ended the trial (leader teleop): the session stops and reports this line
 
 
 # A trial runs one episode from the reset state, writing its steps. (writer, seed) -> Outcome.
