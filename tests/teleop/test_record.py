@@ -76,7 +76,7 @@ def test_failed_scripted_episodes_are_dropped_unless_kept(
         (["--robot", "ur5", "--task", "pick_place"], "unknown robot 'ur5'. Did you mean 'ur5e'?"),
         (["--robot", "ur5e", "--task", "handover"], "task 'handover' needs 2 arms"),
         (["--robot", "ur5e", "--task", "juggle"], "unknown task 'juggle'"),
-        (["--robot", "ur5e", "--task", "pick_place", "--teleop", "joystick"], "Valid: keyboard, scripted"),
+        (["--robot", "ur5e", "--task", "pick_place", "--teleop", "joystick"], "Valid: keyboard, leader, scripted"),
         (["--robot", "ur5e", "--task", "pick_place", "--episodes", "0"], "--episodes must be at least 1"),
         (["--robot", "ur5e", "--task", "pick_place", "--camera-size", "4"], "--camera-size must be within"),
         (["--robot", "ur5e", "--task", "pick_place", "--seed", "-1"], "--seed must be non-negative"),

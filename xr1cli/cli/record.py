@@ -77,7 +77,7 @@ def register(app: typer.Typer) -> None:
             hardware=hardware,
         )
         validate(config)
-        if teleop == "keyboard":
+        if teleop in ("keyboard", "leader"):  # real time: a bar would only repeat what the operator sees
             summary = record(config, on_interrupt=_ask_keep)
         else:
             label = f"{teleop} {robot}/{task}"
