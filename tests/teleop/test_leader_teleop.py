@@ -1,8 +1,9 @@
 """`xr1 record --teleop leader --emulate` on the Cobot Magic (robots/agilex_dual): emulated leader arms on
 python-can virtual buses replay the scripted expert, the simulated followers track them, real MCAP episodes.
 
-The tracking bounds pinned here are the ones docs/piper.md states (measured on the loaded 2-core host: 7 episodes
-of press_button, pick_place and handover; lag-1 error <= 0.024 rad, same-frame error <= 0.11 rad)."""
+The tracking bounds pinned here are the ones docs/piper.md states (measured on the loaded 2-core host over 9 episodes of
+press_button, pick_place and handover: lag-1 error <= 0.024 rad, same-frame error <= 0.11 rad, every action within
+0.002 rad of the replayed trajectory)."""
 
 from __future__ import annotations
 
