@@ -19,6 +19,7 @@ The follower is the MuJoCo simulation (the recorder's robot); nothing here sends
 from __future__ import annotations
 
 import itertools
+import logging
 import os
 import time
 from collections.abc import Callable
@@ -42,6 +43,7 @@ SUCCESS_HOLD = 1.0  # [s] a trial goes on this long after the task first succeed
 REPLAY_TAIL = 0.5  # [s] emulated leaders: a trial goes on this long after their replay ended
 FIRST_FRAMES_TIMEOUT = 1.0  # [s] a leader that sends nothing this long at the start is not there
 _channels = itertools.count()
+log = logging.getLogger(__name__)
 
 
 def expert_actions(sim: SimRobot, task: str, seed: int) -> np.ndarray:
@@ -99,9 +101,10 @@ class EmulatedLeaders:
             self.emulators[c.name].start_virtual(c.bus.channel)
 
     def play(self, sim: SimRobot, seed: int) -> float:
-        """Start every leader's replay of the expert for the reset scene ``seed``; the start [s, monotonic]."""
+        """Start every leader's replay of the expert for the reset scene ``seed``; returns when the last one
+        started [s, monotonic] (every frame heard after it is of the new replay)."""
         trajectories = leader_trajectories(sim, self.configs, expert_actions(sim, self.task, seed))
-        return min(self.emulators[name].play(tr) for name, tr in trajectories.items())
+        return max(self.emulators[name].play(tr) for name, tr in trajectories.items())
 
     @property
     def done(self) -> bool:
@@ -150,6 +153,14 @@ class LeaderSession:
         self.close()
 
     def close(self) -> None:
+        for arm in self.arms:
+            if arm.state.bad_frames:
+                log.warning(
+                    "leader '%s': %d implausible frame(s) ignored (last: %s)",
+                    arm.leader.name,
+                    arm.state.bad_frames,
+                    arm.state.last_bad,
+                )
         close_leaders(self.arms)
         self.arms = []
         if self.emulated is not None:
@@ -197,8 +208,3 @@ class LeaderSession:
             ):
                 break
         return Outcome(success=bool(sim.success()), keep=True)
-
-    @property
-    def bad_frames(self) -> dict[str, int]:
-        """Per leader, the frames ignored because they cannot be real."""
-        return {arm.leader.name: arm.state.bad_frames for arm in self.arms}
