@@ -27,7 +27,10 @@ MAGIC = Path(__file__).parents[2] / "robots" / "agilex_dual"
 SETTLE = 0.5  # [s] the bounds hold after this (the first frames start from the reset pose)
 LAG1_BOUND = 0.05  # [rad] |follower joints at frame i+1 - leader at frame i|: one control period to get there
 SAME_FRAME_BOUND = 0.15  # [rad] |follower joints at frame i - leader at frame i|: includes a period of leader motion
-ON_TRAJECTORY = 0.005  # [rad] every recorded action lies this close to the replayed trajectory
+# [rad] every recorded action lies this close to the replayed trajectory: 0.002 measured on the 2-core host, 0.046
+# with two trainings beside the test (a stalled loop sees the leader several samples on, and the rate limit makes the
+# follower catch up over a few steps); a swapped arm, joint or gripper mapping is 0.1-1 rad off it
+ON_TRAJECTORY = 0.06
 
 
 def _hardware(tmp_path: Path, timeout: float) -> Path:
@@ -122,7 +125,7 @@ def test_a_stale_leader_ends_the_session_in_one_line_and_keeps_the_episode(
 def test_a_leader_jump_is_a_ramp_for_the_follower(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """The left leader's J1 jumps by 1.5 rad; the follower gets there at the velocity limit, never in one step."""
     d = load_robot("agilex_dual")
-    jump_at, n = 10, 50
+    jump_at, n = 10, 50  # the replay's sample of the jump
 
     def jumping(sim, task, seed) -> np.ndarray:
         home = sim.observe().state(d)
@@ -142,8 +145,9 @@ def test_a_leader_jump_is_a_ramp_for_the_follower(tmp_path: Path, monkeypatch: p
     assert step[:, 0].max() == pytest.approx(cap[0])  # it did ramp at the cap ...
     target = e.actions[0, 0] + 1.5
     assert abs(j1[-1] - target) < 1e-3  # ... all the way to the leader
+    start = int(np.argmax(step[:, 0] > 1e-6))  # the frame the recorder first saw the jump (its clock, not the replay's)
     ramp = int(np.argmax(np.abs(j1 - target) < 1e-3))
-    assert ramp - jump_at >= int(1.5 / cap[0]) - 1  # 1.5 rad at 0.157 rad per step: ~10 steps, not 1
+    assert ramp - start >= int(1.5 / cap[0]) - 1  # 1.5 rad at 0.157 rad per step: ~10 steps, not 1
     assert abs(e.states[-1, 0] - target) < 0.02  # the follower is there at the end
 
 
