@@ -64,10 +64,19 @@ def test_targets_renormalize_actions_to_the_stage1_statistics(stage1, single):
     valid = batch["action_time_mask"][:, :, None] & batch["dim_mask"][:, None, :]
     moved["actions"] = torch.where(valid[..., :7], batch["actions"][..., :7] - 1.0 / std, 0.0)
     moved["actions"] = torch.cat([moved["actions"], batch["actions"][..., 7:]], dim=-1)
-    bridged = Stage1Targets(stage1, shifted).compute(moved, torch.device("cpu"))
+
+    def seen_actions(statistics: dict) -> tuple[torch.Tensor, dict]:
+        """The actions the frozen stage-1 model is given, and the targets."""
+        targets, seen = Stage1Targets(stage1, statistics), []
+        encode = targets.model.encode
+        targets.model.encode = lambda b: (seen.append(b["actions"]), encode(b))[1]
+        return seen, targets.compute(moved, torch.device("cpu"))
+
+    (bridged_in,), bridged = seen_actions(shifted)
+    torch.testing.assert_close(bridged_in, batch["actions"], atol=1e-5, rtol=0)  # exactly stage 1's normalization
     assert torch.allclose(same["motion"], bridged["motion"], atol=1e-4)
-    unbridged = Stage1Targets(stage1, stats).compute(moved, torch.device("cpu"))
-    assert not torch.allclose(same["motion"], unbridged["motion"], atol=1e-4)  # the shift matters
+    (unbridged_in,), _ = seen_actions(stats)
+    assert not torch.allclose(unbridged_in, batch["actions"], atol=1e-2)  # without the bridge the shift stays
 
 
 def test_a_codes_cache_with_the_gaps_in_frames_is_stale(tmp_path, stage1, single):

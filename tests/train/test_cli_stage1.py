@@ -7,7 +7,7 @@ import torch
 
 from tests.cli.helpers import run_cli
 from tests.train.episodes import write_dataset
-from xr1cli.train.codes import load_codes
+from xr1cli.train.codes import default_codes_path, load_codes
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +36,7 @@ def test_learn_codes_encode_and_resume(data, tmp_path):
 
     r = run_cli("codes", "encode", "--checkpoint", str(out), "--data", str(data))
     assert r.code == 0, r.err
-    tensors, meta = load_codes(out / "codes" / f"{data.name}.safetensors")
+    tensors, meta = load_codes(default_codes_path(out, data))
     n = meta["windows"]
     assert n == 140 and tensors["motion"].shape == (n, 13, 16) and tensors["vision"].shape == (n, 3, 13, 16)
     assert tensors["camera_mask"][:, :2].all() and not tensors["camera_mask"][:, 2].any()

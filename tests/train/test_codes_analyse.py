@@ -10,6 +10,7 @@ import pytest
 
 from tests.cli.helpers import run_cli
 from xr1cli.data.episode import EpisodeMeta, EpisodeWriter
+from xr1cli.train.codes import default_codes_path
 
 NAMES = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3", "arm_gripper")
 TASKS = {"pick_place": (1.0, 0.0), "stack": (0.0, 1.0)}  # direction of the square's motion per task
@@ -75,7 +76,7 @@ def test_analyse_writes_a_sane_report_and_reuses_cached_codes(trained, tmp_path:
     assert set(rep["table12"]["per_task"]["stack"]) == {"se_st_mode", "se_st_mean", "se_dt_mode", "se_dt_mean"}
     for branch in ("motion", "vision"):
         assert 1.0 <= rep["codes"][branch]["perplexity"] <= rep["codebook_entries"]
-    assert (ck / "codes" / "labelled.safetensors").is_file()
+    assert default_codes_path(ck, labelled).is_file()
 
     again = tmp_path / "again.json"
     r = run_cli("codes", "analyse", "--checkpoint", str(ck), "--data", str(labelled), "--out", str(again))

@@ -55,7 +55,12 @@ def require_active_codebook(checkpoint: str | Path, allow_inactive: bool = False
 
 
 def default_codes_path(checkpoint: str | Path, data_dir: str | Path) -> Path:
-    return Path(checkpoint) / "codes" / f"{Path(data_dir).resolve().name}.safetensors"
+    """``CHECKPOINT/codes/<folder name>-<8 hex of its resolved path>.safetensors``: the hash keeps folders of the same
+    name apart (every demo's data is called ``episodes``), which would otherwise overwrite each other's codes."""
+    import hashlib
+
+    root = Path(data_dir).resolve()
+    return Path(checkpoint) / "codes" / f"{root.name}-{hashlib.sha1(str(root).encode()).hexdigest()[:8]}.safetensors"
 
 
 def window_dataset(ck: Any, data_dir: str | Path) -> Any:

@@ -1,7 +1,7 @@
 """UVMC regression targets for stage 2: the frozen stage-1 model's quantized codes of each training window.
 
 Targets are read from ``xr1 codes encode`` caches where one matches a data folder (default location
-``STAGE1/codes/<folder>.safetensors``, same episode files and window gaps), and otherwise computed per batch
+``STAGE1/codes/<folder>-<hash>.safetensors``, same episode files and window gaps), and otherwise computed per batch
 with the frozen model from (image_t, image_h, actions). Stage-1 codes were learned on actions normalized with
 the *stage-1* statistics, so actions are re-normalized to them for every embodiment stage 1 knows.
 """
