@@ -60,3 +60,15 @@ def test_demo_quick_fine_tunes_the_shipped_base_model(tmp_path):
 def test_demo_refuses_a_base_model_of_the_other_method(tmp_path):
     r = run_cli("demo", "--uvmc", "none", "--base", str(BASE_MODELS["both"]), "--out", str(tmp_path))
     assert r.code != 0 and "trained with --uvmc both, not none" in r.err and not (tmp_path / "episodes").exists()
+
+
+def test_stage2_on_the_shipped_collapsed_codes_warns(caplog):
+    """The shipped xr1-sim-codes collapsed (docs/stage1.md): using them as stage-2 targets says so in one line."""
+    import logging
+
+    from xr1cli.train.codes import require_active_codebook
+
+    with caplog.at_level(logging.WARNING):
+        require_active_codebook(BASE_MODELS["both"].parent / "xr1-sim-codes")
+    (record,) = [r for r in caplog.records if "COLLAPSED" in r.getMessage()]
+    assert "motion: COLLAPSED (13 entries for 13 code positions" in record.getMessage()

@@ -11,6 +11,7 @@ these continuous vectors (not the indices).
 from __future__ import annotations
 
 import json
+import logging
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -21,7 +22,9 @@ from safetensors.torch import load_file
 from xr1cli.checkpoints import STAGE1, open_checkpoint
 from xr1cli.errors import CheckpointError
 from xr1cli.models.presets import Stage1Config
-from xr1cli.models.quantizer import CodebookStatus
+from xr1cli.models.quantizer import CodebookStatus, collapse_note
+
+log = logging.getLogger(__name__)
 from xr1cli.models.uvmc import UVMCModel
 from xr1cli.train.checkpoint import save_weights
 
@@ -51,7 +54,28 @@ def require_active_codebook(checkpoint: str | Path, allow_inactive: bool = False
             f"{checkpoint}: the stage-1 codebook was {status.describe()}; train it longer "
             f"(xr1 learn-codes --out {checkpoint} --resume --steps N) or pass --allow-inactive-codes"
         )
+    cfg = ck.config["model"]
+    note = collapse_warning(Path(checkpoint) / "metrics.jsonl", cfg["quantizer"]["entries"], cfg["n_codes"])
+    if note:
+        log.warning("%s: its codes %s; they are near-constant targets (docs/stage1.md, 'Collapse')", checkpoint, note)
     return status
+
+
+def collapse_warning(metrics: Path, entries: int, n_codes: int) -> str:
+    """The branches whose last logged batch of a stage-1 run collapsed (``quantizer.collapse_note``), or ""."""
+    if not metrics.is_file():
+        return ""
+    last: dict[str, Any] = {}
+    for line in metrics.read_text().splitlines():
+        row = json.loads(line) if line.strip() else {}
+        if any(k.endswith("_usage") for k in row):
+            last = row
+    notes = [
+        f"{branch}: {note}"
+        for branch in ("motion", "vision")
+        if (note := collapse_note(last.get(f"{branch}_usage", 0.0), entries, n_codes))
+    ]
+    return "; ".join(notes)
 
 
 def default_codes_path(checkpoint: str | Path, data_dir: str | Path) -> Path:
