@@ -23,10 +23,10 @@ from xr1cli.checkpoints import STAGE1, open_checkpoint
 from xr1cli.errors import CheckpointError
 from xr1cli.models.presets import Stage1Config
 from xr1cli.models.quantizer import CodebookStatus, collapse_note
-
-log = logging.getLogger(__name__)
 from xr1cli.models.uvmc import UVMCModel
 from xr1cli.train.checkpoint import save_weights
+
+log = logging.getLogger(__name__)
 
 
 def load_stage1_model(checkpoint: str | Path) -> tuple[UVMCModel, Any]:
