@@ -102,7 +102,9 @@ def register(app: typer.Typer) -> None:
     def encode(
         checkpoint: Path = typer.Option(..., "--checkpoint", help="A stage-1 checkpoint folder."),
         data: Path = typer.Option(..., "--data", help="Episode folder."),
-        out: Path = typer.Option(None, "--out", help="File to write (default CHECKPOINT/codes/<data>-<hash>.safetensors)."),
+        out: Path = typer.Option(
+            None, "--out", help="File to write (default CHECKPOINT/codes/<data>-<hash>.safetensors)."
+        ),
         batch_size: int = typer.Option(32, "--batch-size", min=1),
     ) -> None:
         from xr1cli.train.codes import encode_dataset
