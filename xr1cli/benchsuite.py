@@ -16,6 +16,7 @@ import concurrent.futures
 import json
 import multiprocessing
 import os
+import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +31,9 @@ DT = "XR-1 DT"
 METHODS = {  # name -> (policy --uvmc, stage-1 run or None, has a stage 2)
     "XR-1": ("both", "codes", True),
     BASELINE: ("none", None, True),
+    # the baseline with XR-1's one other advantage, its action expert initialised from the stage-1 motion decoder,
+    # and no L_uvmc: XR-1 minus this row is what the UVMC loss itself adds (session 7: this row beat XR-1)
+    "baseline + stage-1 expert": ("none", "codes", True),
 }
 ABLATIONS = {
     "XR-1 motion-only": ("motion-only", "codes", True),
@@ -90,7 +94,7 @@ FULL = BenchPlan(
 
 
 def slug(text: str) -> str:
-    return "".join(c if c.isalnum() else "-" for c in text.lower()).strip("-").replace("--", "-")
+    return re.sub(r"-+", "-", "".join(c if c.isalnum() else "-" for c in text.lower())).strip("-")
 
 
 def method_root(out: Path, method: str, seed: int) -> Path:

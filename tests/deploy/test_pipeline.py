@@ -60,8 +60,11 @@ def test_bench_table_for_a_tiny_suite(tmp_path):
     assert any("training seed 1 finished" in line for line in lines)
     assert "stage 3" in (tmp_path / "logs" / "seed-0.log").read_text()
     table = collect(plan, tmp_path)
-    assert set(table["methods"]) == {"XR-1", "baseline (no UVMC)", "XR-1 motion-only", "XR-1 vision-only",
-                                     "XR-1 w/o alignment", "XR-1 DT"}  # fmt: skip
+    assert set(table["methods"]) == {"XR-1", "baseline (no UVMC)", "baseline + stage-1 expert", "XR-1 motion-only",
+                                     "XR-1 vision-only", "XR-1 w/o alignment", "XR-1 DT"}  # fmt: skip
+    control = json.loads((tmp_path / "baseline-stage-1-expert" / "seed-0" / "pretrain" / "config.json").read_text())
+    assert control["model"]["uvmc"] == "none" and control["objective"]["uvmc_loss"] is False
+    assert control["init"]["from"].endswith("codes-seed-0") and "expert <- motion decoder" in control["init"]["parts"]
     base = json.loads((tmp_path / "baseline-no-uvmc" / "seed-1" / "pretrain" / "config.json").read_text())
     assert base["model"]["uvmc"] == "none" and base["train"]["seed"] == 1
     dt = json.loads((tmp_path / "xr-1-dt" / "seed-0" / "finetune-ur5e-press_button" / "config.json").read_text())
