@@ -105,10 +105,20 @@ class PiperArmConfig:
 
     def stroke(self, c: float) -> float:
         """Normalized gripper command -> stroke [m]."""
-        return self.gripper_open + c * (self.gripper_closed - self.gripper_open)
+        return _stroke(c, self.gripper_open, self.gripper_closed)
 
     def from_stroke(self, stroke: float) -> float:
-        return (stroke - self.gripper_open) / (self.gripper_closed - self.gripper_open)
+        return _command(stroke, self.gripper_open, self.gripper_closed)
+
+
+def _stroke(c: float, open_: float, closed: float) -> float:
+    """A gripper command c (0 open, 1 closed) -> the stroke [m] between ``open_`` and ``closed``."""
+    return open_ + c * (closed - open_)
+
+
+def _command(stroke: float, open_: float, closed: float) -> float:
+    """The inverse of :func:`_stroke` (not clamped)."""
+    return (stroke - open_) / (closed - open_)
 
 
 @dataclass(frozen=True)
@@ -124,8 +134,11 @@ class LeaderConfig:
 
     def command(self, stroke: float) -> float:
         """The leader's gripper stroke [m] -> the normalized gripper command in [0, 1]."""
-        c = (stroke - self.gripper_open) / (self.gripper_closed - self.gripper_open)
-        return min(max(c, 0.0), 1.0)
+        return min(max(_command(stroke, self.gripper_open, self.gripper_closed), 0.0), 1.0)
+
+    def stroke(self, c: float) -> float:
+        """A gripper command -> the leader's stroke [m] (what an emulated leader replays)."""
+        return _stroke(c, self.gripper_open, self.gripper_closed)
 
 
 @dataclass(frozen=True)
@@ -148,9 +161,8 @@ class HardwareDescription:
     stream_timeout: float = 0.07  # [s] no servo cycle this long: the host watchdog disables arms without their own
     feedforward: str = "gravity"  # a FEEDFORWARD mode: the torque added to every MIT command (feedforward.py)
     piper_arms: tuple[PiperArmConfig, ...] = ()  # arms driven by a Piper controller, in robot.toml's arm order
-    leaders: tuple[
-        LeaderConfig, ...
-    ] = ()  # leader arms for teleoperation, in robot.toml's order of the arms they follow
+    # leader arms for teleoperation, in robot.toml's order of the arms they follow
+    leaders: tuple[LeaderConfig, ...] = ()
 
     def driver_of(self, arm: str) -> str:
         """The driver name of an arm (a :data:`DRIVERS` entry)."""

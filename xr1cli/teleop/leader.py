@@ -67,7 +67,7 @@ def leader_trajectories(
     for leader in leaders:
         rows = arm_rows(sim, leader.follows)
         c = actions[:, rows.stop]
-        stroke = leader.gripper_open + c * (leader.gripper_closed - leader.gripper_open)
+        stroke = leader.stroke(c)
         out[leader.name] = LeaderTrajectory(t, actions[:, rows], stroke)
     return out
 
