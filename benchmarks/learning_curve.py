@@ -9,7 +9,8 @@ The x axis is training CPU time (user + system of the xr1 commands, stages 1-3):
 on a quiet machine this is its wall time, and it does not grow when other jobs share the cores.
 
 Usage: `.venv/bin/python benchmarks/learning_curve.py --out /tmp/curve [--methods both none] [--seeds 0 1 2]
-[--at 500 1000 1500] [--jobs 2]` (~20 min of one core per method x seed);
+[--at 500 1000 1500] [--jobs 2]` (~20 min of one core per method x seed); `--task T --robot R --steps N` runs the
+same recipe on another task with a stage-3 budget of N steps, `--episodes-from DIR` reuses a finished recording;
 `--smoke`: tiny models, a few steps, a temporary folder (the suite's check that this script still runs).
 Writes OUT/curve.json (every evaluation, per-episode outcomes) and OUT/curve.png; prints a table.
 """
@@ -25,7 +26,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from xr1cli.cli.demo import DemoPlan
@@ -160,12 +161,14 @@ def table(rows: list[dict]) -> str:
 
 def run(a: argparse.Namespace, out: Path) -> int:
     plan = DemoPlan.quick() if a.smoke else DemoPlan()
+    changes = {"task": a.task, "robot": a.robot, "finetune_steps": a.steps}
+    plan = replace(plan, **{k: v for k, v in changes.items() if v is not None})
     at = tuple(a.at) if not a.smoke else (10, 20)
     if at[-1] != plan.finetune_steps:
         at = (*[s for s in at if s < plan.finetune_steps], plan.finetune_steps)
     curve = Curve(plan, at, a.curve_episodes if not a.smoke else 1)
     out.mkdir(parents=True, exist_ok=True)
-    data = record(plan, out)
+    data = a.episodes_from or record(plan, out)
     jobs = [(m, s) for s in a.seeds for m in a.methods]
     with concurrent.futures.ThreadPoolExecutor(max_workers=a.jobs) as pool:
         futures = [pool.submit(train_and_evaluate, curve, data, out, m, s) for m, s in jobs]
@@ -182,6 +185,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--methods", nargs="+", default=["both", "none"], choices=["both", "none"])
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     p.add_argument("--at", type=int, nargs="+", default=[500, 1000, 1500], help="stage-3 steps to evaluate")
+    p.add_argument("--task", help="the demo's task unless given")
+    p.add_argument("--robot", help="the demo's robot unless given")
+    p.add_argument("--steps", type=int, help="stage-3 budget (the demo's unless given; the last checkpoint evaluated)")
+    p.add_argument("--episodes-from", type=Path, help="reuse this recording of the task instead of recording")
     p.add_argument("--curve-episodes", type=int, default=25, help="evaluation episodes before the last checkpoint")
     p.add_argument("--jobs", type=int, default=1, help="(method, seed) runs side by side (one thread each)")
     p.add_argument("--smoke", action="store_true", help="tiny models, a few steps, a temporary folder")
