@@ -1,4 +1,4 @@
-"""An emulated SLCAN (LAWICEL ASCII) USB-CAN adapter on a loopback TCP port.
+"""SLCAN (LAWICEL ASCII): an emulated USB-CAN adapter on a loopback TCP port, and the host's bus for any adapter.
 
 python-can's ``slcan`` interface opens ``socket://127.0.0.1:PORT`` through pyserial exactly as it opens
 ``/dev/ttyACM0``, so a host in another process takes the same code path as with a real adapter.
@@ -7,6 +7,10 @@ Implemented commands (each ends in CR; answers CR on success, BEL on error): ``O
 ``C`` close, ``S0``-``S8`` bitrate, ``sxxyy`` BTR, ``V`` version, ``v`` firmware, ``N`` serial number, ``F`` status
 flags, ``Z0/1`` timestamps, ``M``/``m`` acceptance (accepted, not applied), ``t``/``T`` send standard/extended
 (answers ``z``/``Z``), ``r``/``R`` remote frames. Received frames go to the client as ``tIIILDD..`` lines.
+
+:class:`BufferedSlcanBus` is python-can's ``slcan`` bus with one change: it takes every byte the port holds in one
+read. python-can reads one byte per call (a syscall each over ``socket://``), which cannot keep up with a Piper
+arm's feedback (17 frames of ~22 characters every 5 ms, ~75 kB/s) and starves the control loop of the GIL.
 """
 
 from __future__ import annotations
@@ -17,6 +21,8 @@ import socket
 import threading
 
 import can
+import serial
+from can.interfaces.slcan import slcanBus
 
 from xr1cli.hardware.loopback import LOOPBACK, LoopbackLineServer
 
@@ -150,3 +156,45 @@ class SlcanServer(LoopbackLineServer):
         if c in "Mm":
             return ok
         return err
+
+
+class BufferedSlcanBus(slcanBus):
+    """python-can's slcan bus, reading what the port holds at once and splitting it into lines here."""
+
+    _ENDS = (b"\r", b"\a")  # OK / end of a frame line, and BEL (error)
+
+    def _read(self, timeout: float | None) -> str | None:
+        deadline = serial.Timeout(timeout)
+        port = self.serialPortOrig
+        try:
+            while True:
+                line = self._pop_line()
+                if line is not None:
+                    return line
+                first = port.read(1)  # waits up to the port's timeout (1 ms)
+                if first:
+                    self._buffer.extend(first + self._drain(port))
+                elif deadline.expired():
+                    return None
+        except (OSError, serial.SerialException) as e:
+            raise can.CanOperationError(f"Could not read from serial device: {e}") from e
+
+    @staticmethod
+    def _drain(port: serial.SerialBase) -> bytes:
+        """Everything the port holds now, without waiting. (``in_waiting`` cannot size the read: over
+        ``socket://`` it is 0 or 1.)"""
+        timeout, port.timeout = port.timeout, 0
+        try:
+            return port.read(1 << 16)
+        finally:
+            port.timeout = timeout
+
+    def _pop_line(self) -> str | None:
+        """The first complete line in the buffer, with its terminator (python-can's parser expects it)."""
+        ends = [i for i in (self._buffer.find(t) for t in self._ENDS) if i >= 0]
+        if not ends:
+            return None
+        end = min(ends) + 1
+        line = self._buffer[:end].decode(errors="replace")
+        del self._buffer[:end]
+        return line

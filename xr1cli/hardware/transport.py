@@ -86,6 +86,11 @@ def open_bus(config: BusConfig) -> can.BusABC:
     elif config.interface != "serial":
         kwargs["bitrate"] = config.bitrate
     try:
+        if config.interface == "slcan":
+            from xr1cli.hardware.slcan import BufferedSlcanBus
+
+            del kwargs["interface"]
+            return BufferedSlcanBus(**kwargs)
         return can.Bus(**kwargs)
     except (can.CanError, OSError, ValueError, ImportError) as e:
         raise HardwareError(f"cannot open CAN bus {config.interface}:{config.channel}: {e}") from None
