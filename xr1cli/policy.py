@@ -68,7 +68,7 @@ class Policy:
         if ck.stage not in POLICY_STAGES:
             raise CheckpointError(f"{path} is a {ck.stage} checkpoint, not a policy (stage2 or stage3) one")
         with loading(path):  # a damaged config.json, weights or stats.json: one CheckpointError line
-            cfg = PolicyConfig.from_dict(ck.config["model"])
+            cfg = PolicyConfig.from_dict(ck.config["model"], path)
             model = XR1Policy(cfg, ck.config["vocabulary"], pretrained=False)
             model.load_state_dict(ck.weights())
             stats = DatasetStats.from_json(ck.stats)

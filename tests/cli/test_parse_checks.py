@@ -122,7 +122,6 @@ def test_good_values_pass_unchanged(tmp_path):
         (checks.stage1_preset, "huge"),
         (checks.uvmc, "none"),  # stage 1 always learns some codes
         (checks.policy_uvmc, "half"),
-        (checks.actions, "delta"),
     ],
 )
 def test_training_checks_refuse(check, value):

@@ -121,7 +121,7 @@ def test_the_same_frame_gives_identical_tensors_through_training_and_inference(r
         assert torch.equal(batch[key], window_batch[key][:, :k]), key
     # the slots training has past the embodiment's are masked zero images: inference leaves them out
     assert not window_batch["camera_mask"][:, k:].any() and not window_batch["image_t"][:, k:].any()
-    for key in ("state", "dim_mask", "action_anchor"):
+    for key in ("state", "dim_mask"):
         assert torch.equal(batch[key], window_batch[key]), key
     assert batch["image_t"].shape == (1, k, 3, 32, 32) and batch["camera_mask"].all()
 

@@ -11,6 +11,7 @@ import pytest
 
 from tests.cli.helpers import run_cli
 from xr1cli.cli.demo import BASE_MODELS
+from xr1cli.models.policy.config import PolicyConfig
 from xr1cli.policy import Policy
 from xr1cli.robots.interface import Observation
 from xr1cli.train.checkpoint import WEIGHT_FILES
@@ -50,7 +51,9 @@ def test_demo_quick_fine_tunes_the_shipped_base_model(tmp_path):
     assert r.code == 0, r.err
     config = json.loads((tmp_path / "finetune" / "config.json").read_text())
     assert config["init"]["from"] == str(BASE_MODELS["both"]) and config["train"]["steps"] == 20
-    assert config["model"] == json.loads((BASE_MODELS["both"] / "config.json").read_text())["model"]  # its preset
+    # its preset (the base model's config.json also holds the fields of options removed since: same config)
+    base = json.loads((BASE_MODELS["both"] / "config.json").read_text())["model"]
+    assert PolicyConfig.from_dict(config["model"]) == PolicyConfig.from_dict(base)
     assert not (tmp_path / "codes").exists() and not (tmp_path / "pretrain").exists()
     assert "fine-tuned from" in (tmp_path / "summary.md").read_text()
     refused = run_cli("demo", "--quick", "--out", str(tmp_path))  # from scratch into the same folder

@@ -1,6 +1,8 @@
 """Policy presets: unique names, "did you mean", complete configs, and the paper's shapes on the meta device."""
 
 import dataclasses
+import json
+import re
 
 import pytest
 import torch
@@ -70,3 +72,54 @@ def test_resnet_stem_gives_one_token_per_32_px_cell_and_needs_that_patch():
         dataclasses.replace(cfg, image=dataclasses.replace(image, patch=12)).validate()
     with pytest.raises(UsageError, match="unknown --action-head 'l2'"):
         dataclasses.replace(cfg, action_head="l2").validate()
+
+
+def _base_config() -> dict:
+    """The shipped base model's config.json: written before session 8, it holds the removed options' fields."""
+    from xr1cli.cli.demo import BASE_MODELS
+
+    return json.loads((BASE_MODELS["both"] / "config.json").read_text())
+
+
+def test_configs_with_the_removed_options_off_load_as_before():
+    """actions / image_shift / image.keypoints were removed (they did not help: docs/demo.md); older configs hold
+    them, and with the values that meant "off" they load unchanged."""
+    model = _base_config()["model"]
+    assert (model["actions"], model["image_shift"], model["image"]["keypoints"]) == ("absolute", 0, 0)
+    cfg = PolicyConfig.from_dict(model)
+    assert cfg.name == model["name"] and "actions" not in cfg.to_dict() and "keypoints" not in cfg.to_dict()["image"]
+    tiny = get_policy_preset("tiny")
+    old = tiny.to_dict()
+    old.update(actions="absolute", image_shift=0)
+    old["image"]["keypoints"] = 0
+    assert PolicyConfig.from_dict(old) == tiny
+    assert old["actions"] == "absolute" and old["image"]["keypoints"] == 0  # the caller's dict is left as it was
+
+
+@pytest.mark.parametrize(
+    ("table", "key", "value", "named"),
+    [
+        (None, "actions", "relative", "--actions relative"),
+        (None, "image_shift", 4, "--image-shift 4"),
+        ("image", "keypoints", 16, "keypoint tokens (model.image.keypoints = 16)"),
+    ],
+)
+def test_a_checkpoint_trained_with_a_removed_option_is_refused_in_one_line(tmp_path, table, key, value, named):
+    from tests.cli.helpers import run_cli
+    from xr1cli.policy import Policy
+
+    config = _base_config()
+    (config["model"] if table is None else config["model"][table])[key] = value
+    with pytest.raises(CheckpointError, match="removed from xr1") as e:
+        PolicyConfig.from_dict(config["model"], "ck")
+    assert str(e.value).startswith(f"checkpoint ck was trained with {named}, an option removed from xr1")
+    assert "\n" not in str(e.value) and "retrain" in str(e.value)
+    ck = tmp_path / "old"  # enough of a checkpoint folder to be opened: the config is read before any weight
+    ck.mkdir()
+    (ck / "config.json").write_text(json.dumps(config))
+    (ck / "model.safetensors").write_bytes(b"")
+    with pytest.raises(CheckpointError, match="^" + re.escape(f"checkpoint {ck} was trained with {named}")):
+        Policy.from_checkpoint(ck)
+    r = run_cli("finetune", "--from", str(ck), "--data", str(tmp_path), "--out", str(tmp_path / "out"))
+    assert r.code == 1 and f"was trained with {named}" in r.err and "Traceback" not in r.err
+    assert len(r.err.strip().splitlines()) == 1

@@ -122,12 +122,6 @@ def test_imported_lerobot_data_trains_all_stages_and_predicts_without_any_mjcf(t
             "finetune", "--from", str(tmp_path / "s2"), "--data", str(data), "--out", str(tmp_path / "s3"), *common
         )
         assert r.code == 0, r.err
-        # the declared action space is checked where it matters: relative chunks subtract joint positions
-        r = run_cli(
-            "pretrain", "--uvmc", "none", "--actions", "relative", "--data", str(data), "--out", str(tmp_path / "rel"),
-            *common,
-        )  # fmt: skip
-        assert r.code == 2 and "declares 'ee_poses'" in r.err and len(r.err.strip().splitlines()) == 1
         p = Policy.from_checkpoint(tmp_path / "s3")
         assert p.embodiment_names == ("toy_arm",) and p.robots["toy_arm"]["cameras"] == ["front", "wrist"]
         rng = np.random.default_rng(0)

@@ -181,13 +181,11 @@ codebook = _lazy_choice("--codebook mode", "xr1cli.models.presets", "CODEBOOK_MO
 align_posterior = _lazy_choice("--align-posterior", "xr1cli.models.presets", "ALIGN_POSTERIORS")
 policy_preset = _preset("policy preset", _preset_names("xr1cli.models.policy.config", "PRESETS"))
 policy_uvmc = _lazy_choice("--uvmc mode", "xr1cli.models.policy.config", "POLICY_UVMC_MODES")
-actions = _lazy_choice("--actions frame", "xr1cli.models.policy.config", "ACTION_FRAMES")
 action_head = _lazy_choice("--action-head", "xr1cli.models.policy.config", "ACTION_HEADS")
 
 
 __all__ = [
     "action_head",
-    "actions",
     "align_posterior",
     "backend",
     "checkpoint",

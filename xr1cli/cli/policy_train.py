@@ -43,14 +43,8 @@ def _preset(preset: str, uvmc: str, language_model: Path | None, overrides: dict
     return dataclasses.replace(cfg, uvmc=uvmc, language=lang, **overrides).validate()
 
 
-# Shared by both commands; finetuning a policy checkpoint keeps its values unless given (--actions must match it).
+# Shared by both commands; finetuning a policy checkpoint keeps its values unless given.
 _DEFAULT = " Default: the preset's (finetune of a policy checkpoint: the source's)."
-ACTIONS = typer.Option(
-    None,
-    "--actions",
-    help="Chunk frame: absolute (joint targets) | relative (minus the current joints)." + _DEFAULT,
-    callback=checks.actions,
-)
 STATE_NOISE = typer.Option(
     None, "--state-noise", min=0.0, help="Training noise on the normalized state (std)." + _DEFAULT
 )
@@ -63,7 +57,6 @@ ACTION_HEAD = typer.Option(
     help="flow (flow matching, the paper) | regression (one deterministic pass, L1; ACT-style)." + _DEFAULT,
     callback=checks.action_head,
 )
-IMAGE_SHIFT = typer.Option(None, "--image-shift", min=0, help="Random image translation by up to N px." + _DEFAULT)
 LANGUAGE_MODEL = typer.Option(None, "--language-model", help="Local transformers model (extra: hf).")
 
 
@@ -112,9 +105,7 @@ def register(app: typer.Typer) -> None:
             help="Latent tokens: both | none | motion-only | vision-only.",
             callback=checks.policy_uvmc,
         ),
-        actions: str = ACTIONS,
         state_noise: float = STATE_NOISE,
-        image_shift: int = IMAGE_SHIFT,
         action_head: str = ACTION_HEAD,
         allow_inactive_codes: bool = ALLOW_INACTIVE,
         language_model: Path = LANGUAGE_MODEL,
@@ -129,7 +120,7 @@ def register(app: typer.Typer) -> None:
         spec_data = data_spec(data, weight)
         if codes is not None and not codes.exists():
             raise DataError(f"stage-1 checkpoint not found: {codes}")
-        given = _given(actions=actions, state_noise=state_noise, image_shift=image_shift, action_head=action_head)
+        given = _given(state_noise=state_noise, action_head=action_head)
         cfg = _preset(preset, uvmc, language_model, given)
         spec = pretrain_spec(cfg, spec_data, str(codes.resolve()) if codes else None, allow_inactive_codes)
         _report("stage 2", _train(spec, out, run))
@@ -154,9 +145,7 @@ def register(app: typer.Typer) -> None:
         uvmc: str = typer.Option(
             "both", "--uvmc", help="Latent tokens when --from is a stage-1 checkpoint.", callback=checks.policy_uvmc
         ),
-        actions: str = ACTIONS,
         state_noise: float = STATE_NOISE,
-        image_shift: int = IMAGE_SHIFT,
         action_head: str = ACTION_HEAD,
         allow_inactive_codes: bool = ALLOW_INACTIVE,
         language_model: Path = LANGUAGE_MODEL,
@@ -171,7 +160,7 @@ def register(app: typer.Typer) -> None:
         if source is None:
             raise UsageError("finetune needs --from CKPT (a stage-1, stage-2 or stage-3 checkpoint)")
         spec_data = data_spec(data, weight)
-        given = _given(actions=actions, state_noise=state_noise, image_shift=image_shift, action_head=action_head)
+        given = _given(state_noise=state_noise, action_head=action_head)
         cfg = _preset(preset, uvmc, language_model, given)
         spec = finetune_spec(str(source.resolve()), spec_data, keep_uvmc, cfg, given, allow_inactive_codes)
         _report("stage 3", _train(spec, out, run))

@@ -13,7 +13,6 @@ therefore self-contained, and inference cannot drift from training.
 - State: the raw (D,) vector, per arm its joints [rad] then its gripper [0, 1] (an observation is laid out with
   :attr:`InputLayout.arm_dofs`), normalized with the statistics and zero-padded to ``max_dim``
   (:func:`state_features`); ``dim_mask`` marks the embodiment's ``action_dim`` entries (:func:`dim_mask`).
-- ``action_anchor``: the state in normalized action units on joint dims (:func:`anchor_features`).
 """
 
 from __future__ import annotations
@@ -137,20 +136,6 @@ def state_features(stats: DatasetStats, embodiment: str, state: np.ndarray, max_
     return out
 
 
-def anchor_features(
-    stats: DatasetStats,
-    embodiment: str,
-    state_names: Sequence[str],
-    action_names: Sequence[str],
-    state: np.ndarray,
-    max_dim: int,
-) -> np.ndarray:
-    """(..., D) raw state -> (..., max_dim) float32 ``action_anchor`` (``DatasetStats.action_anchor``), padded."""
-    out = np.zeros((*state.shape[:-1], max_dim), np.float32)
-    out[..., : len(action_names)] = stats.action_anchor(embodiment, tuple(state_names), tuple(action_names), state)
-    return out
-
-
 def dim_mask(action_dim: int, max_dim: int) -> np.ndarray:
     """(max_dim,) bool: the embodiment's action (and state) dims."""
     return np.arange(max_dim) < action_dim
@@ -175,8 +160,5 @@ def observation_inputs(
         "camera_mask": mask_t,
         "camera_is_wrist": torch.from_numpy(wrist_mask(layout.camera_is_wrist, k)[None]),
         "state": torch.from_numpy(state_features(stats, emb, raw, max_dim)[None]),
-        "action_anchor": torch.from_numpy(
-            anchor_features(stats, emb, layout.state_names, layout.action_names, raw, max_dim)[None]
-        ),
         "dim_mask": torch.from_numpy(dim_mask(layout.action_dim, max_dim)[None]),
     }

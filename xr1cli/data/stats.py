@@ -81,20 +81,6 @@ class DatasetStats:
         m = self._get(embodiment, stream)
         return x * m.std(self.std_floor) + m.mean
 
-    def action_anchor(
-        self, embodiment: str, state_names: tuple[str, ...], action_names: tuple[str, ...], state: np.ndarray
-    ) -> np.ndarray:
-        """(..., D_action): the raw state (..., D_state) in normalized *action* units, on the action dims that
-        command a joint the state measures; zero elsewhere. Grippers stay zero: their command is a grip, not a
-        position the state reports. Relative action targets are (normalized action - anchor)."""
-        m = self._get(embodiment, "action")
-        out = np.zeros((*state.shape[:-1], len(action_names)), np.float64)
-        sd = m.std(self.std_floor)
-        for i, name in enumerate(action_names):
-            if name in state_names and not name.endswith("gripper"):
-                out[..., i] = (state[..., state_names.index(name)] - m.mean[i]) / sd[i]
-        return out
-
     @staticmethod
     def merge(parts: list[DatasetStats]) -> DatasetStats:
         """Pool the statistics of several datasets (per embodiment, weighted by frame count)."""

@@ -10,8 +10,6 @@ Batch (from :func:`collate_windows`), with B samples, K = ``max_cameras`` slots,
 - ``state`` (B, max_dim) float32 normalized, zero-padded; ``actions`` (B, chunk, max_dim) a_t .. a_{t+chunk-1}
   normalized, zero past the episode end and past the embodiment's dimension; ``action_time_mask`` (B, chunk)
   bool; ``dim_mask`` (B, max_dim) bool; ``has_actions`` (B,) bool (False for human video: state/actions zero).
-- ``action_anchor`` (B, max_dim) float32: the state at t in normalized action units on joint dims, zero on
-  grippers and padding (``DatasetStats.action_anchor``); relative-action policies predict actions minus it.
 - ``instruction`` list[str]; ``embodiment`` list[str]; ``dataset`` (B,) int64: index of the mixed dataset.
 
 An episode's JPEG payloads are read once and kept compressed in an LRU cache bounded by ``cache_bytes`` (one per
@@ -40,7 +38,6 @@ from xr1cli.data.dataset import DatasetIndex, EpisodeInfo, index_dataset
 from xr1cli.data.mixing import MixedWindows
 from xr1cli.data.preprocess import (
     InputLayout,
-    anchor_features,
     camera_mask,
     dim_mask,
     fit_frame,
@@ -110,7 +107,6 @@ class _Episode:
     wrist: np.ndarray  # (K,) bool
     state: np.ndarray  # (T, max_dim) float32, normalized, zero-padded
     actions: np.ndarray  # (T, max_dim) float32, normalized, zero-padded
-    anchor: np.ndarray  # (T, max_dim) float32: the state in normalized action units (joint dims only)
     dim: int  # action dimension (0: human video)
     gap: int
     phases: tuple[str, ...] = ()  # (T,) /phase labels, or () where unknown
@@ -211,7 +207,6 @@ class WindowDataset(Dataset):
         t = info.n_frames
         state = np.zeros((t, cfg.max_dim), np.float32)
         actions = np.zeros((t, cfg.max_dim), np.float32)
-        anchor = np.zeros((t, cfg.max_dim), np.float32)
         dim = 0
         phases: tuple[str, ...] = ()
         if not info.meta.is_human_video:
@@ -220,12 +215,11 @@ class WindowDataset(Dataset):
             dim = ep.actions.shape[1]
             if max(dim, ep.states.shape[1]) > cfg.max_dim:
                 raise UsageError(f"{info.path}: dimension {dim} exceeds max_dim {cfg.max_dim}")
-            emb, meta = info.meta.embodiment, info.meta
+            emb = info.meta.embodiment
             state = state_features(self.stats, emb, ep.states, cfg.max_dim)
             actions[:, :dim] = self.stats.normalize(emb, "action", ep.actions)
-            anchor = anchor_features(self.stats, emb, meta.state_names, meta.action_names, ep.states, cfg.max_dim)
         gap = cfg.gap_frames(info.meta.fps, info.meta.is_human_video)
-        return _Episode(info, slots, present, wrist, state, actions, anchor, dim, gap, phases)
+        return _Episode(info, slots, present, wrist, state, actions, dim, gap, phases)
 
     def __len__(self) -> int:
         return int(self.samples.shape[0])
@@ -314,7 +308,6 @@ class WindowDataset(Dataset):
             "camera_is_wrist": ep.wrist,
             "state": ep.state[t],
             "actions": actions,
-            "action_anchor": ep.anchor[t],
             "action_time_mask": time_mask & has_actions,
             "dim_mask": dim_mask(ep.dim, cfg.max_dim),
             "has_actions": has_actions,
@@ -331,7 +324,7 @@ def collate_windows(samples: list[dict[str, Any]]) -> dict[str, Any]:
     for key in ("image_t", "image_h"):
         out[key] = image_tensor(np.stack([s[key] for s in samples]), mask)
     out["camera_mask"] = mask
-    for key in ("camera_is_wrist", "state", "actions", "action_anchor", "action_time_mask", "dim_mask"):
+    for key in ("camera_is_wrist", "state", "actions", "action_time_mask", "dim_mask"):
         out[key] = torch.from_numpy(np.stack([s[key] for s in samples]))
     out["has_actions"] = torch.tensor([s["has_actions"] for s in samples], dtype=torch.bool)
     out["instruction"] = [s["instruction"] for s in samples]

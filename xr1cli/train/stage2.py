@@ -49,23 +49,7 @@ class PolicyLoss:
                 ctx.device
             )
             batch = {**batch, "state": batch["state"] + jitter * batch["dim_mask"]}
-        if cfg.image_shift > 0:
-            batch = {**batch, "image_t": random_shift(batch["image_t"], cfg.image_shift, ctx)}
         return weighted_total(model(batch, noise, time, targets).terms, ctx)
-
-
-def random_shift(images: torch.Tensor, pad: int, ctx: StepContext) -> torch.Tensor:
-    """(B, K, 3, H, W) images, each translated by up to ``pad`` px (edge pixels repeat), DrQ-style.
-
-    The offsets are drawn for the global batch from the step's seed, like the flow noise (same under any split)."""
-    b, k, c, h, w = images.shape
-    gen = torch.Generator().manual_seed(ctx.step_seed + 2)
-    offsets = torch.randint(0, 2 * pad + 1, (ctx.global_batch, k, 2), generator=gen)[ctx.rows]
-    padded = torch.nn.functional.pad(images.reshape(b * k, c, h, w), (pad,) * 4, mode="replicate")
-    out = torch.empty_like(images).reshape(b * k, c, h, w)
-    for i, (dy, dx) in enumerate(offsets.reshape(-1, 2).tolist()):
-        out[i] = padded[i, :, dy : dy + h, dx : dx + w]
-    return out.reshape(b, k, c, h, w)
 
 
 def summary_lines(model: nn.Module, metrics: dict[str, float], config: dict[str, Any]) -> list[str]:
@@ -149,23 +133,6 @@ def _robots(mixed: Any) -> dict[str, Any]:
     return robots
 
 
-def _check_relative_actions(robots: dict[str, Any]) -> None:
-    """``--actions relative`` subtracts the joint state from joint-position targets: wrong for any other space."""
-    from xr1cli.errors import XR1Error
-    from xr1cli.robots.description import load_robot
-
-    for name in robots:
-        try:
-            space = load_robot(name).action_space
-        except XR1Error:
-            continue  # no description: nothing declared to check against
-        if space != "joint_positions":
-            raise UsageError(
-                f"--actions relative needs joint-position actions, but embodiment '{name}' declares '{space}' "
-                "(use --actions absolute)"
-            )
-
-
 def initial_model(spec: RunSpec, seed: int, load: bool = True) -> tuple[XR1Policy, list[str]]:
     """The policy a run starts from: seeded fresh weights, then what ``spec.init_from`` provides."""
     model = seeded(seed, lambda: XR1Policy(spec.model, spec.vocabulary))
@@ -197,8 +164,6 @@ def run(
     window = window_config(spec.model, spec.stage1 if spec.uvmc_loss else None)  # image_h matters for targets only
     mixed, weights, stats, _ = load_windows(spec.data, window)
     robots = _robots(mixed)
-    if spec.model.actions == "relative":
-        _check_relative_actions(robots)
     model, parts = initial_model(spec, train_cfg.seed, load=not resume)
     targets = Stage1Targets(spec.stage1, stats, mixed) if spec.uvmc_loss else None
     if not spec.uvmc_loss:  # heads without a loss: frozen, so DDP does not wait for their gradients
@@ -235,7 +200,7 @@ def spec_from_run(out: Path, stage: str) -> tuple[RunSpec, TrainConfig]:
     data = DataSpec(tuple(c["data"]["dirs"]), tuple(c["data"]["weights"]))
     spec = RunSpec(
         stage,
-        PolicyConfig.from_dict(c["model"]),
+        PolicyConfig.from_dict(c["model"], out),
         tuple(c["vocabulary"]),
         data,
         bool(c["objective"]["uvmc_loss"]),
@@ -278,7 +243,7 @@ def finetune_spec(
     From stage 1 it is the paper's "DT" (Table 5): a fresh ``cfg`` backbone, the expert from the motion decoder,
     trained on the task data with L_uvmc + L_act (the stage-1 codes are what DT is about; ``--uvmc none`` turns
     L_uvmc off). ``overrides`` (PolicyConfig fields the user gave) replace a policy checkpoint's training-only
-    options (state_noise, image_shift: no weight depends on them); its action frame can only be confirmed."""
+    options that no weight depends on (state_noise, action_head)."""
     ck = open_checkpoint(source)
     if ck.stage == STAGE1:
         assert cfg is not None
@@ -288,13 +253,8 @@ def finetune_spec(
         return RunSpec(FINETUNE, cfg, vocab, data, cfg.uvmc != "none", str(source), str(source))
     if ck.stage not in POLICY_STAGES:
         raise CheckpointError(f"{source} is a {ck.stage} checkpoint; finetune starts from stage1, stage2 or stage3")
-    model = PolicyConfig.from_dict(ck.config["model"])
-    overrides = overrides or {}
-    if overrides.get("actions", model.actions) != model.actions:
-        raise UsageError(
-            f"--actions {overrides['actions']}: {source} predicts {model.actions} actions (set it in pretrain)"
-        )
-    model = dataclasses.replace(model, **overrides).validate()
+    model = PolicyConfig.from_dict(ck.config["model"], source)
+    model = dataclasses.replace(model, **(overrides or {})).validate()
     stage1 = ck.config.get("stage1")
     if stage1 is not None and not Path(stage1).is_absolute():  # a shipped model names its codes beside it
         stage1 = str((Path(source) / stage1).resolve())

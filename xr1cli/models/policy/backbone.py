@@ -17,7 +17,6 @@ from torch import nn
 
 from xr1cli.models.layers import Transformer
 from xr1cli.models.policy.config import PolicyConfig
-from xr1cli.models.policy.keypoints import KeypointToken
 from xr1cli.models.policy.language import build_language_encoder
 from xr1cli.models.vision import ImageEncoder
 
@@ -92,7 +91,6 @@ class ObservationBackbone(nn.Module):
             self.resampler: nn.Module = GridPool(im.encoder.width, w, im.tokens)
         else:
             self.resampler = Resampler(im.encoder.width, w, im.tokens, cfg.backbone.heads)
-        self.keypoints = KeypointToken(im.keypoints, w) if im.keypoints > 0 else None
         self.camera = nn.Parameter(torch.randn(1, k, 1, w) * 0.02)  # slot embedding
         self.language = build_language_encoder(cfg.language, vocabulary, w, cfg.backbone.heads, pretrained)
         self.state_in = nn.Linear(cfg.max_dim, w)
@@ -101,18 +99,14 @@ class ObservationBackbone(nn.Module):
         self.transformer = Transformer(cfg.backbone)
 
     def _image_tokens(self, flat: torch.Tensor, present: torch.Tensor) -> torch.Tensor:
-        """(N, 3, H, W) images -> (N, tokens (+ 1), W); only present cameras are encoded.
+        """(N, 3, H, W) images -> (N, tokens, W); only present cameras are encoded.
 
         A masked slot's tokens are never attended to, so computing them was wasted work (a third of the image
         encoder for a two-camera robot in three slots); they stay zero."""
 
-        def encode(x: torch.Tensor) -> torch.Tensor:
-            tokens = self.resampler(self.image(x))
-            return torch.cat([tokens, self.keypoints(x)], dim=1) if self.keypoints is not None else tokens
-
         if bool(present.all()):
-            return encode(flat)
-        out = encode(flat[present])
+            return self.resampler(self.image(flat))
+        out = self.resampler(self.image(flat[present]))
         full = out.new_zeros(flat.shape[0], *out.shape[1:])
         full[present] = out
         return full
@@ -127,8 +121,8 @@ class ObservationBackbone(nn.Module):
         """Args: images (B, K, 3, H, W) in [-1, 1], K <= max_cameras slots; camera_mask (B, K); state (B, D)."""
         b, k = camera_mask.shape
         dev = images.device
-        img = self._image_tokens(images.flatten(0, 1), camera_mask.flatten())  # (B K, tokens (+ 1), W)
-        img = img.unflatten(0, (b, k)) + self.camera[:, :k]  # (B, K, tokens (+ 1), W)
+        img = self._image_tokens(images.flatten(0, 1), camera_mask.flatten())  # (B K, tokens, W)
+        img = img.unflatten(0, (b, k)) + self.camera[:, :k]  # (B, K, tokens, W)
         n_img = img.shape[2]
         lang, lang_mask = self.language(instructions, dev)
         parts = [img.flatten(1, 2), lang, self.state_in(state)[:, None]]

@@ -17,9 +17,10 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
-from xr1cli.errors import UsageError, unknown_choice
+from xr1cli.errors import CheckpointError, UsageError, unknown_choice
 from xr1cli.models.presets import ExpertConfig, ViTConfig, checked_fields, get_preset, vit
 from xr1cli.models.vision import IMAGE_STEMS, RESNET_STRIDE
 from xr1cli.sample_layout import CHUNK, MAX_CAMERAS, MAX_DIM
@@ -28,7 +29,6 @@ POLICY_UVMC_MODES = ("both", "none", "motion-only", "vision-only")
 LAYOUTS = ("decoder-only", "encoder-decoder")
 LANGUAGE_KINDS = ("scratch", "hf")
 IMAGE_POOLS = ("attention", "grid")
-ACTION_FRAMES = ("absolute", "relative")
 # flow: pi0-style flow matching (the paper); regression: one deterministic pass of the same expert, L1 (ACT-style)
 ACTION_HEADS = ("flow", "regression")
 
@@ -41,7 +41,6 @@ class ImageConfig:
     tokens: int = 9  # resampled tokens per camera
     pool: str = "attention"  # image tokens: attention (learned queries, Resampler) | grid (region averages, GridPool)
     stem: str = "linear"  # patch embedding: linear (ViT) | conv (three strided convolutions) | resnet (ResNetStem)
-    keypoints: int = 0  # > 0: one more token per camera from this many spatial-softmax keypoints (KeypointToken)
 
 
 @dataclass(frozen=True)
@@ -58,6 +57,33 @@ class LossWeights:
     motion: float = 1.0  # uvmc-motion
     vision: float = 1.0  # uvmc-vision
     action: float = 1.0
+
+
+# Options that were tried, did not help and were removed in session 8 (docs/demo.md runs B-D, docs/policy.md):
+# (table, field, the value that meant "off", how it was turned on). Older checkpoints hold these fields: with the
+# "off" value they load as before; with any other they need code that no longer exists.
+REMOVED_OPTIONS: tuple[tuple[str | None, str, object, str], ...] = (
+    (None, "actions", "absolute", "--actions {}"),
+    (None, "image_shift", 0, "--image-shift {}"),
+    ("image", "keypoints", 0, "keypoint tokens (model.image.keypoints = {})"),
+)
+
+
+def _without_removed(d: dict[str, Any], source: str | Path | None) -> dict[str, Any]:
+    """A copy of a ``model`` config without the fields of :data:`REMOVED_OPTIONS`; a CheckpointError where one
+    is on (``source`` names the checkpoint)."""
+    d = {k: dict(v) if isinstance(v, dict) else v for k, v in d.items()}
+    for table, key, off, option in REMOVED_OPTIONS:
+        fields = d if table is None else d.get(table)
+        if not isinstance(fields, dict) or key not in fields:
+            continue
+        value = fields.pop(key)
+        if value != off:
+            raise CheckpointError(
+                f"{'checkpoint ' + str(source) if source is not None else 'this checkpoint'} was trained with "
+                f"{option.format(value)}, an option removed from xr1 (it did not help: docs/demo.md); retrain it"
+            )
+    return d
 
 
 @dataclass(frozen=True)
@@ -82,10 +108,6 @@ class PolicyConfig:
     steps: int = 1000
     lr: float = 1e-4
     state_noise: float = 0.0  # training only: std of Gaussian noise on the normalized proprio state
-    # absolute: the chunk is joint targets; relative: joint targets minus the current joint state (grippers stay
-    # absolute), so "where to go" must come from the images, not from extrapolating the state (docs/policy.md)
-    actions: str = "absolute"
-    image_shift: int = 0  # training only: random translation of each camera image by up to this many [px]
     # flow (the paper) or regression: the expert's flow velocity at t = 1 from a zero start, read as -actions
     # (what a flow model predicts there), trained with L1 and sampled in one pass (docs/policy.md)
     action_head: str = "flow"
@@ -102,15 +124,16 @@ class PolicyConfig:
         return dataclasses.asdict(self)
 
     @staticmethod
-    def from_dict(d: dict[str, Any]) -> PolicyConfig:
-        """Rebuild from :meth:`to_dict`; every field must be present (no reliance on today's defaults)."""
-        d = checked_fields(
-            PolicyConfig,
-            {"state_noise": 0.0, "actions": "absolute", "image_shift": 0, "action_head": "flow", **d},
-            "model",
-        )  # came later
+    def from_dict(d: dict[str, Any], source: str | Path | None = None) -> PolicyConfig:
+        """Rebuild from :meth:`to_dict`; every field must be present (no reliance on today's defaults).
+
+        Fields that came later get their old behaviour; fields of removed options (:data:`REMOVED_OPTIONS`) are
+        dropped where they hold the value that meant "off", and refused in one line otherwise (``source``: the
+        checkpoint the config is from, for that line)."""
+        d = _without_removed(d, source)
+        d = checked_fields(PolicyConfig, {"state_noise": 0.0, "action_head": "flow", **d}, "model")  # came later
         im = checked_fields(
-            ImageConfig, {"stem": "linear", "pool": "attention", "keypoints": 0, **d["image"]}, "model.image"
+            ImageConfig, {"stem": "linear", "pool": "attention", **d["image"]}, "model.image"
         )  # came later
         im["encoder"] = ViTConfig(**checked_fields(ViTConfig, im["encoder"], "model.image.encoder"))
         e = checked_fields(ExpertConfig, d["expert"], "model.expert")
@@ -127,8 +150,6 @@ class PolicyConfig:
     def validate(self) -> PolicyConfig:
         if self.uvmc not in POLICY_UVMC_MODES:
             raise unknown_choice("--uvmc mode", self.uvmc, POLICY_UVMC_MODES)
-        if self.actions not in ACTION_FRAMES:
-            raise unknown_choice("--actions frame", self.actions, ACTION_FRAMES)
         if self.action_head not in ACTION_HEADS:
             raise unknown_choice("--action-head", self.action_head, ACTION_HEADS)
         if self.layout not in LAYOUTS:
@@ -147,8 +168,6 @@ class PolicyConfig:
             raise UsageError(f"a resnet image stem needs patch {RESNET_STRIDE}, got {self.image.patch}")
         if self.image.stem == "conv" and self.image.patch % 4:
             raise UsageError(f"a conv image stem needs a patch divisible by 4, got {self.image.patch}")
-        if not 0 <= self.image_shift < self.image.image_size // 4:
-            raise UsageError(f"image shift {self.image_shift} px must be in [0, {self.image.image_size // 4})")
         if self.image.image_size % self.image.patch:
             raise UsageError(f"image size {self.image.image_size} is not a multiple of the patch {self.image.patch}")
         for what, v in (("backbone", self.backbone), ("expert", self.expert.transformer)):

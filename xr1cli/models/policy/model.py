@@ -42,9 +42,6 @@ class XR1Policy(nn.Module):
         self.expert = PolicyExpert(cfg.expert, cfg.max_dim, cfg.chunk, 0, cfg.code_dim, prefix_dim=w)
         for m in (self.backbone.image, self.backbone.resampler, self.backbone.state_in, self.expert):
             init_weights(m)
-        # the keypoint trunk keeps torch's (Kaiming) init: at std 0.02 its four layers start with near-zero maps
-        if self.backbone.keypoints is not None:
-            init_weights(self.backbone.keypoints.mlp)
         for m in (self.motion_head, self.vision_head):
             if m is not None:
                 init_weights(m)
@@ -82,7 +79,7 @@ class XR1Policy(nn.Module):
             res.terms["uvmc_vision"] = (err.sum(), cam.sum() * cfg.n_codes * cfg.code_dim, cfg.weights.vision)
         valid = valid_action_mask(batch["action_time_mask"], batch["dim_mask"], has_actions)
         state = batch["state"]
-        actions = batch["actions"] - self._anchor(batch)
+        actions = batch["actions"]
         if cfg.action_head == "regression":
             err = (self._regress(state, kv, out.valid, actions) - actions).abs()
             err, count = torch.where(valid, err, torch.zeros_like(err)).sum(), valid.sum()
@@ -106,8 +103,8 @@ class XR1Policy(nn.Module):
     def sample(self, batch: Batch, noise: torch.Tensor, steps: int | None = None) -> torch.Tensor:
         """Actions (B, T, D) from noise (B, T, D): the backbone runs once, then ``steps`` Euler steps t = 1 -> 0.
 
-        ``batch`` needs image_t, camera_mask, instruction, state (and dim_mask to zero padded dims; action_anchor
-        for a relative-action policy). The result is in absolute normalized action units either way.
+        ``batch`` needs image_t, camera_mask, instruction, state (and dim_mask to zero padded dims). The result is
+        in normalized action units.
         """
         out, kv = self.prefix(batch)
         steps = steps or self.cfg.expert.flow_steps
@@ -119,10 +116,4 @@ class XR1Policy(nn.Module):
             x = euler_sample(
                 lambda x, t: self.expert.velocity(x, t, batch["state"], kv, out.valid, mask), noise, steps, dims
             )
-        return (x + self._anchor(batch)) * dims
-
-    def _anchor(self, batch: Batch) -> torch.Tensor | float:
-        """(B, 1, D) what the expert's output is relative to: the batch's action anchor, or 0 (absolute)."""
-        if self.cfg.actions == "absolute":
-            return 0.0
-        return batch["action_anchor"][:, None, :]  # type: ignore[index]
+        return x * dims
