@@ -94,13 +94,14 @@ def test_configs_with_the_removed_options_off_load_as_before():
     old["image"]["keypoints"] = 0
     assert PolicyConfig.from_dict(old) == tiny
     assert old["actions"] == "absolute" and old["image"]["keypoints"] == 0  # the caller's dict is left as it was
+    old["image_shift"] = 4  # training-only augmentation: weights trained with it run as any others
+    assert PolicyConfig.from_dict(old) == tiny
 
 
 @pytest.mark.parametrize(
     ("table", "key", "value", "named"),
     [
         (None, "actions", "relative", "--actions relative"),
-        (None, "image_shift", 4, "--image-shift 4"),
         ("image", "keypoints", 16, "keypoint tokens (model.image.keypoints = 16)"),
     ],
 )

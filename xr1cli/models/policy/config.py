@@ -64,15 +64,15 @@ class LossWeights:
 # "off" value they load as before; with any other they need code that no longer exists.
 REMOVED_OPTIONS: tuple[tuple[str | None, str, object, str], ...] = (
     (None, "actions", "absolute", "--actions {}"),
-    (None, "image_shift", 0, "--image-shift {}"),
     ("image", "keypoints", 0, "keypoint tokens (model.image.keypoints = {})"),
 )
+TRAINING_ONLY_REMOVED = ("image_shift",)  # shaped training only: weights trained with it run as any others
 
 
 def _without_removed(d: dict[str, Any], source: str | Path | None) -> dict[str, Any]:
     """A copy of a ``model`` config without the fields of :data:`REMOVED_OPTIONS`; a CheckpointError where one
     is on (``source`` names the checkpoint)."""
-    d = {k: dict(v) if isinstance(v, dict) else v for k, v in d.items()}
+    d = {k: dict(v) if isinstance(v, dict) else v for k, v in d.items() if k not in TRAINING_ONLY_REMOVED}
     for table, key, off, option in REMOVED_OPTIONS:
         fields = d if table is None else d.get(table)
         if not isinstance(fields, dict) or key not in fields:
