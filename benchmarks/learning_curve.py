@@ -137,7 +137,7 @@ def plot(rows: list[dict], path: Path, title: str) -> None:
         ylim=(0, 100),
         title=title,
     )
-    ax.legend(loc="upper left", fontsize=8)
+    ax.legend(loc="lower right", fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path)
