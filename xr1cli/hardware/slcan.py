@@ -17,14 +17,19 @@ from __future__ import annotations
 
 import contextlib
 import queue
+import re
 import socket
 import threading
+from collections import deque
+from typing import Any
 
 import can
 import serial
 from can.interfaces.slcan import slcanBus
 
 from xr1cli.hardware.loopback import LOOPBACK, LoopbackLineServer
+
+_LINE = re.compile(rb"[^\r\a]*[\r\a]")  # one SLCAN line: up to CR (OK / end of a frame) or BEL (error)
 
 BITRATES = {
     "0": 10_000,
@@ -161,23 +166,28 @@ class SlcanServer(LoopbackLineServer):
 class BufferedSlcanBus(slcanBus):
     """python-can's slcan bus, reading what the port holds at once and splitting it into lines here."""
 
-    _ENDS = (b"\r", b"\a")  # OK / end of a frame line, and BEL (error)
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        self._lines: deque[str] = deque()  # complete lines read ahead (python-can's __init__ only writes)
+        super().__init__(*args, **kwargs)
 
     def _read(self, timeout: float | None) -> str | None:
         deadline = serial.Timeout(timeout)
         port = self.serialPortOrig
         try:
-            while True:
-                line = self._pop_line()
-                if line is not None:
-                    return line
+            while not self._lines:
                 first = port.read(1)  # waits up to the port's timeout (1 ms)
                 if first:
                     self._buffer.extend(first + self._drain(port))
+                    self._split_lines()
                 elif deadline.expired():
                     return None
         except (OSError, serial.SerialException) as e:
             raise can.CanOperationError(f"Could not read from serial device: {e}") from e
+        return self._lines.popleft()
+
+    def flush(self) -> None:
+        self._lines.clear()
+        super().flush()
 
     @staticmethod
     def _drain(port: serial.SerialBase) -> bytes:
@@ -189,12 +199,11 @@ class BufferedSlcanBus(slcanBus):
         finally:
             port.timeout = timeout
 
-    def _pop_line(self) -> str | None:
-        """The first complete line in the buffer, with its terminator (python-can's parser expects it)."""
-        ends = [i for i in (self._buffer.find(t) for t in self._ENDS) if i >= 0]
-        if not ends:
-            return None
-        end = min(ends) + 1
-        line = self._buffer[:end].decode(errors="replace")
+    def _split_lines(self) -> None:
+        """Move every complete line of the buffer to the read-ahead lines, each with its terminator (python-can's
+        parser expects it); the buffer keeps the incomplete rest, trimmed once per read."""
+        end = 0
+        for m in _LINE.finditer(self._buffer):
+            self._lines.append(m.group().decode(errors="replace"))
+            end = m.end()
         del self._buffer[:end]
-        return line
