@@ -66,7 +66,7 @@ REMOVED_OPTIONS: tuple[tuple[str | None, str, object, str], ...] = (
     (None, "actions", "absolute", "--actions {}"),
     ("image", "keypoints", 0, "keypoint tokens (model.image.keypoints = {})"),
 )
-TRAINING_ONLY_REMOVED = ("image_shift",)  # shaped training only: weights trained with it run as any others
+TRAINING_ONLY_REMOVED = ("image_shift",)  # it affected training only: its weights run as any others
 
 
 def _without_removed(d: dict[str, Any], source: str | Path | None) -> dict[str, Any]:
