@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import re
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -31,12 +32,18 @@ SAME_FRAME_BOUND = 0.15  # [rad] |follower joints at frame i - leader at frame i
 # with two trainings beside the test (a stalled loop sees the leader several samples on, and the rate limit makes the
 # follower catch up over a few steps); a swapped arm, joint or gripper mapping is 0.1-1 rad off it
 ON_TRAJECTORY = 0.06
+# CAN followers (emulated Piper arms), measured on the loaded 2-core host: 0.044 rad two frames later, 0.14 rad at
+# the same frame
+CAN_LAG2_BOUND = 0.1  # [rad] |follower joints at frame i+2 - leader at frame i|
+CAN_SAME_FRAME_BOUND = 0.25  # [rad]
 
 
 def _hardware(tmp_path: Path, timeout: float) -> Path:
-    """The shipped hardware.toml with every leader's timeout set to ``timeout`` [s] (a loaded test host can stall
-    a thread for more than the shipped 0.1 s; the stale test sets its own)."""
+    """The shipped hardware.toml with every leader's timeout set to ``timeout`` [s], and the CAN followers'
+    feedback and command-stream timeouts to 1 s (a loaded test host can stall a thread for more than the shipped
+    0.05-0.1 s; the stale test sets its own; the followers' own timeouts have their suite, tests/hardware)."""
     text = re.sub(r"(?m)^timeout = 0\.1\b", f"timeout = {timeout}", (MAGIC / "hardware.toml").read_text())
+    text = re.sub(r"(?m)^(feedback_timeout|stream_timeout) = [0-9.]+", r"\1 = 1.0", text)
     path = tmp_path / "hardware.toml"
     path.write_text(text)
     assert [x.timeout for x in load_hardware(load_robot("agilex_dual"), path).leaders] == [timeout, timeout]
@@ -69,8 +76,17 @@ def _distance_to(reference: np.ndarray, hz: float, rows: np.ndarray) -> np.ndarr
     return np.array([np.abs(dense - r).max(1).min() for r in rows])
 
 
-def test_leader_recording_tracks_the_replayed_expert(tmp_path: Path) -> None:
-    r = _record(tmp_path, "--episodes", "1", "--seed", "3")
+@pytest.mark.parametrize(
+    ("backend", "lag", "lag_bound", "same_bound"),
+    [("sim", 1, LAG1_BOUND, SAME_FRAME_BOUND), ("can", 2, CAN_LAG2_BOUND, CAN_SAME_FRAME_BOUND)],
+)
+def test_leader_recording_tracks_the_replayed_expert(
+    tmp_path: Path, backend: str, lag: int, lag_bound: float, same_bound: float
+) -> None:
+    """The followers: simulated, or (`--backend can --emulate`) the Cobot Magic's two Piper arms emulated on their
+    own virtual buses in front of the task scene and commanded frame by frame as real ones are. Either way the
+    episode is the same kind, and the followers track the leaders within the bounds docs/piper.md states."""
+    r = _record(tmp_path, "--episodes", "1", "--seed", "3", "--backend", backend)
     assert r.code == 0, r.err
     assert "kept 1 episode(s) (1 successful) of 1 trial(s)" in r.out
     (path,) = (tmp_path / "out").glob("*.mcap")
@@ -79,7 +95,8 @@ def test_leader_recording_tracks_the_replayed_expert(tmp_path: Path) -> None:
     assert e.meta.source == "teleop" and e.meta.success is True and e.meta.seed == 3 and e.meta.note == ""
     assert e.meta.action_names == d.action_names and e.actions.shape == (e.n_frames, d.action_dim)
     np.testing.assert_allclose(e.timestamps, np.arange(e.n_frames) / d.control_hz, atol=1e-9)
-    assert e.frames(d.camera_names[0]).shape == (e.n_frames, 16, 16, 3)
+    assert e.meta.cameras == d.camera_names and e.frames(d.camera_names[0]).shape == (e.n_frames, 16, 16, 3)
+    assert e.frames(d.camera_names[0]).std() > 1  # rendered (on can: by the emulated scene), not blank
 
     # what the follower was told is what the leaders replayed: the expert's trajectory, both arms in robot.toml's
     # order (a swapped arm, joint or gripper mapping is ~0.1-1 rad off it)
@@ -88,14 +105,50 @@ def test_leader_recording_tracks_the_replayed_expert(tmp_path: Path) -> None:
     on = _distance_to(reference, d.control_hz, e.actions)
     assert on.max() <= ON_TRAJECTORY, on.max()
 
-    # the simulated followers track the leaders
+    # the followers track the leaders `lag` frames later (sim: one period; a CAN arm's setpoint is ramped over the
+    # period after act() and its joints follow on the arm's own servo, so two)
     joints = [i for i, name in enumerate(d.action_names) if not name.endswith("gripper")]
     k = int(SETTLE * d.control_hz)
     states, actions = e.states[:, joints], e.actions[:, joints]
-    lag1 = np.abs(states[k + 1 :] - actions[k:-1]).max()
+    lagged = np.abs(states[k + lag :] - actions[k:-lag]).max()
     same = np.abs(states[k:] - actions[k:]).max()
-    assert lag1 <= LAG1_BOUND and same <= SAME_FRAME_BOUND, (lag1, same)
+    assert lagged <= lag_bound and same <= same_bound, (lagged, same)
     assert np.ptp(states, axis=0).max() > 0.2  # and they moved
+
+
+def test_a_follower_fault_ends_the_recording_in_one_line_and_keeps_the_episode(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A collision on the left follower 1 s into the first trial: the robot disables both arms; the recording stops
+    with the fault's line and keeps what it had."""
+    from xr1cli.hardware import emulator
+
+    stations = []
+    real_scene, real_play = emulator.emulate_scene, leader_teleop.EmulatedLeaders.play
+
+    def keep(*args, **kwargs):
+        stations.append(real_scene(*args, **kwargs))
+        return stations[-1]
+
+    def colliding(self, robot, episode):
+        started = real_play(self, robot, episode)
+        timer = threading.Timer(1.0, lambda: setattr(stations[0].arms["left"].faults, "collision_joint", 2))
+        timer.daemon = True
+        timer.start()
+        return started
+
+    monkeypatch.setattr(leader_teleop.EmulatedLeaders, "play", colliding)
+    monkeypatch.setattr(emulator, "emulate_scene", keep)
+    r = _record(tmp_path, "--episodes", "2", "--backend", "can")
+    assert r.code == 1, r.err
+    last = r.err.strip().splitlines()[-1]
+    assert "Traceback" not in r.err
+    assert last.startswith("error: follower: ") and "arm 'left' reports COLLISION on joint 2" in last, last
+    assert "kept 1 episode(s) (0 successful) of 1 trial(s)" in r.out
+    (path,) = (tmp_path / "out").glob("*.mcap")
+    e = read_episode(path, images=False)
+    assert e.meta.note == last.removeprefix("error: ")
+    assert 10 <= e.n_frames <= 2.0 * 20, e.n_frames  # up to the fault: ~1 s at 20 Hz
 
 
 def test_a_stale_leader_ends_the_session_in_one_line_and_keeps_the_episode(
@@ -127,8 +180,8 @@ def test_a_leader_jump_is_a_ramp_for_the_follower(tmp_path: Path, monkeypatch: p
     d = load_robot("agilex_dual")
     jump_at, n = 10, 50  # the replay's sample of the jump
 
-    def jumping(sim, task, seed) -> np.ndarray:
-        home = sim.observe().state(d)
+    def jumping(robot, episode) -> np.ndarray:
+        home = robot.observe().state(d)
         actions = np.tile(home, (n, 1))
         actions[jump_at:, 0] += 1.5
         return actions
@@ -164,7 +217,24 @@ def test_a_leader_jump_is_a_ramp_for_the_follower(tmp_path: Path, monkeypatch: p
             1,
             "robots/ur5e/hardware.toml describes no leader arms ([[leaders]], docs/piper.md); --teleop leader needs them",
         ),
-        # this host has no SocketCAN: the shipped leaders' can2 cannot be opened
+        (
+            ["--robot", "agilex_dual", "--teleop", "scripted", "--backend", "can"],
+            1,
+            "--teleop scripted on --backend can: scripted and keyboard demonstrations are recorded in simulation",
+        ),
+        (
+            ["--robot", "agilex_dual", "--teleop", "leader", "--emulate", "--channel", "can5"],
+            2,
+            "--channel is a --backend can option",
+        ),
+        # this host has no SocketCAN: the shipped followers' can0 cannot be opened (before the leaders: the robot
+        # connects first)
+        (
+            ["--robot", "agilex_dual", "--teleop", "leader", "--backend", "can"],
+            1,
+            "cannot open CAN bus socketcan:can0",
+        ),
+        # ... nor the shipped leaders' can2
         (
             ["--robot", "agilex_dual", "--teleop", "leader"],
             1,

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from xr1cli.cli import checks
+from xr1cli.cli import can_options, checks
 from xr1cli.cli.common import console, not_available, plain_table
 from xr1cli.errors import UsageError
 from xr1cli.progress import TaskProgress
@@ -22,12 +22,6 @@ def _video_height(value: int) -> int:
     if not 120 <= value <= 2160:
         raise typer.BadParameter(f"must be within 120..2160 [px], got {value}")
     return value
-
-
-def _interface(value: str | None) -> str | None:
-    import can
-
-    return checks.choice("python-can interface", sorted(can.VALID_INTERFACES))(value)
 
 
 def register(app: typer.Typer) -> None:
@@ -71,27 +65,15 @@ def register(app: typer.Typer) -> None:
             480, "--video-height", callback=_video_height, help="--backend sim: height of a filmed video [px] (4:3)."
         ),
         overwrite: bool = typer.Option(False, "--overwrite", help="Replace an earlier evaluation in --out."),
-        interface: str | None = typer.Option(
-            None,
-            "--interface",
-            callback=_interface,
-            help="--backend can: python-can interface (virtual, slcan, socketcan, pcan, serial, …).",
-        ),
-        channel: str | None = typer.Option(
-            None, "--channel", help="--backend can: bus channel (can0, /dev/ttyACM0, socket://127.0.0.1:PORT, …)."
-        ),
+        interface: str | None = can_options.INTERFACE,
+        channel: str | None = can_options.CHANNEL,
         hardware: Path | None = typer.Option(
             None, "--hardware", exists=True, dir_okay=False, help="--backend can: a hardware.toml."
         ),
         emulate: bool = typer.Option(
             False, "--emulate", help="--backend can: emulated motors in-process, driving the task's simulated scene."
         ),
-        emulator_control: str | None = typer.Option(
-            None,
-            "--emulator-control",
-            callback=checks.host_port,
-            help="--backend can: 127.0.0.1:PORT of `xr1 hw emulate --task T --control-port P` (emulator only).",
-        ),
+        emulator_control: str | None = can_options.EMULATOR_CONTROL,
         judge: str | None = typer.Option(
             None,
             "--judge",
@@ -106,11 +88,11 @@ def register(app: typer.Typer) -> None:
         if (checkpoint is None) == (not expert):
             raise UsageError("give exactly one of --checkpoint PATH or --expert")
         names = checks.split_names(perturb)
-        can_options = dict(
+        given_can = dict(
             interface=interface, channel=channel, hardware=hardware, emulate=emulate or None,
             emulator_control=emulator_control, judge=judge,
         )  # fmt: skip
-        if backend == "sim" and (used := [k for k, v in can_options.items() if v is not None]):
+        if backend == "sim" and (used := [k for k, v in given_can.items() if v is not None]):
             raise UsageError(f"--{used[0].replace('_', '-')} is a --backend can option")
         if backend == "can" and names:
             not_available("--perturb on --backend can", "perturbations recompile the scene; use --backend sim")

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import typer
 
-from xr1cli.cli import checks
+from xr1cli.cli import can_options, checks
 from xr1cli.cli.common import console, err_console
 from xr1cli.errors import HardwareError
 from xr1cli.progress import TaskProgress
@@ -54,11 +54,27 @@ def register(app: typer.Typer) -> None:
             None, "--preview", help="Keyboard: PNG of the external camera, refreshed live (default OUT/preview.png)."
         ),
         emulate: bool = typer.Option(
-            False, "--emulate", help="Leader: emulated leader arms (virtual buses) replay the task's scripted expert."
+            False,
+            "--emulate",
+            help="Leader: emulated leader arms (virtual buses) replay the task's scripted expert (--backend can: "
+            "and emulated followers in-process, unless --emulator-control).",
         ),
         hardware: Path | None = typer.Option(
-            None, "--hardware", exists=True, dir_okay=False, help="Leader: a hardware.toml with [[leaders]]."
+            None,
+            "--hardware",
+            exists=True,
+            dir_okay=False,
+            help="Leader: a hardware.toml with [[leaders]] (--backend can: and the follower arms).",
         ),
+        backend: str = typer.Option(
+            "sim",
+            "--backend",
+            callback=checks.backend,
+            help="The followers: sim (MuJoCo) | can (leader teleop: the CAN arms, real or emulated).",
+        ),
+        interface: str | None = can_options.INTERFACE,
+        channel: str | None = can_options.CHANNEL,
+        emulator_control: str | None = can_options.EMULATOR_CONTROL,
     ) -> None:
         from xr1cli.teleop.recorder import RecordConfig, record, validate
 
@@ -75,6 +91,10 @@ def register(app: typer.Typer) -> None:
             preview=preview,
             emulate=emulate,
             hardware=hardware,
+            backend=backend,
+            interface=interface,
+            channel=channel,
+            emulator_control=emulator_control,
         )
         validate(config)
         if teleop in ("keyboard", "leader"):  # real time: a bar would only repeat what the operator sees

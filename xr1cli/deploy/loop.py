@@ -99,17 +99,21 @@ def run_episode(
         if on_step is not None:
             on_step(StepRecord(observation, command))
         robot.act(command)
-        observation = robot.observe()
-        timing.add(time.perf_counter() - start)
-        if scene is not None and scene.success() is True:
-            return EpisodeOutcome(True, step + 1, timing, stopped_by="success")
+        busy = time.perf_counter() - start
         if realtime:
+            # observe at the end of the period the command was for, as a simulation's act() does: observing right
+            # after act() would hand the next prediction the state from before this command took effect
             deadline += robot.control_period
             delay = deadline - time.perf_counter()
             if delay > 0:
                 time.sleep(delay)
             else:
                 deadline = time.perf_counter()  # late: do not try to catch up with a burst
+        observed = time.perf_counter()
+        observation = robot.observe()
+        timing.add(busy + time.perf_counter() - observed)
+        if scene is not None and scene.success() is True:
+            return EpisodeOutcome(True, step + 1, timing, stopped_by="success")
     return EpisodeOutcome(scene.success(final=True) if scene is not None else None, max_steps, timing)
 
 

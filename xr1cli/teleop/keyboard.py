@@ -19,6 +19,7 @@ import numpy as np
 
 from xr1cli.data.episode import EpisodeWriter
 from xr1cli.robots.interface import Observation, action_space
+from xr1cli.robots.scene import Episode
 from xr1cli.teleop.ik import DiffIK
 from xr1cli.teleop.poses import quat_to_mat, rotate_world
 from xr1cli.teleop.terminal import RawTerminal
@@ -81,7 +82,7 @@ class KeyboardSession:
         self.preview_camera = cams[0] if cams else None
         self._window = bool(os.environ.get("DISPLAY")) and _has_gui()
 
-    def trial(self, writer: EpisodeWriter, seed: int) -> Outcome:
+    def trial(self, writer: EpisodeWriter, episode: Episode) -> Outcome:
         """One episode from the reset state, until save / discard / quit / the time limit."""
         terminal = self.terminal or RawTerminal()
         with terminal:

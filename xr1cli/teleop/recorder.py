@@ -6,6 +6,12 @@ writer's fixed clock), whatever the wall clock did. A scripted trial runs the ta
 until the operator saves, discards or quits; a leader-arm trial (:mod:`xr1cli.teleop.leader`) follows the leader
 arms read from their CAN buses (or emulated ones replaying the expert) until the time limit or the task is done.
 
+Every trial runs on a deploy target (:mod:`xr1cli.deploy.targets`): a robot and its scene, whose reset starts the
+episode and whose success labels it. Scripted and keyboard trials record in simulation; leader-arm trials also on
+``--backend can``, where the followers are the CAN arms: real ones (the operator sets each episode up and says y/n
+at the end) or emulated ones behind an emulated scene (``--emulate`` in-process, ``--emulator-control`` another
+process), so that the data are collected the way the Cobot Magic's are.
+
 Interrupting (Ctrl-C) never loses a completed episode: those are renamed into place as each one finishes. The
 episode in progress is kept or discarded as ``on_interrupt`` decides (asks on a TTY; keeps it otherwise).
 
@@ -22,16 +28,20 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from xr1cli.data.episode import EpisodeMeta, EpisodeWriter
-from xr1cli.errors import HardwareError, StorageError, UsageError, unknown_choice
+from xr1cli.errors import HardwareError, NotAvailableError, StorageError, UsageError, unknown_choice
 from xr1cli.robots.description import RobotDescription, load_robot
-from xr1cli.teleop.trial import Outcome
+from xr1cli.robots.interface import Robot
+from xr1cli.robots.scene import Episode
+from xr1cli.teleop.trial import Outcome, Trial
 
 if TYPE_CHECKING:
+    from xr1cli.deploy.targets import Target
     from xr1cli.hardware.config import HardwareDescription
     from xr1cli.sim.backend import SimRobot
     from xr1cli.teleop.experts.policy import ExpertPolicy
 
 TELEOPS = ("keyboard", "scripted", "leader")
+BACKENDS = ("sim", "can")
 
 
 @dataclass(frozen=True)
@@ -48,8 +58,17 @@ class RecordConfig:
     camera_size: int = 96  # [px] square images
     perturb: tuple[str, ...] = ()
     preview: Path | None = None  # keyboard only: PNG refreshed a few times a second (default OUT/preview.png)
-    emulate: bool = False  # leader only: emulated leader arms replay the task's scripted expert
+    emulate: bool = False  # leader only: emulated leader arms replay the task's scripted expert (can: and followers)
     hardware: Path | None = None  # leader only: the hardware.toml with the [[leaders]] (default the robot's)
+    backend: str = "sim"  # the followers: "sim" (MuJoCo) or "can" (leader only: the hardware.toml's arms)
+    interface: str | None = None  # can: override every follower bus's python-can interface
+    channel: str | None = None  # can: override the follower bus's channel (a robot with one bus)
+    emulator_control: str | None = None  # can: 127.0.0.1:PORT of `xr1 hw emulate --task T` (emulated followers)
+
+    def can_options(self) -> dict[str, object]:
+        """The ``--backend can`` options that were given (name -> value)."""
+        given = dict(interface=self.interface, channel=self.channel, emulator_control=self.emulator_control)
+        return {k: v for k, v in given.items() if v is not None}
 
 
 @dataclass
@@ -82,6 +101,17 @@ def validate(config: RecordConfig) -> RobotDescription:
         raise unknown_choice("task with a scripted expert", config.task, EXPERTS)
     if config.teleop != "leader" and (config.emulate or config.hardware is not None):
         raise UsageError("--emulate and --hardware are for --teleop leader")
+    if config.backend not in BACKENDS:
+        raise unknown_choice("backend", config.backend, BACKENDS)
+    if config.backend == "sim" and (given := config.can_options()):
+        raise UsageError(f"--{next(iter(given)).replace('_', '-')} is a --backend can option")
+    if config.backend == "can" and config.teleop != "leader":
+        raise NotAvailableError(
+            f"--teleop {config.teleop} on --backend can: scripted and keyboard demonstrations are recorded in "
+            "simulation; CAN followers record with --teleop leader"
+        )
+    if config.backend == "can" and config.perturb:
+        raise NotAvailableError("--perturb on --backend can: perturbations recompile the scene; use --backend sim")
     if config.episodes < 1:
         raise UsageError(f"--episodes must be at least 1, got {config.episodes}")
     if not 16 <= config.camera_size <= 1024:
@@ -108,15 +138,15 @@ def leader_hardware(description: RobotDescription, path: Path | None) -> Hardwar
     return hardware
 
 
-def make_meta(description: RobotDescription, sim: SimRobot, task: str, seed: int, source: str) -> EpisodeMeta:
+def make_meta(description: RobotDescription, robot: Robot, episode: Episode, source: str) -> EpisodeMeta:
     return EpisodeMeta(
         embodiment=description.name,
-        task=task,
-        instruction=sim.instruction,
-        seed=seed,
+        task=episode.task,
+        instruction=episode.instruction,
+        seed=episode.seed if episode.seed is not None else 0,
         fps=description.control_hz,
         source=source,
-        cameras=tuple(sim.cameras),
+        cameras=tuple(robot.observation_space.cameras),
         state_names=description.action_names,
         action_names=description.action_names,
     )
@@ -128,50 +158,26 @@ def record(
     on_interrupt: InterruptChoice | None = None,
 ) -> RecordSummary:
     """Record ``config.episodes`` trials; return what was kept. See the module docstring."""
-    from xr1cli.sim.backend import SimRobot
-
     description = validate(config)
-    sim = SimRobot(
-        description,
-        task=config.task,
-        camera_size=(config.camera_size, config.camera_size),
-        perturb=config.perturb,
-    )
-    stack = contextlib.ExitStack()
-    if config.teleop == "scripted":
-        from xr1cli.teleop.experts import ExpertPolicy, make_expert
-
-        policy = ExpertPolicy(description, make_expert(config.task))
-
-        def trial(writer: EpisodeWriter, seed: int) -> Outcome:
-            success = scripted_trial(sim, policy, writer, seed)
-            return Outcome(success=success, keep=success or config.keep_failed)
-    elif config.teleop == "leader":
-        from xr1cli.teleop.leader import EmulatedLeaders, LeaderSession
-
-        hardware = leader_hardware(description, config.hardware)
-        emulated = EmulatedLeaders(hardware.leaders, config.task) if config.emulate else None
-        trial = stack.enter_context(LeaderSession(sim, hardware, emulated)).trial
-    else:
-        from xr1cli.teleop.keyboard import KeyboardSession
-
-        trial = KeyboardSession(sim, preview=config.preview or config.out / "preview.png").trial
-
     summary = RecordSummary()
-    with stack, sim:
+    with contextlib.ExitStack() as stack:
+        target = stack.enter_context(_target(config))
+        trial = _trial(config, description, target, stack)
+        scene = target.scene
         for i in range(config.episodes):
             seed = config.seed + i
             writer: EpisodeWriter | None = None
             try:
-                sim.reset(seed)
-                writer = EpisodeWriter(config.out, make_meta(description, sim, config.task, seed, _source(config)))
+                episode = scene.reset(seed)
+                meta = make_meta(description, target.robot, episode, _source(config))
+                writer = EpisodeWriter(config.out, meta)
                 with writer:
                     try:
-                        outcome = trial(writer, seed)
+                        outcome = trial(writer, episode)
                     except KeyboardInterrupt:
                         summary.interrupted = True
                         keep = on_interrupt() if on_interrupt is not None else True
-                        _close(writer, summary, Outcome(bool(sim.success()), keep, quit=True, note="interrupted"))
+                        _close(writer, summary, Outcome(bool(scene.success()), keep, quit=True, note="interrupted"))
                         break
                     summary.trials += 1
                     _close(writer, summary, outcome)
@@ -188,6 +194,49 @@ def record(
             if outcome.quit:
                 break
     return summary
+
+
+def _target(config: RecordConfig) -> contextlib.AbstractContextManager[Target]:
+    """The robot the trials drive and its scene: the simulation, or (``--backend can``) the CAN followers."""
+    from xr1cli.deploy.targets import CanOptions, can_target, sim_target
+
+    size = (config.camera_size, config.camera_size)
+    if config.backend == "sim":
+        return sim_target(config.robot, config.task, camera_size=size, cameras=None, perturb=config.perturb)
+    emulate = config.emulate and config.emulator_control is None  # in-process followers beside the emulated leaders
+    options = CanOptions(
+        config.hardware,
+        config.interface,
+        config.channel,
+        emulate=emulate,
+        emulator_control=config.emulator_control,
+        judge=None if emulate or config.emulator_control else "manual",
+    )
+    return can_target(config.robot, config.task, options, camera_size=size)
+
+
+def _trial(config: RecordConfig, description: RobotDescription, target: Target, stack: contextlib.ExitStack) -> Trial:
+    """The per-episode callback of ``config.teleop``; what it holds open is closed with ``stack``."""
+    if config.teleop == "leader":
+        from xr1cli.teleop.leader import EmulatedLeaders, LeaderSession
+
+        hardware = leader_hardware(description, config.hardware)
+        emulated = EmulatedLeaders(hardware.leaders) if config.emulate else None
+        return stack.enter_context(LeaderSession(target.robot, target.scene, hardware, emulated)).trial
+    sim: SimRobot = target.film  # scripted and keyboard trials are simulation-only (validate)
+    if config.teleop == "scripted":
+        from xr1cli.teleop.experts import ExpertPolicy, make_expert
+
+        policy = ExpertPolicy(description, make_expert(config.task))
+
+        def scripted(writer: EpisodeWriter, episode: Episode) -> Outcome:
+            success = scripted_trial(sim, policy, writer, episode.seed or 0)
+            return Outcome(success=success, keep=success or config.keep_failed)
+
+        return scripted
+    from xr1cli.teleop.keyboard import KeyboardSession
+
+    return KeyboardSession(sim, preview=config.preview or config.out / "preview.png").trial
 
 
 def _kept(summary: RecordSummary, out: Path, writer: EpisodeWriter | None) -> str:

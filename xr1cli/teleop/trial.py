@@ -11,6 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from xr1cli.data.episode import EpisodeWriter
+from xr1cli.robots.scene import Episode
 
 
 @dataclass(frozen=True)
@@ -24,7 +25,7 @@ class Outcome:
     fault: str = ""  # a hardware fault ended the trial (leader teleop): the session stops and reports this line
 
 
-# A trial runs one episode from the reset state, writing its steps. (writer, seed) -> Outcome.
-Trial = Callable[[EpisodeWriter, int], Outcome]
+# A trial runs one episode from the reset state (the scene's reset returned ``episode``), writing its steps.
+Trial = Callable[[EpisodeWriter, Episode], Outcome]
 
 __all__ = ["Outcome", "Trial"]
