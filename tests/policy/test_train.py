@@ -94,9 +94,25 @@ def test_finetune_from_pretrain_drops_or_keeps_uvmc(tmp_path, pretrained, single
     rows = _metrics(out)
     assert ("uvmc_motion" in rows[0]) is keep and "action" in rows[0]
     ck = open_checkpoint(out, "stage3")
-    assert ck.config["init"] == {"from": str(pretrained.resolve()), "parts": ["all weights"]}
+    assert ck.config["init"] == {"from": str(pretrained.resolve()), "parts": ["all weights"], "fresh_expert": False}
     # the very first step of fine-tuning already sees the pretrained weights: its action loss is pretrain-level
     assert rows[0]["action"] < 1.5 * _mean(_metrics(pretrained)[-5:], "action")
+
+
+def test_finetune_fresh_expert_keeps_the_backbone_and_starts_the_expert_fresh(tmp_path, pretrained, stage1, single):
+    out = tmp_path / "ft"
+    args = ["finetune", "--from", str(pretrained), "--data", str(single), "--out", str(out), "--steps", "1"]
+    r = run_cli(*args, "--fresh-expert", "--lr", "1e-9", "--no-progress")
+    assert r.code == 0, r.err
+    ck = open_checkpoint(out, "stage3")
+    assert ck.config["init"]["fresh_expert"] is True and "but the action expert" in ck.config["init"]["parts"][0]
+    before, after = open_checkpoint(pretrained, "stage2").weights(), ck.weights()
+    gap = {k: (after[k] - before[k]).abs().max().item() for k in after}
+    assert max(v for k, v in gap.items() if not k.startswith("expert.")) < 1e-6  # the backbone is the pretrained one
+    assert min(v for k, v in gap.items() if k.startswith("expert.") and k.endswith("weight")) > 1e-3  # fresh
+    refused = run_cli("finetune", "--from", str(stage1), "--data", str(single), "--out",
+                      str(tmp_path / "x"), "--fresh-expert", "--steps", "1", "--no-progress")  # fmt: skip
+    assert refused.code == 2 and "is a stage-1 checkpoint" in refused.err
 
 
 def test_finetune_directly_from_stage1_is_the_dt_variant(tmp_path, stage1, single):

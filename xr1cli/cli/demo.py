@@ -46,11 +46,13 @@ class DemoPlan:
     uvmc: str = "both"  # none: the same policy without latent tokens and without stage 1 (the baseline)
     action_head: str | None = None  # None: the preset's (flow or regression, docs/policy.md)
     base: Path | None = None  # stage 3 starts from this policy checkpoint; None: from scratch (stages 1 and 2 first)
+    fresh_expert: bool = False  # with base: stage 3 starts the action expert fresh (finetune --fresh-expert)
 
     @staticmethod
     def from_base(base: Path) -> DemoPlan:
-        """Fine-tune a shipped base model: stages 1 and 2 are already paid for, so the budget goes to stage 3."""
-        return DemoPlan(base=base, episodes=BASE_EPISODES, finetune_steps=BASE_FINETUNE_STEPS)
+        """Fine-tune a shipped base model: stages 1 and 2 are already paid for, so the budget goes to stage 3. The
+        base's backbone, a fresh action expert: 100 % where the base's own expert gave 60 % (docs/base-model.md)."""
+        return DemoPlan(base=base, episodes=BASE_EPISODES, finetune_steps=BASE_FINETUNE_STEPS, fresh_expert=True)
 
     @property
     def method(self) -> str:
@@ -89,8 +91,9 @@ def demo_steps(plan: DemoPlan, out: Path) -> list[Step]:
     )  # fmt: skip
     lr = {} if plan.finetune_lr is None else {"lr": plan.finetune_lr}
     if plan.base is not None:
+        flags = ("--fresh-expert",) if plan.fresh_expert else ()
         finetune = cli(
-            "finetune", data=data, out=fine, steps=plan.finetune_steps, seed=seed, **{"from": plan.base}, **lr
+            "finetune", *flags, data=data, out=fine, steps=plan.finetune_steps, seed=seed, **{"from": plan.base}, **lr
         )
         return [
             record_step("record demonstrations", record, data),
@@ -184,7 +187,7 @@ def _plan(quick: bool, base: Path | None, uvmc: str) -> DemoPlan:
     if (trained == "none") != (uvmc == "none"):
         other = BASE_MODELS["none" if uvmc == "none" else "both"]
         raise UsageError(f"--base {base} was trained with --uvmc {trained}, not {uvmc} (the shipped one: {other})")
-    return dataclasses.replace(DemoPlan.quick(), base=base) if quick else DemoPlan.from_base(base)
+    return dataclasses.replace(DemoPlan.quick(), base=base, fresh_expert=True) if quick else DemoPlan.from_base(base)
 
 
 def _claim_folder(out: Path, plan: DemoPlan) -> None:

@@ -139,6 +139,12 @@ def register(app: typer.Typer) -> None:
         ),
         out: Path = typer.Option(Path("checkpoints/finetune"), "--out", help="Checkpoint folder to write."),
         keep_uvmc: bool = typer.Option(False, "--keep-uvmc", help="Keep L_uvmc (needs the stage-1 checkpoint)."),
+        fresh_expert: bool = typer.Option(
+            False,
+            "--fresh-expert",
+            help="Start the action expert from fresh weights, the rest from --from (a stage-2/3 checkpoint; "
+            "docs/base-model.md: 100 % vs 60 % from the shipped base).",
+        ),
         preset: str = typer.Option(
             "cpu", "--preset", help="Policy size when --from is a stage-1 checkpoint.", callback=checks.policy_preset
         ),
@@ -162,5 +168,7 @@ def register(app: typer.Typer) -> None:
         spec_data = data_spec(data, weight)
         given = _given(state_noise=state_noise, action_head=action_head)
         cfg = _preset(preset, uvmc, language_model, given)
-        spec = finetune_spec(str(source.resolve()), spec_data, keep_uvmc, cfg, given, allow_inactive_codes)
+        spec = finetune_spec(
+            str(source.resolve()), spec_data, keep_uvmc, cfg, given, allow_inactive_codes, fresh_expert=fresh_expert
+        )
         _report("stage 3", _train(spec, out, run))

@@ -108,6 +108,8 @@ class RunSpec:
     uvmc_loss: bool
     stage1: str | None  # stage-1 checkpoint for targets / initialisation
     init_from: str | None  # checkpoint the weights start from (stage 1, 2 or 3)
+    # stage 3 from a policy checkpoint: the action expert starts from fresh (seeded) weights, the rest from init_from
+    fresh_expert: bool = False
 
 
 def window_config(cfg: PolicyConfig, stage1: str | None) -> Any:
@@ -142,8 +144,12 @@ def initial_model(spec: RunSpec, seed: int, load: bool = True) -> tuple[XR1Polic
         if ck.stage == STAGE1:
             parts = init_from_stage1(model, ck.weights(), ck.config["model"])
         else:
+            fresh = {k: v.clone() for k, v in model.expert.state_dict().items()} if spec.fresh_expert else None
             model.load_state_dict(ck.weights())
             parts = ["all weights"]
+            if fresh is not None:
+                model.expert.load_state_dict(fresh)
+                parts = ["all weights but the action expert (fresh: --fresh-expert)"]
     return model, parts
 
 
@@ -177,7 +183,7 @@ def run(
         "robots": robots,
         "objective": {"uvmc_loss": spec.uvmc_loss},
         "stage1": spec.stage1,
-        "init": {"from": spec.init_from, "parts": parts},
+        "init": {"from": spec.init_from, "parts": parts, "fresh_expert": spec.fresh_expert},
     }
     summary_cfg = {**config, "_stage": spec.stage}
     stage = Stage(
@@ -206,6 +212,7 @@ def spec_from_run(out: Path, stage: str) -> tuple[RunSpec, TrainConfig]:
         bool(c["objective"]["uvmc_loss"]),
         c["stage1"],
         c["init"]["from"],
+        bool(c["init"].get("fresh_expert", False)),  # runs before the option had none
     )
     return spec, TrainConfig.from_dict(c["train"])
 
@@ -237,14 +244,21 @@ def finetune_spec(
     cfg: PolicyConfig | None,
     overrides: dict[str, Any] | None = None,
     allow_inactive: bool = False,
+    fresh_expert: bool = False,
 ) -> RunSpec:
     """Stage 3 from a stage-2/3 checkpoint (all weights, L_act; ``keep_uvmc``: + L_uvmc), or from a stage-1 one.
+
+    ``fresh_expert`` (policy checkpoints only): every weight but the action expert's from ``source``; the expert
+    starts fresh. A deviation from the paper (which fine-tunes all of them), kept because a base model's expert,
+    pretrained on the mix, fine-tuned to 60 % where a fresh one reached 100 % (docs/base-model.md).
 
     From stage 1 it is the paper's "DT" (Table 5): a fresh ``cfg`` backbone, the expert from the motion decoder,
     trained on the task data with L_uvmc + L_act (the stage-1 codes are what DT is about; ``--uvmc none`` turns
     L_uvmc off). ``overrides`` (PolicyConfig fields the user gave) replace a policy checkpoint's training-only
     options that no weight depends on (state_noise, action_head)."""
     ck = open_checkpoint(source)
+    if ck.stage == STAGE1 and fresh_expert:
+        raise UsageError(f"--fresh-expert: {source} is a stage-1 checkpoint; its motion decoder is the expert's start")
     if ck.stage == STAGE1:
         assert cfg is not None
         require_active_codebook(source, allow_inactive)
@@ -260,4 +274,4 @@ def finetune_spec(
         stage1 = str((Path(source) / stage1).resolve())
     if keep_uvmc and stage1 is None:
         raise UsageError(f"--keep-uvmc: {source} names no stage-1 checkpoint to compute UVMC targets")
-    return RunSpec(FINETUNE, model, tuple(ck.config["vocabulary"]), data, keep_uvmc, stage1, str(source))
+    return RunSpec(FINETUNE, model, tuple(ck.config["vocabulary"]), data, keep_uvmc, stage1, str(source), fresh_expert)
