@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from xr1cli.errors import HardwareError, NotAvailableError
-from xr1cli.hardware.backend import CanRobot, SafeState
+from xr1cli.hardware.backend import REPOSITION_TOLERANCE, CanRobot, SafeState
+from xr1cli.hardware.config import load_hardware
 from xr1cli.hardware.emulated_scene import EmulatedScene
 from xr1cli.hardware.emulator import emulate_scene
 from xr1cli.hardware.plant import MujocoPlant
@@ -63,12 +64,43 @@ def test_emulated_task_scene_resets_and_scores(tiny, tolerant_hw) -> None:
                 assert np.abs(moved - home)[:2].min() > 0.1
                 scene.reset(1)  # the scene teleports home; the motors hold it, nothing trips
                 again = robot.observe().state(tiny)
-                assert np.allclose(again[:2], home[:2], atol=0.02) and robot.state is SafeState.HOLD
+                assert np.allclose(again[:2], home[:2], atol=REPOSITION_TOLERANCE) and robot.state is SafeState.HOLD
                 physics_for(emulator, 0.1)
                 assert np.allclose(robot.observe().state(tiny)[:2], home[:2], atol=0.03)
                 assert robot.state is SafeState.HOLD, robot.reason
                 with pytest.raises(HardwareError, match="emulates 'tiny_arm', not 'ur5e'"):
                     EmulatedScene(CanRobot(load_robot("ur5e")), oracle, "pick_place")
+        finally:
+            oracle.close()
+            emulator.stop()
+
+
+def test_the_first_observation_after_a_reset_is_at_the_reset_pose() -> None:
+    """Piper arms (agilex_dual): after the arms moved, a reset's first observation is the new seed's pose, not
+    feedback the arms sent before the teleport (0.18-0.36 rad off before the fix; an expert planned from it)."""
+    from dataclasses import replace
+
+    magic = load_robot("agilex_dual")
+    hw = replace(load_hardware(magic), stream_timeout=1.0, feedback_timeout=1.0)
+    poses = {}
+    with sim_backend.SimRobot(magic, task="press_button", render=False) as sim:
+        for seed in (1, 2):
+            poses[seed] = sim.reset(seed).state(magic)
+    with sim_backend.SimRobot(magic, task="press_button", render=False) as world:
+        world.reset(None)
+        emulator = emulate_scene(world, hw)
+        oracle = SceneOracle(world, emulator)
+        joints = ~np.char.endswith(np.array(magic.action_names), "gripper")
+        try:
+            with CanRobot(magic, hw, emulator=emulator) as robot:
+                scene = EmulatedScene(robot, oracle, "press_button")
+                for seed in (1, 2):
+                    scene.reset(seed)
+                    first = robot.observe().state(magic)
+                    assert np.abs(first - poses[seed])[joints].max() <= REPOSITION_TOLERANCE, seed
+                    far = np.clip(first + 0.3, robot.action_space.low, robot.action_space.high)
+                    physics_for(emulator, 0.5, lambda far=far: robot.act(far), robot.control_period)
+                    assert np.abs(robot.observe().state(magic) - first)[joints].max() > 0.1  # it did move away
         finally:
             oracle.close()
             emulator.stop()

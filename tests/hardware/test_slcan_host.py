@@ -33,6 +33,10 @@ def _open(server: SlcanServer) -> BufferedSlcanBus:
     while not server.is_open:  # the bus sent S8 / O without waiting for the answers
         assert time.monotonic() < deadline, "the adapter was never opened"
         time.sleep(0.01)
+    # the adapter answers O after setting is_open: let that CR arrive before a test writes raw lines (a loaded host
+    # once put it between the halves of a split frame)
+    time.sleep(0.1)
+    assert bus.recv(0.05) is None
     return bus
 
 
@@ -75,6 +79,18 @@ def test_a_line_split_across_writes_and_answers_between_frames(adapter: SlcanSer
         adapter._write(b"CD\rz\r\at4561EE\r")  # ... its rest, a transmit ack, an error answer, a frame
         got = _receive(bus, 2, seconds=5)
         assert [(m.arbitration_id, bytes(m.data)) for m in got] == [(0x123, b"\xab\xcd"), (0x456, b"\xee")]
+    finally:
+        bus.shutdown()
+
+
+def test_a_malformed_frame_line_is_dropped_not_made_a_short_message(adapter: SlcanServer) -> None:
+    """python-can's parser makes "t1232AB" a 2-byte frame holding 1 byte; the host bus drops and counts it."""
+    bus = _open(adapter)
+    try:
+        adapter._write(b"t1232AB\rt12X1FF\rt4561EE\r")
+        got = _receive(bus, 1, seconds=5)
+        assert [(m.arbitration_id, bytes(m.data)) for m in got] == [(0x456, b"\xee")]
+        assert bus.malformed == 2
     finally:
         bus.shutdown()
 

@@ -63,6 +63,10 @@ from xr1cli.robots.safety import require_finite
 __all__ = ["ERROR_BURST", "ERROR_WINDOW", "CanRobot", "SafeState", "Trip"]
 
 _channels = itertools.count()
+# [rad] after a scene reset the joint feedback must be this close to the pose the scene reports: Damiao positions are
+# quantized to 25 rad / 65535 = 0.4 mrad, Piper angles to 0.001 deg; a joint on its way back from the old pose is
+# 10-100x further off
+REPOSITION_TOLERANCE = 2e-3
 
 
 class CanRobot(ServoMixin, BringUpMixin, Robot):
@@ -270,7 +274,10 @@ class CanRobot(ServoMixin, BringUpMixin, Robot):
         While ``move()`` runs the servo thread sends no command (it keeps refreshing feedback), so no command
         for the old pose drags the new one back. ``move()`` returns the joint positions (action layout, joint
         side) the joints are at afterwards; the robot holds them (``hold``) and returns the first observation fed
-        by feedback fresher than the move.
+        by feedback fresher than the move whose joints are there (within :data:`REPOSITION_TOLERANCE`): feedback
+        the hardware sent before the move can still be read after it (queued on the bus or in an adapter's
+        buffer), and an expert or a policy started from it would plan from the old pose (measured on emulated
+        Piper arms: up to 0.36 rad off for ~0.1 s after a reset).
 
         Raises:
             SafetyError: the robot is disabled (or ``move()`` failed: the robot trips).
@@ -295,15 +302,20 @@ class CanRobot(ServoMixin, BringUpMixin, Robot):
                     d.accept_jump()  # the scene teleported: the next feedback may move faster than the joints can
             self._paused = False
             t_moved = time.monotonic()
-        return self._await_feedback_after(t_moved)
+        return self._await_feedback_after(t_moved, joints)
 
-    def _await_feedback_after(self, t: float) -> Observation:
+    def _await_feedback_after(self, t: float, joints: np.ndarray) -> Observation:
         deadline = t + 1.0
-        while not all(d.answered_after(t) for d in self.drivers):
+        arm_joints = ~self._gripper_rows
+        while True:
+            if all(d.answered_after(t) for d in self.drivers):
+                obs = self._observe()
+                off = np.abs(obs.state(self.description) - joints)[arm_joints]
+                if off.max() <= REPOSITION_TOLERANCE:
+                    return obs
             if time.monotonic() > deadline or self.state is SafeState.DISABLED:
-                raise HardwareError(f"no feedback after resetting the emulated scene ({self.reason})")
+                raise HardwareError(f"no feedback at the reset pose after resetting the emulated scene ({self.reason})")
             time.sleep(0.002)
-        return self._observe()
 
     def _stopped(self) -> SafetyError:
         """The error of a command to the disabled robot: RobotTripped with the trip's record, once it tripped."""

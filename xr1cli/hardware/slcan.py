@@ -168,6 +168,7 @@ class BufferedSlcanBus(slcanBus):
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         self._lines: deque[str] = deque()  # complete lines read ahead (python-can's __init__ only writes)
+        self.malformed = 0  # frame lines dropped: python-can's parser would make a Message of the wrong length
         super().__init__(*args, **kwargs)
 
     def _read(self, timeout: float | None) -> str | None:
@@ -204,6 +205,10 @@ class BufferedSlcanBus(slcanBus):
         parser expects it); the buffer keeps the incomplete rest, trimmed once per read."""
         end = 0
         for m in _LINE.finditer(self._buffer):
-            self._lines.append(m.group().decode(errors="replace"))
+            line = m.group().decode(errors="replace")
             end = m.end()
+            if line[0] in "tTrR" and decode_frame(line[:-1]) is None:  # e.g. "t1232AB": 1 data byte of 2
+                self.malformed += 1
+                continue
+            self._lines.append(line)
         del self._buffer[:end]
