@@ -4,8 +4,9 @@ One run is one draw of a distribution; this script trains the demo with N traini
 demonstrations (recorded once, shared) and evaluates each on the same unseen seeds (paired), then prints a table.
 
 Usage: `.venv/bin/python benchmarks/demo_seeds.py [--seeds 0 1 2] [--out /tmp/demo_seeds] [--quick]`
-(~15 min per seed on the 2-core machine; `--quick` is the tiny version, about a minute per seed; `--base CKPT`:
-`xr1 demo --base CKPT`, stage 3 of a base model such as checkpoints/xr1-sim-base instead of the three stages).
+(~10-15 min per seed on the 2-core machine; `--quick` is the tiny version, about a minute per seed; `--base CKPT`:
+`xr1 demo --base CKPT`, stage 3 of another base model; `--from-scratch`: `xr1 demo --from-scratch`, all three
+stages).
 `--smoke`: `--quick` with one seed in a temporary folder (removed; `--out` to keep it), the test suite's check
 that the script still runs (numbers meaningless).
 """
@@ -30,7 +31,8 @@ def run_seed(out: Path, seed: int, shared: Path | None, a: argparse.Namespace) -
         (folder / "episodes").symlink_to(shared.resolve(), target_is_directory=True)
     start = time.perf_counter()
     cmd = [sys.executable, "-m", "xr1cli.cli.main", "demo", "--out", str(folder), "--seed", str(seed), "--uvmc", a.uvmc]
-    flags = (["--quick"] if a.quick else []) + (["--base", str(a.base)] if a.base else [])
+    flags = ["--quick"] if a.quick else []
+    flags += ["--from-scratch"] if a.from_scratch else ["--base", str(a.base)] if a.base else []
     subprocess.run([*cmd, *flags], check=True, env={**os.environ, "MUJOCO_GL": "egl"})
     agg = json.loads((folder / "deploy" / "results.json").read_text())["aggregate"]
     return {"seed": seed, "minutes": (time.perf_counter() - start) / 60, **agg}
@@ -41,7 +43,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     p.add_argument("--out", type=Path, help="work folder (default: /tmp/demo_seeds; --smoke: a temporary one)")
     p.add_argument("--quick", action="store_true", help="the demo's tiny budget (smoke run)")
-    p.add_argument("--base", type=Path, help="fine-tune this base model (xr1 demo --base) instead of stages 1-3")
+    p.add_argument("--base", type=Path, help="fine-tune this base model (default: the shipped one)")
+    p.add_argument("--from-scratch", action="store_true", help="xr1 demo --from-scratch: all three stages")
     p.add_argument("--uvmc", default="both", help="both (XR-1) | none (the baseline)")
     p.add_argument("--episodes-from", type=Path, help="reuse this finished recording instead of recording")
     p.add_argument("--smoke", action="store_true", help="--quick, one seed, a temporary folder: does it still run")

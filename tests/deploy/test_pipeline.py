@@ -40,12 +40,12 @@ def test_training_done_reads_the_saved_step(tmp_path):
 
 @pytest.mark.slow
 def test_demo_quick_runs_end_to_end_and_resumes(tmp_path):
-    r = run_cli("demo", "--quick", "--out", str(tmp_path))
+    r = run_cli("demo", "--quick", "--from-scratch", "--out", str(tmp_path))
     assert r.code == 0, r.err
     results = json.loads((tmp_path / "deploy" / "results.json").read_text())
     assert results["aggregate"]["episodes"] == 2
     assert "unseen seeds succeeded" in (tmp_path / "summary.md").read_text()
-    again = run_cli("demo", "--quick", "--out", str(tmp_path))
+    again = run_cli("demo", "--quick", "--from-scratch", "--out", str(tmp_path))
     assert again.code == 0 and again.out.count("already done") == 4
 
 

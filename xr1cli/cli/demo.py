@@ -1,9 +1,10 @@
 """`xr1 demo`: the smallest honest run of the whole system on one task.
 
-Scripted demonstrations -> stage 1 (codes) -> stage 2 (pretrain) -> stage 3 (finetune) -> closed-loop deploy on
-unseen seeds in simulation, then the success rate. ``--base CKPT``: what a user of a released model does instead,
-stage 3 of a base model (e.g. the shipped ``checkpoints/xr1-sim-base``: stages 1 and 2 trained once across robots
-and tasks) on the task's demonstrations. Every step is an `xr1` command, printed before it runs.
+What a user of a released model does: scripted demonstrations of the task -> stage 3 (finetune) of a base model
+(the shipped ``checkpoints/xr1-sim-base``: stages 1 and 2 trained once across robots and tasks; ``--base CKPT``
+another) -> closed-loop deploy on unseen seeds in simulation, then the success rate. ``--from-scratch``: all three
+stages on the task's demonstrations (stage 1 codes -> stage 2 pretrain -> stage 3). Every step is an `xr1`
+command, printed before it runs.
 """
 
 from __future__ import annotations
@@ -122,14 +123,17 @@ def demo_steps(plan: DemoPlan, out: Path) -> list[Step]:
 
 def register(app: typer.Typer) -> None:
     @app.command(
-        help="The whole system on one task: scripted demonstrations, stage 1 -> 2 -> 3 (--base: stage 3 of a base "
-        "model), deploy on unseen seeds in simulation, the success rate. Interrupted? Run it again: finished steps "
-        "are kept."
+        help="The whole system on one task: scripted demonstrations, stage 3 of the shipped base model "
+        "(--from-scratch: stages 1 -> 2 -> 3), deploy on unseen seeds in simulation, the success rate. Interrupted? "
+        "Run it again: finished steps are kept."
     )
     def demo(
         out: Path = typer.Option(DEMO_OUT, "--out", help="Output folder (episodes, checkpoints, deploy results)."),
         quick: bool = typer.Option(
-            False, "--quick", help="A one-minute smoke run: tiny models (with --base: a few steps of it)."
+            False, "--quick", help="A one-minute smoke run: a few steps of the base (--from-scratch: tiny models)."
+        ),
+        from_scratch: bool = typer.Option(
+            False, "--from-scratch", help="Train all three stages on the task's demonstrations instead of a base."
         ),
         fresh: bool = typer.Option(False, "--fresh", help="Delete --out first and start over."),
         seed: int = typer.Option(0, "--seed", help="Training seed of every stage (the run is a function of it)."),
@@ -139,8 +143,8 @@ def register(app: typer.Typer) -> None:
         base: Path = typer.Option(
             None,
             "--base",
-            help="Fine-tune this base model instead of training stages 1 and 2 (shipped: checkpoints/xr1-sim-base, "
-            "checkpoints/xr1-sim-base-nouvmc for --uvmc none).",
+            help="The base model to fine-tune. Default: the shipped checkpoints/xr1-sim-base "
+            "(checkpoints/xr1-sim-base-nouvmc for --uvmc none).",
         ),
         task: str = typer.Option(None, "--task", callback=checks.task, help="Task (default press_button)."),
         robot: str = typer.Option(None, "--robot", callback=checks.robot, help="Robot (default ur5e)."),
@@ -152,9 +156,9 @@ def register(app: typer.Typer) -> None:
             raise unknown_choice("demo --uvmc", uvmc, ("both", "none"))
         given = {k: v for k, v in (("task", task), ("robot", robot), ("action_head", action_head)) if v is not None}
         _check_pairing(given.get("robot", DemoPlan.robot), given.get("task", DemoPlan.task))
-        plan = _plan(quick, base, uvmc)
+        plan = _plan(quick, None if from_scratch else base or BASE_MODELS[uvmc], uvmc, base if from_scratch else None)
         if plan.base is not None and "action_head" in given:
-            raise UsageError("--action-head is the base model's; it can only be chosen without --base")
+            raise UsageError("--action-head is the base model's; it can only be chosen with --from-scratch")
         plan = dataclasses.replace(plan, train_seed=seed, uvmc=uvmc, **given)
         share_cores()
         if fresh and out.exists():
@@ -177,8 +181,11 @@ def register(app: typer.Typer) -> None:
         console.print(f"total {sum(seconds.values()) / 60:.1f} min; summary: {out / 'summary.md'}")
 
 
-def _plan(quick: bool, base: Path | None, uvmc: str) -> DemoPlan:
-    """The demo's recipe: all three stages, or stage 3 of ``base`` (--quick: the same, a tiny budget)."""
+def _plan(quick: bool, base: Path | None, uvmc: str, conflict: Path | None = None) -> DemoPlan:
+    """The demo's recipe: stage 3 of ``base``, or (None) all three stages (--quick: the same, a tiny budget);
+    ``conflict``: a --base given with --from-scratch."""
+    if conflict is not None:
+        raise UsageError(f"--base {conflict} and --from-scratch exclude each other: stage 3 of a base, or all three")
     if base is None:
         return DemoPlan.quick() if quick else DemoPlan()
     if not (base / "config.json").is_file():
