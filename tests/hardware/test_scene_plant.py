@@ -106,6 +106,38 @@ def test_the_first_observation_after_a_reset_is_at_the_reset_pose() -> None:
             emulator.stop()
 
 
+def test_feedback_that_pauses_after_a_reset_is_not_a_silent_arm() -> None:
+    """An emulator in another process may send nothing for a while after its scene reset (it recompiles, settles):
+    at the shipped 50 ms feedback timeout the robot waits for the feedback, paused, instead of tripping."""
+    import threading
+    from dataclasses import replace
+
+    magic = load_robot("agilex_dual")
+    hw = replace(load_hardware(magic), stream_timeout=1.0)  # the shipped feedback_timeout (0.05 s) stays
+    assert hw.feedback_timeout == 0.05
+    with sim_backend.SimRobot(magic, task="press_button", render=False) as world:
+        world.reset(None)
+        emulator = emulate_scene(world, hw)
+        oracle = SceneOracle(world, emulator)
+        try:
+            with CanRobot(magic, hw, emulator=emulator) as robot:
+                faults = [arm.faults for arm in emulator.arms.values()]
+
+                def reset_then_silence():
+                    joints = oracle.call("reset", seed=1)["joints"]
+                    for f in faults:
+                        f.drop = 1.0  # feedback stops for 0.2 s, four feedback timeouts
+                    threading.Timer(0.2, lambda: [setattr(f, "drop", 0.0) for f in faults]).start()
+                    return np.asarray(joints)
+
+                obs = robot.reposition(reset_then_silence)
+                assert robot.state is SafeState.HOLD, robot.reason
+                assert not obs.stale
+        finally:
+            oracle.close()
+            emulator.stop()
+
+
 def test_a_can_robot_cannot_reset_the_world(tiny, tiny_hw) -> None:
     """Only a scene can: a CAN robot is motors and cameras."""
     with CanRobot(tiny, tiny_hw, emulate=True) as robot, pytest.raises(NotAvailableError, match="cannot reset"):

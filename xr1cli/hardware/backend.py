@@ -273,8 +273,9 @@ class CanRobot(ServoMixin, BringUpMixin, Robot):
 
         While ``move()`` runs the servo thread sends no command (it keeps refreshing feedback), so no command
         for the old pose drags the new one back. ``move()`` returns the joint positions (action layout, joint
-        side) the joints are at afterwards; the robot holds them (``hold``) and returns the first observation fed
-        by feedback fresher than the move whose joints are there (within :data:`REPOSITION_TOLERANCE`): feedback
+        side) the joints are at afterwards; the robot holds them (``hold``; commands resume, and the silence rule
+        counts again, once feedback is back) and returns the first observation fed by feedback fresher than the
+        move whose joints are there (within :data:`REPOSITION_TOLERANCE`): feedback
         the hardware sent before the move can still be read after it (queued on the bus or in an adapter's
         buffer), and an expert or a policy started from it would plan from the old pose (measured on emulated
         Piper arms: up to 0.36 rad off for ~0.1 s after a reset).
@@ -300,9 +301,13 @@ class CanRobot(ServoMixin, BringUpMixin, Robot):
                 self.state, self.reason = SafeState.HOLD, "reset"
                 for d in self.drivers:
                     d.accept_jump()  # the scene teleported: the next feedback may move faster than the joints can
-            self._paused = False
             t_moved = time.monotonic()
-        return self._await_feedback_after(t_moved, joints)
+        try:
+            # still paused: an emulator busy resetting its scene (another process: recompiling, settling) sends no
+            # feedback for a while, which is not the arms' silence; commands resume once feedback is back
+            return self._await_feedback_after(t_moved, joints)
+        finally:
+            self._paused = False
 
     def _await_feedback_after(self, t: float, joints: np.ndarray) -> Observation:
         deadline = t + 1.0
