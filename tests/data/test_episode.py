@@ -173,3 +173,34 @@ def test_an_unknown_embodiment_fails_at_open_naming_the_robot_path(tmp_path):
         EpisodeWriter(tmp_path, robot_meta(embodiment="spot"), name="x").open()
     assert not list(tmp_path.iterdir())  # nothing written
     EpisodeWriter(tmp_path, robot_meta(embodiment="spot"), name="y", require_robot=False).open().discard()
+
+
+def test_ctrl_c_in_the_middle_of_a_frame_waits_for_the_frame(tmp_path, monkeypatch):
+    """SIGINT between a frame's messages is held until the frame is whole: the episode finished after the
+    KeyboardInterrupt has as many /state, /action and image messages as frames (a Ctrl-C once left one over)."""
+    import os
+    import signal
+
+    from mcap.writer import Writer
+
+    meta = robot_meta()
+    rng = np.random.default_rng(0)
+    dim = len(meta.state_names)
+    real, calls = Writer.add_message, []
+
+    def interrupting(self, *args, **kwargs):
+        calls.append(1)
+        real(self, *args, **kwargs)
+        if len(calls) == 12:  # inside frame 2 or 3, between two of its messages
+            os.kill(os.getpid(), signal.SIGINT)
+
+    monkeypatch.setattr(Writer, "add_message", interrupting)
+    w = EpisodeWriter(tmp_path, meta, name="ep")
+    with pytest.raises(KeyboardInterrupt):
+        for _ in range(10):
+            w.add_step(images(rng, meta.cameras), rng.normal(size=dim), rng.normal(size=dim))
+    frames = w.n_frames
+    assert 1 < frames < 10
+    path = w.finish(success=False, note="interrupted")
+    e = read_episode(path)  # checks every stream's count against n_frames
+    assert e.n_frames == frames and len(e.states) == len(e.actions) == frames

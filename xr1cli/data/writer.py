@@ -13,6 +13,8 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import signal
+import threading
 import uuid
 from dataclasses import replace
 from datetime import UTC, datetime
@@ -259,11 +261,12 @@ class EpisodeWriter:
             for arm, p in poses.items():
                 _require_finite(f"{self.partial_path}: ee pose of '{arm}' at frame {i}", p)
             encoded.append((schemas.TF_TOPIC, schemas.encode_tf(t_ns, poses)))
-        for topic, data in encoded:
-            self._mcap.add_message(self._channels[topic], log_time=t_ns, data=data, publish_time=t_ns, sequence=i)
-        self.n_frames += 1
-        if self.n_frames % self.frames_per_chunk == 0:
-            self._sync()
+        with _sigint_deferred():  # a frame is all its messages or none (Ctrl-C once left /state without /action)
+            for topic, data in encoded:
+                self._mcap.add_message(self._channels[topic], log_time=t_ns, data=data, publish_time=t_ns, sequence=i)
+            self.n_frames += 1
+            if self.n_frames % self.frames_per_chunk == 0:
+                self._sync()
 
     def add_observation(
         self, obs: object, state: np.ndarray | None, action: np.ndarray | None, phase: str | None = None
@@ -315,3 +318,23 @@ def _fsync_dir(folder: Path) -> None:
         os.fsync(fd)
     finally:
         os.close(fd)
+
+
+@contextlib.contextmanager
+def _sigint_deferred():
+    """Hold a SIGINT (Ctrl-C) that arrives inside the block until it ends, then act on it as the handler in place
+    would (KeyboardInterrupt by default). Signals only reach the main thread; elsewhere this does nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[tuple[int, object]] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append((signum, frame)))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_DFL if previous is None else previous)  # None: not set from Python
+        if caught:
+            if callable(previous):
+                previous(*caught[0])
+            elif previous == signal.SIG_DFL:
+                raise KeyboardInterrupt

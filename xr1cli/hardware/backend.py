@@ -63,10 +63,10 @@ from xr1cli.robots.safety import require_finite
 __all__ = ["ERROR_BURST", "ERROR_WINDOW", "CanRobot", "SafeState", "Trip"]
 
 _channels = itertools.count()
-# [rad] after a scene reset the joint feedback must be this close to the pose the scene reports: Damiao positions are
-# quantized to 25 rad / 65535 = 0.4 mrad, Piper angles to 0.001 deg; a joint on its way back from the old pose is
-# 10-100x further off
-REPOSITION_TOLERANCE = 2e-3
+# [rad] after a scene reset the joint feedback must be this close to the pose the scene reports before the first
+# observation is returned: feedback from before the teleport was 0.18-0.36 rad off on emulated Piper arms; a Damiao
+# joint held under gravity settles within a few mrad (feedback that old but this close would not matter anyway)
+REPOSITION_TOLERANCE = 0.02
 
 
 class CanRobot(ServoMixin, BringUpMixin, Robot):
@@ -303,24 +303,30 @@ class CanRobot(ServoMixin, BringUpMixin, Robot):
                     d.accept_jump()  # the scene teleported: the next feedback may move faster than the joints can
             t_moved = time.monotonic()
         try:
-            # still paused: an emulator busy resetting its scene (another process: recompiling, settling) sends no
-            # feedback for a while, which is not the arms' silence; commands resume once feedback is back
             return self._await_feedback_after(t_moved, joints)
         finally:
             self._paused = False
 
     def _await_feedback_after(self, t: float, joints: np.ndarray) -> Observation:
+        """Still paused until every driver has feedback newer than ``t``: an emulator busy resetting its scene
+        (another process: recompiling, settling) sends nothing for a while, which is not the arms' silence. Then
+        commands (the hold) resume, and the first observation at the reset pose is returned."""
         deadline = t + 1.0
         arm_joints = ~self._gripper_rows
-        while True:
-            if all(d.answered_after(t) for d in self.drivers):
-                obs = self._observe()
-                off = np.abs(obs.state(self.description) - joints)[arm_joints]
-                if off.max() <= REPOSITION_TOLERANCE:
-                    return obs
+
+        def waiting(what: str) -> None:
             if time.monotonic() > deadline or self.state is SafeState.DISABLED:
-                raise HardwareError(f"no feedback at the reset pose after resetting the emulated scene ({self.reason})")
+                raise HardwareError(f"no {what} after resetting the emulated scene ({self.reason})")
             time.sleep(0.002)
+
+        while not all(d.answered_after(t) for d in self.drivers):
+            waiting("feedback")
+        self._paused = False
+        while True:
+            obs = self._observe()
+            if np.abs(obs.state(self.description) - joints)[arm_joints].max() <= REPOSITION_TOLERANCE:
+                return obs
+            waiting("feedback at the reset pose")
 
     def _stopped(self) -> SafetyError:
         """The error of a command to the disabled robot: RobotTripped with the trip's record, once it tripped."""
