@@ -196,9 +196,13 @@ def test_ctrl_c_in_the_middle_of_a_frame_waits_for_the_frame(tmp_path, monkeypat
 
     monkeypatch.setattr(Writer, "add_message", interrupting)
     w = EpisodeWriter(tmp_path, meta, name="ep")
-    with pytest.raises(KeyboardInterrupt):
-        for _ in range(10):
-            w.add_step(images(rng, meta.cameras), rng.normal(size=dim), rng.normal(size=dim))
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)  # what a user's shell gives (the suite may not)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            for _ in range(10):
+                w.add_step(images(rng, meta.cameras), rng.normal(size=dim), rng.normal(size=dim))
+    finally:
+        signal.signal(signal.SIGINT, previous)
     frames = w.n_frames
     assert 1 < frames < 10
     path = w.finish(success=False, note="interrupted")
