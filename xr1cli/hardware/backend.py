@@ -274,11 +274,11 @@ class CanRobot(ServoMixin, BringUpMixin, Robot):
         While ``move()`` runs the servo thread sends no command (it keeps refreshing feedback), so no command
         for the old pose drags the new one back. ``move()`` returns the joint positions (action layout, joint
         side) the joints are at afterwards; the robot holds them (``hold``; commands resume, and the silence rule
-        counts again, once feedback is back) and returns the first observation fed by feedback fresher than the
-        move whose joints are there (within :data:`REPOSITION_TOLERANCE`): feedback
-        the hardware sent before the move can still be read after it (queued on the bus or in an adapter's
-        buffer), and an expert or a policy started from it would plan from the old pose (measured on emulated
-        Piper arms: up to 0.36 rad off for ~0.1 s after a reset).
+        counts again, once fresh feedback shows them there) and returns the first observation fed by feedback
+        fresher than the move whose joints are there (within :data:`REPOSITION_TOLERANCE`): feedback the hardware
+        sent before the move can still be read after it (queued on the bus or in an adapter's buffer), and an
+        expert or a policy started from it would plan from the old pose (measured on emulated Piper arms: up to
+        0.36 rad off for ~0.1 s after a reset).
 
         Raises:
             SafetyError: the robot is disabled (or ``move()`` failed: the robot trips).
@@ -308,9 +308,12 @@ class CanRobot(ServoMixin, BringUpMixin, Robot):
             self._paused = False
 
     def _await_feedback_after(self, t: float, joints: np.ndarray) -> Observation:
-        """Still paused until every driver has feedback newer than ``t``: an emulator busy resetting its scene
-        (another process: recompiling, settling) sends nothing for a while, which is not the arms' silence. Then
-        commands (the hold) resume, and the first observation at the reset pose is returned."""
+        """Still paused (no commands, no silence counted) until feedback newer than ``t`` shows the joints at the
+        reset pose: an emulator busy resetting its scene (another process: recompiling, settling) sends nothing for
+        a while, which is not the arms' silence, and feedback it sent before the teleport can still arrive after it.
+        Unpausing as soon as any newer frame arrived tripped the 50 ms feedback timeout in 1 of 3 emulated handovers
+        over SLCAN; the pose check passes at the first truly fresh reading (Piper: exact; Damiao: within the
+        tolerance while its latched command holds)."""
         deadline = t + 1.0
         arm_joints = ~self._gripper_rows
 
@@ -319,13 +322,11 @@ class CanRobot(ServoMixin, BringUpMixin, Robot):
                 raise HardwareError(f"no {what} after resetting the emulated scene ({self.reason})")
             time.sleep(0.002)
 
-        while not all(d.answered_after(t) for d in self.drivers):
-            waiting("feedback")
-        self._paused = False
         while True:
-            obs = self._observe()
-            if np.abs(obs.state(self.description) - joints)[arm_joints].max() <= REPOSITION_TOLERANCE:
-                return obs
+            if all(d.answered_after(t) for d in self.drivers):
+                obs = self._observe()
+                if np.abs(obs.state(self.description) - joints)[arm_joints].max() <= REPOSITION_TOLERANCE:
+                    return obs
             waiting("feedback at the reset pose")
 
     def _stopped(self) -> SafetyError:
