@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import mujoco
 import numpy as np
 import pytest
@@ -18,6 +20,21 @@ from xr1cli.robots.description import load_robot
 from .conftest import physics_for
 
 sim_backend = pytest.importorskip("xr1cli.sim.backend")
+
+
+@contextlib.contextmanager
+def _emulated(description, hw, task: str):
+    """A task world behind in-process emulated motors, its side channel, and the CAN robot on them (connected)."""
+    with sim_backend.SimRobot(description, task=task, render=False) as world:
+        world.reset(None)
+        emulator = emulate_scene(world, hw)
+        oracle = SceneOracle(world, emulator)
+        try:
+            with CanRobot(description, hw, emulator=emulator) as robot:
+                yield robot, emulator, oracle
+        finally:
+            oracle.close()
+            emulator.stop()
 
 
 def test_plant_shares_the_scene(tiny, tiny_hw) -> None:
@@ -48,31 +65,23 @@ def test_emulated_motors_drive_the_scene(tiny, tolerant_hw) -> None:
 
 def test_emulated_task_scene_resets_and_scores(tiny, tolerant_hw) -> None:
     """An EmulatedScene on the in-process emulator: what `xr1 deploy --backend can --emulate` evaluates on."""
-    with sim_backend.SimRobot(tiny, task="pick_place", render=False) as world:
-        world.reset(None)
-        emulator = emulate_scene(world, tolerant_hw)
-        oracle = SceneOracle(world, emulator)
-        try:
-            with CanRobot(tiny, tolerant_hw, emulator=emulator) as robot:
-                scene = EmulatedScene(robot, oracle, "pick_place")
-                episode = scene.reset(0)
-                home = robot.observe().state(tiny)
-                assert episode.instruction and episode.max_steps > 0 and scene.success() is False
-                assert set(episode.keypoints) and scene.model.nbody > 0
-                physics_for(emulator, 0.75, lambda: robot.act(home + np.array([0.3, 0.3, 0.5])), robot.control_period)
-                moved = robot.observe().state(tiny)
-                assert np.abs(moved - home)[:2].min() > 0.1
-                scene.reset(1)  # the scene teleports home; the motors hold it, nothing trips
-                again = robot.observe().state(tiny)
-                assert np.allclose(again[:2], home[:2], atol=REPOSITION_TOLERANCE) and robot.state is SafeState.HOLD
-                physics_for(emulator, 0.1)
-                assert np.allclose(robot.observe().state(tiny)[:2], home[:2], atol=0.03)
-                assert robot.state is SafeState.HOLD, robot.reason
-                with pytest.raises(HardwareError, match="emulates 'tiny_arm', not 'ur5e'"):
-                    EmulatedScene(CanRobot(load_robot("ur5e")), oracle, "pick_place")
-        finally:
-            oracle.close()
-            emulator.stop()
+    with _emulated(tiny, tolerant_hw, "pick_place") as (robot, emulator, oracle):
+        scene = EmulatedScene(robot, oracle, "pick_place")
+        episode = scene.reset(0)
+        home = robot.observe().state(tiny)
+        assert episode.instruction and episode.max_steps > 0 and scene.success() is False
+        assert set(episode.keypoints) and scene.model.nbody > 0
+        physics_for(emulator, 0.75, lambda: robot.act(home + np.array([0.3, 0.3, 0.5])), robot.control_period)
+        moved = robot.observe().state(tiny)
+        assert np.abs(moved - home)[:2].min() > 0.1
+        scene.reset(1)  # the scene teleports home; the motors hold it, nothing trips
+        again = robot.observe().state(tiny)
+        assert np.allclose(again[:2], home[:2], atol=REPOSITION_TOLERANCE) and robot.state is SafeState.HOLD
+        physics_for(emulator, 0.1)
+        assert np.allclose(robot.observe().state(tiny)[:2], home[:2], atol=0.03)
+        assert robot.state is SafeState.HOLD, robot.reason
+        with pytest.raises(HardwareError, match="emulates 'tiny_arm', not 'ur5e'"):
+            EmulatedScene(CanRobot(load_robot("ur5e")), oracle, "pick_place")
 
 
 def test_the_first_observation_after_a_reset_is_at_the_reset_pose() -> None:
@@ -86,24 +95,16 @@ def test_the_first_observation_after_a_reset_is_at_the_reset_pose() -> None:
     with sim_backend.SimRobot(magic, task="press_button", render=False) as sim:
         for seed in (1, 2):
             poses[seed] = sim.reset(seed).state(magic)
-    with sim_backend.SimRobot(magic, task="press_button", render=False) as world:
-        world.reset(None)
-        emulator = emulate_scene(world, hw)
-        oracle = SceneOracle(world, emulator)
-        joints = ~np.char.endswith(np.array(magic.action_names), "gripper")
-        try:
-            with CanRobot(magic, hw, emulator=emulator) as robot:
-                scene = EmulatedScene(robot, oracle, "press_button")
-                for seed in (1, 2):
-                    scene.reset(seed)
-                    first = robot.observe().state(magic)
-                    assert np.abs(first - poses[seed])[joints].max() <= REPOSITION_TOLERANCE, seed
-                    far = np.clip(first + 0.3, robot.action_space.low, robot.action_space.high)
-                    physics_for(emulator, 0.5, lambda far=far: robot.act(far), robot.control_period)
-                    assert np.abs(robot.observe().state(magic) - first)[joints].max() > 0.1  # it did move away
-        finally:
-            oracle.close()
-            emulator.stop()
+    joints = ~np.char.endswith(np.array(magic.action_names), "gripper")
+    with _emulated(magic, hw, "press_button") as (robot, emulator, oracle):
+        scene = EmulatedScene(robot, oracle, "press_button")
+        for seed in (1, 2):
+            scene.reset(seed)
+            first = robot.observe().state(magic)
+            assert np.abs(first - poses[seed])[joints].max() <= REPOSITION_TOLERANCE, seed
+            far = np.clip(first + 0.3, robot.action_space.low, robot.action_space.high)
+            physics_for(emulator, 0.5, lambda far=far: robot.act(far), robot.control_period)
+            assert np.abs(robot.observe().state(magic) - first)[joints].max() > 0.1  # it did move away
 
 
 def test_feedback_that_pauses_after_a_reset_is_not_a_silent_arm() -> None:
@@ -115,27 +116,19 @@ def test_feedback_that_pauses_after_a_reset_is_not_a_silent_arm() -> None:
     magic = load_robot("agilex_dual")
     hw = replace(load_hardware(magic), stream_timeout=1.0)  # the shipped feedback_timeout (0.05 s) stays
     assert hw.feedback_timeout == 0.05
-    with sim_backend.SimRobot(magic, task="press_button", render=False) as world:
-        world.reset(None)
-        emulator = emulate_scene(world, hw)
-        oracle = SceneOracle(world, emulator)
-        try:
-            with CanRobot(magic, hw, emulator=emulator) as robot:
-                faults = [arm.faults for arm in emulator.arms.values()]
+    with _emulated(magic, hw, "press_button") as (robot, emulator, oracle):
+        faults = [arm.faults for arm in emulator.arms.values()]
 
-                def reset_then_silence():
-                    joints = oracle.call("reset", seed=1)["joints"]
-                    for f in faults:
-                        f.drop = 1.0  # feedback stops for 0.2 s, four feedback timeouts
-                    threading.Timer(0.2, lambda: [setattr(f, "drop", 0.0) for f in faults]).start()
-                    return np.asarray(joints)
+        def reset_then_silence():
+            joints = oracle.call("reset", seed=1)["joints"]
+            for f in faults:
+                f.drop = 1.0  # feedback stops for 0.2 s, four feedback timeouts
+            threading.Timer(0.2, lambda: [setattr(f, "drop", 0.0) for f in faults]).start()
+            return np.asarray(joints)
 
-                obs = robot.reposition(reset_then_silence)
-                assert robot.state is SafeState.HOLD, robot.reason
-                assert not obs.stale
-        finally:
-            oracle.close()
-            emulator.stop()
+        obs = robot.reposition(reset_then_silence)
+        assert robot.state is SafeState.HOLD, robot.reason
+        assert not obs.stale
 
 
 def test_a_can_robot_cannot_reset_the_world(tiny, tiny_hw) -> None:
