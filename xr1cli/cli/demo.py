@@ -47,13 +47,11 @@ class DemoPlan:
     uvmc: str = "both"  # none: the same policy without latent tokens and without stage 1 (the baseline)
     action_head: str | None = None  # None: the preset's (flow or regression, docs/policy.md)
     base: Path | None = None  # stage 3 starts from this policy checkpoint; None: from scratch (stages 1 and 2 first)
-    fresh_expert: bool = False  # with base: stage 3 starts the action expert fresh (finetune --fresh-expert)
 
     @staticmethod
     def from_base(base: Path) -> DemoPlan:
-        """Fine-tune a shipped base model: stages 1 and 2 are already paid for, so the budget goes to stage 3. The
-        base's backbone, a fresh action expert: 100 % where the base's own expert gave 60 % (docs/base-model.md)."""
-        return DemoPlan(base=base, episodes=BASE_EPISODES, finetune_steps=BASE_FINETUNE_STEPS, fresh_expert=True)
+        """Fine-tune a shipped base model: stages 1 and 2 are already paid for, so the budget goes to stage 3."""
+        return DemoPlan(base=base, episodes=BASE_EPISODES, finetune_steps=BASE_FINETUNE_STEPS)
 
     @property
     def method(self) -> str:
@@ -92,9 +90,16 @@ def demo_steps(plan: DemoPlan, out: Path) -> list[Step]:
     )  # fmt: skip
     lr = {} if plan.finetune_lr is None else {"lr": plan.finetune_lr}
     if plan.base is not None:
-        flags = ("--fresh-expert",) if plan.fresh_expert else ()
+        # the base's backbone, a fresh action expert: 100 % where the base's own expert gave 60 % (docs/base-model.md)
         finetune = cli(
-            "finetune", *flags, data=data, out=fine, steps=plan.finetune_steps, seed=seed, **{"from": plan.base}, **lr
+            "finetune",
+            "--fresh-expert",
+            data=data,
+            out=fine,
+            steps=plan.finetune_steps,
+            seed=seed,
+            **{"from": plan.base},
+            **lr,
         )
         return [
             record_step("record demonstrations", record, data),
@@ -156,7 +161,9 @@ def register(app: typer.Typer) -> None:
             raise unknown_choice("demo --uvmc", uvmc, ("both", "none"))
         given = {k: v for k, v in (("task", task), ("robot", robot), ("action_head", action_head)) if v is not None}
         _check_pairing(given.get("robot", DemoPlan.robot), given.get("task", DemoPlan.task))
-        plan = _plan(quick, None if from_scratch else base or BASE_MODELS[uvmc], uvmc, base if from_scratch else None)
+        if from_scratch and base is not None:
+            raise UsageError(f"--base {base} and --from-scratch exclude each other: stage 3 of a base, or all three")
+        plan = _plan(quick, None if from_scratch else base or BASE_MODELS[uvmc], uvmc)
         if plan.base is not None and "action_head" in given:
             raise UsageError("--action-head is the base model's; it can only be chosen with --from-scratch")
         plan = dataclasses.replace(plan, train_seed=seed, uvmc=uvmc, **given)
@@ -181,11 +188,8 @@ def register(app: typer.Typer) -> None:
         console.print(f"total {sum(seconds.values()) / 60:.1f} min; summary: {out / 'summary.md'}")
 
 
-def _plan(quick: bool, base: Path | None, uvmc: str, conflict: Path | None = None) -> DemoPlan:
-    """The demo's recipe: stage 3 of ``base``, or (None) all three stages (--quick: the same, a tiny budget);
-    ``conflict``: a --base given with --from-scratch."""
-    if conflict is not None:
-        raise UsageError(f"--base {conflict} and --from-scratch exclude each other: stage 3 of a base, or all three")
+def _plan(quick: bool, base: Path | None, uvmc: str) -> DemoPlan:
+    """The demo's recipe: stage 3 of ``base``, or (None) all three stages (--quick: the same, a tiny budget)."""
     if base is None:
         return DemoPlan.quick() if quick else DemoPlan()
     if not (base / "config.json").is_file():
@@ -194,7 +198,7 @@ def _plan(quick: bool, base: Path | None, uvmc: str, conflict: Path | None = Non
     if (trained == "none") != (uvmc == "none"):
         other = BASE_MODELS["none" if uvmc == "none" else "both"]
         raise UsageError(f"--base {base} was trained with --uvmc {trained}, not {uvmc} (the shipped one: {other})")
-    return dataclasses.replace(DemoPlan.quick(), base=base, fresh_expert=True) if quick else DemoPlan.from_base(base)
+    return dataclasses.replace(DemoPlan.quick(), base=base) if quick else DemoPlan.from_base(base)
 
 
 def _claim_folder(out: Path, plan: DemoPlan) -> None:

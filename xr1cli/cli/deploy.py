@@ -83,17 +83,15 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         from xr1cli.deploy.evaluate import DEFAULT_EVAL_SEED, DeployConfig, evaluate, success_summary
         from xr1cli.deploy.sources import ExpertSource, PolicySource
-        from xr1cli.deploy.targets import CanOptions, can_target, reserve_core, sim_target
+        from xr1cli.deploy.targets import CanOptions, can_target, require_can_backend, reserve_core, sim_target
 
         if (checkpoint is None) == (not expert):
             raise UsageError("give exactly one of --checkpoint PATH or --expert")
         names = checks.split_names(perturb)
-        given_can = dict(
-            interface=interface, channel=channel, hardware=hardware, emulate=emulate or None,
+        require_can_backend(
+            backend, interface=interface, channel=channel, hardware=hardware, emulate=emulate or None,
             emulator_control=emulator_control, judge=judge,
         )  # fmt: skip
-        if backend == "sim" and (used := [k for k, v in given_can.items() if v is not None]):
-            raise UsageError(f"--{used[0].replace('_', '-')} is a --backend can option")
         if backend == "can" and names:
             not_available("--perturb on --backend can", "perturbations recompile the scene; use --backend sim")
         _clear(out, overwrite)

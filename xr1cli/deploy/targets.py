@@ -40,6 +40,12 @@ class CanOptions:
     judge: str | None = None  # real hardware: none | manual
 
 
+def require_can_backend(backend: str, **given: object) -> None:
+    """UsageError naming the first ``--backend can`` option that was given (not None) on another backend."""
+    if backend != "can" and (used := [name for name, value in given.items() if value is not None]):
+        raise UsageError(f"--{used[0].replace('_', '-')} is a --backend can option")
+
+
 @contextlib.contextmanager
 def sim_target(
     robot: str, task: str, *, camera_size: tuple[int, int], cameras: tuple[str, ...] | None, perturb: tuple[str, ...]

@@ -316,18 +316,14 @@ class CanRobot(ServoMixin, BringUpMixin, Robot):
         tolerance while its latched command holds)."""
         deadline = t + 1.0
         arm_joints = ~self._gripper_rows
-
-        def waiting(what: str) -> None:
-            if time.monotonic() > deadline or self.state is SafeState.DISABLED:
-                raise HardwareError(f"no {what} after resetting the emulated scene ({self.reason})")
-            time.sleep(0.002)
-
         while True:
             if all(d.answered_after(t) for d in self.drivers):
                 obs = self._observe()
                 if np.abs(obs.state(self.description) - joints)[arm_joints].max() <= REPOSITION_TOLERANCE:
                     return obs
-            waiting("feedback at the reset pose")
+            if time.monotonic() > deadline or self.state is SafeState.DISABLED:
+                raise HardwareError(f"no feedback at the reset pose after resetting the emulated scene ({self.reason})")
+            time.sleep(0.002)
 
     def _stopped(self) -> SafetyError:
         """The error of a command to the disabled robot: RobotTripped with the trip's record, once it tripped."""

@@ -168,8 +168,21 @@ class BufferedSlcanBus(slcanBus):
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         self._lines: deque[str] = deque()  # complete lines read ahead (python-can's __init__ only writes)
-        self.malformed = 0  # frame lines dropped: python-can's parser would make a Message of the wrong length
+        self.malformed = 0  # frame lines dropped: python-can's parser raises on them or makes a wrong-length Message
         super().__init__(*args, **kwargs)
+
+    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
+        """python-can's parse of the next line, minus the frames it gets wrong ("t1232AB" is a 2-byte frame holding
+        1 byte to it; "t12X1FF" raises)."""
+        try:
+            msg, filtered = super()._recv_internal(timeout)
+        except (ValueError, IndexError):  # e.g. "t12X1FF"
+            self.malformed += 1
+            return None, False
+        if msg is not None and not _well_formed(msg):
+            self.malformed += 1
+            return None, False
+        return msg, filtered
 
     def _read(self, timeout: float | None) -> str | None:
         deadline = serial.Timeout(timeout)
@@ -205,10 +218,13 @@ class BufferedSlcanBus(slcanBus):
         parser expects it); the buffer keeps the incomplete rest, trimmed once per read."""
         end = 0
         for m in _LINE.finditer(self._buffer):
-            line = m.group().decode(errors="replace")
+            self._lines.append(m.group().decode(errors="replace"))
             end = m.end()
-            if line[0] in "tTrR" and decode_frame(line[:-1]) is None:  # e.g. "t1232AB": 1 data byte of 2
-                self.malformed += 1
-                continue
-            self._lines.append(line)
         del self._buffer[:end]
+
+
+def _well_formed(msg: can.Message) -> bool:
+    """What :func:`decode_frame` requires of a classic frame: DLC 0..8, as many data bytes, an id that fits."""
+    limit = 1 << (29 if msg.is_extended_id else 11)
+    length_ok = msg.is_remote_frame or len(msg.data) == msg.dlc
+    return msg.dlc <= 8 and length_ok and msg.arbitration_id < limit

@@ -65,11 +65,6 @@ class RecordConfig:
     channel: str | None = None  # can: override the follower bus's channel (a robot with one bus)
     emulator_control: str | None = None  # can: 127.0.0.1:PORT of `xr1 hw emulate --task T` (emulated followers)
 
-    def can_options(self) -> dict[str, object]:
-        """The ``--backend can`` options that were given (name -> value)."""
-        given = dict(interface=self.interface, channel=self.channel, emulator_control=self.emulator_control)
-        return {k: v for k, v in given.items() if v is not None}
-
 
 @dataclass
 class RecordSummary:
@@ -89,6 +84,7 @@ InterruptChoice = Callable[[], bool]
 
 def validate(config: RecordConfig) -> RobotDescription:
     """Check the request before anything is built; one-line UsageErrors naming the valid choices."""
+    from xr1cli.deploy.targets import require_can_backend
     from xr1cli.sim.perturb import get_perturbations
     from xr1cli.sim.tasks import get_task, require_supported
     from xr1cli.teleop.experts import EXPERTS
@@ -103,8 +99,9 @@ def validate(config: RecordConfig) -> RobotDescription:
         raise UsageError("--emulate and --hardware are for --teleop leader")
     if config.backend not in BACKENDS:
         raise unknown_choice("backend", config.backend, BACKENDS)
-    if config.backend == "sim" and (given := config.can_options()):
-        raise UsageError(f"--{next(iter(given)).replace('_', '-')} is a --backend can option")
+    require_can_backend(
+        config.backend, interface=config.interface, channel=config.channel, emulator_control=config.emulator_control
+    )
     if config.backend == "can" and config.teleop != "leader":
         raise NotAvailableError(
             f"--teleop {config.teleop} on --backend can: scripted and keyboard demonstrations are recorded in "
