@@ -115,16 +115,33 @@ class Policy:
         embodiment: str,
         seed: int | None = None,
         sampling: Sampling = PAPER_SAMPLING,
+        guide: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> np.ndarray:
         """(H, action_dim) float64 actions in robot units; the same seed gives the same chunk.
 
-        ``sampling``: how a flow policy integrates its chunk (a regression policy ignores it)."""
+        ``sampling``: how a flow policy integrates its chunk (a regression policy ignores it).
+        ``guide``: (actions (n, action_dim) in robot units, weights (n,) in [0, 1]) for the chunk's first n <= H
+        entries, e.g. the previous chunk's actions not yet executed: the chunk is inpainted around them (weight 1:
+        kept exactly; :func:`xr1cli.models.flow.euler_sample`)."""
         cfg = self.model.cfg
         batch = self.batch(observation, instruction, embodiment)
         rng = np.random.default_rng(seed)
         noise = torch.from_numpy(rng.standard_normal((1, cfg.chunk, cfg.max_dim), dtype=np.float32))
         noise = noise * sampling.noise_scale
-        actions = self.model.sample(batch, noise.to(self.device), sampling.flow_steps)[
-            0, :, : self.action_dim(embodiment)
-        ]
+        dim = self.action_dim(embodiment)
+        guide_t = None if guide is None else self._guide(guide, embodiment)
+        actions = self.model.sample(batch, noise.to(self.device), sampling.flow_steps, guide_t)[0, :, :dim]
         return self.stats.unnormalize(embodiment, "action", actions.double().cpu().numpy())
+
+    def _guide(self, guide: tuple[np.ndarray, np.ndarray], embodiment: str) -> tuple[torch.Tensor, torch.Tensor]:
+        """A guide in robot units -> normalized (1, H, max_dim) actions and (1, H, 1) weights (0 past its end)."""
+        cfg, dim = self.model.cfg, self.action_dim(embodiment)
+        actions, weights = np.asarray(guide[0], dtype=np.float64), np.asarray(guide[1], dtype=np.float64)
+        n = len(actions)
+        if actions.shape != (n, dim) or weights.shape != (n,) or n > cfg.chunk:
+            raise ValueError(f"a guide is (n <= {cfg.chunk}, {dim}) actions and (n,) weights, got {actions.shape}")
+        a = np.zeros((1, cfg.chunk, cfg.max_dim), dtype=np.float32)
+        w = np.zeros((1, cfg.chunk, 1), dtype=np.float32)
+        a[0, :n, :dim] = self.stats.normalize(embodiment, "action", actions)
+        w[0, :n, 0] = np.clip(weights, 0.0, 1.0)
+        return torch.from_numpy(a).to(self.device), torch.from_numpy(w).to(self.device)

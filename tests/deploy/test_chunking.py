@@ -5,7 +5,14 @@ import time
 import numpy as np
 import pytest
 
-from xr1cli.deploy.chunking import AsyncReplan, ChunkSpec, ReplanEvery, TemporalEnsemble
+from xr1cli.deploy.chunking import (
+    AsyncReplan,
+    ChunkSpec,
+    GuidedReplan,
+    ReplanEvery,
+    TemporalEnsemble,
+    overlap_weights,
+)
 from xr1cli.errors import UsageError
 
 H = 10
@@ -31,6 +38,34 @@ def test_replan_every_k_executes_k_actions_per_prediction():
     assert policy.calls == 3
     assert [a[1] for a in actions] == [0, 1, 2, 3] * 3
     assert [a[0] for a in actions] == [0] * 4 + [1] * 4 + [2] * 4
+
+
+def test_guided_replan_hands_the_unexecuted_rest_of_each_chunk_to_the_next_prediction():
+    guides = []
+    counter = Counter()
+
+    def policy(observation, guide):
+        guides.append(guide)
+        return counter(observation)
+
+    strategy = GuidedReplan(policy, k=4)
+    actions = [strategy.next_action(step, None) for step in range(12)]
+    assert [a[1] for a in actions] == [0, 1, 2, 3] * 3 and counter.calls == 3
+    assert guides[0] is None  # an episode's first chunk has nothing to continue
+    for call, guide in enumerate(guides[1:]):
+        rest, weights = guide
+        np.testing.assert_array_equal(rest, np.stack([np.full(H - 4, call), np.arange(4, H)], axis=1))
+        np.testing.assert_array_equal(weights, overlap_weights(H - 4))
+    strategy.reset()
+    strategy.next_action(0, None)
+    assert guides[-1] is None
+
+
+def test_overlap_weights_fade_from_nearly_one_to_nearly_zero():
+    w = overlap_weights(40)
+    assert w.shape == (40,) and np.all(np.diff(w) < 0)
+    assert 0.9 < w[0] < 1.0 and 0.0 < w[-1] < 0.02
+    assert overlap_weights(0).shape == (0,)
 
 
 def test_temporal_ensemble_weights_oldest_chunk_most():
@@ -77,13 +112,14 @@ def test_async_propagates_policy_errors():
 def test_chunk_spec_parses_and_rejects():
     assert ChunkSpec.parse("replan:8", 50) == ChunkSpec("replan", 8)
     assert ChunkSpec.parse("replan", 50).k == 50
+    assert ChunkSpec.parse("guided:10", 50) == ChunkSpec("guided", 10)
     assert ChunkSpec.parse("ensemble:0.1", 50).decay == 0.1
     with pytest.raises(UsageError, match="Valid"):
         ChunkSpec.parse("sometimes", 50)
 
 
 @pytest.mark.parametrize(
-    "text", ["replan:abc", "replan:0", "replan:-2", "async:1.5", "ensemble:x", "ensemble:inf", "replan:"]
+    "text", ["replan:abc", "replan:0", "guided:0", "replan:-2", "async:1.5", "ensemble:x", "ensemble:inf", "replan:"]
 )
 def test_chunk_spec_refuses_bad_values_with_a_usage_error(text):
     with pytest.raises(UsageError):

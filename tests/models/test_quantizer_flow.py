@@ -61,6 +61,18 @@ def test_euler_integration_with_the_exact_velocity_recovers_the_data():
     assert torch.allclose(out, a, atol=1e-5)
 
 
+def test_a_guide_of_weight_one_is_kept_and_of_weight_zero_is_ignored():
+    a, noise, known = torch.randn(2, 50, 4), torch.randn(2, 50, 4), torch.randn(2, 50, 4)
+    weights = torch.zeros(2, 50, 1)
+    weights[:, :15] = 1.0
+    velocity = lambda x, t: (x - a) / t[:, None, None]  # noqa: E731 - the exact velocity towards a
+    out = euler_sample(velocity, noise, steps=10, guide=(known, weights))
+    assert torch.allclose(out[:, :15], known[:, :15], atol=1e-6)
+    assert torch.allclose(out[:, 15:], a[:, 15:], atol=1e-5)  # this velocity ignores the context
+    free = euler_sample(velocity, noise, steps=10, guide=(known, torch.zeros(2, 50, 1)))
+    assert torch.equal(free, euler_sample(velocity, noise, steps=10))
+
+
 def test_padded_action_dims_and_times_receive_no_loss():
     torch.manual_seed(0)
     b, t, d = 3, 50, 8

@@ -168,3 +168,19 @@ def test_a_checkpoint_predicts_without_any_robot_folder(run, monkeypatch):
     monkeypatch.setattr(description, "load_robot", absent)
     again = Policy.from_checkpoint(run).predict_chunk(obs, "hand the cube over", "ur5e_dual", seed=3)
     assert np.array_equal(expected, again)
+
+
+def test_a_guide_inpaints_the_chunk_around_the_actions_it_keeps(run):
+    """deploy's guided re-planning: weight 1 keeps the previous plan's actions exactly, weight 0 is no guide, and
+    the rest of the chunk is integrated in the guide's context (it changes with the guide)."""
+    p = Policy.from_checkpoint(run)
+    obs = _obs(1, ("front", "wrist"))
+    plain = p.predict_chunk(obs, "move the square", "ur5e", seed=3)
+    old = p.predict_chunk(obs, "move the square", "ur5e", seed=4)[:20] + 0.5
+    kept = p.predict_chunk(obs, "move the square", "ur5e", seed=3, guide=(old, np.ones(20)))
+    np.testing.assert_allclose(kept[:20], old, atol=1e-5)
+    assert not np.allclose(kept[20:], plain[20:], atol=1e-4)
+    unguided = p.predict_chunk(obs, "move the square", "ur5e", seed=3, guide=(old, np.zeros(20)))
+    np.testing.assert_allclose(unguided, plain, atol=1e-6)
+    with pytest.raises(ValueError, match="guide"):
+        p.predict_chunk(obs, "move the square", "ur5e", seed=3, guide=(old[:, :5], np.ones(20)))

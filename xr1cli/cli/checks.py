@@ -48,7 +48,7 @@ def choice(kind: str, choices: Iterable[str]) -> Callable[[str | None], str | No
 
 
 def chunking(value: str) -> str:
-    """``--chunking``: replan[:K] | ensemble[:DECAY] | async[:K], with K >= 1 and DECAY >= 0."""
+    """``--chunking``: replan[:K] | guided[:K] | ensemble[:DECAY] | async[:K], with K >= 1 and DECAY >= 0."""
     from xr1cli.deploy.chunking import ChunkSpec
 
     _answer(lambda: ChunkSpec.check(value))

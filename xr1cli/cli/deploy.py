@@ -45,7 +45,7 @@ def register(app: typer.Typer) -> None:
             "replan:10",
             "--chunking",
             callback=checks.chunking,
-            help="replan:K (execute K actions, re-plan) | ensemble[:DECAY] | async:K.",
+            help="replan:K (execute K actions, re-plan) | guided:K (re-plan inpainted around the rest) | ensemble[:DECAY] | async:K.",
         ),
         noise_scale: float = typer.Option(
             1.0,

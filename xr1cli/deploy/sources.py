@@ -12,6 +12,7 @@ from typing import Protocol
 
 import numpy as np
 
+from xr1cli.deploy.chunking import Guide
 from xr1cli.errors import UsageError
 from xr1cli.robots.interface import Observation, Robot
 from xr1cli.robots.scene import Episode, Scene
@@ -23,7 +24,7 @@ class ChunkSource(Protocol):
 
     def start(self, robot: Robot, scene: Scene, episode: Episode, observation: Observation) -> None: ...
 
-    def predict(self, observation: Observation) -> np.ndarray: ...
+    def predict(self, observation: Observation, guide: Guide | None = None) -> np.ndarray: ...
 
 
 class PolicySource:
@@ -48,12 +49,12 @@ class PolicySource:
             self.policy.predict_chunk(observation, self._instruction, self.embodiment, seed=0)  # type: ignore[attr-defined]
             self._warm = True
 
-    def predict(self, observation: Observation) -> np.ndarray:
+    def predict(self, observation: Observation, guide: Guide | None = None) -> np.ndarray:
         # A fresh, reproducible noise seed per prediction: the same episode seed gives the same rollout.
         seed = self._seed * 100_003 + self._calls
         self._calls += 1
         return self.policy.predict_chunk(  # type: ignore[attr-defined]
-            observation, self._instruction, self.embodiment, seed=seed, **self.sampling
+            observation, self._instruction, self.embodiment, seed=seed, guide=guide, **self.sampling
         )
 
 
@@ -79,6 +80,7 @@ class ExpertSource:
         self._expert = ExpertPolicy(robot.description, make_expert(episode.task), model)
         self._expert.reset(observation, episode.keypoints, episode.seed or 0)
 
-    def predict(self, observation: Observation) -> np.ndarray:
+    def predict(self, observation: Observation, guide: Guide | None = None) -> np.ndarray:
+        """One action from the live scene (chunks of one action never overlap: ``guide`` is always None)."""
         assert self._expert is not None, "start() first"
         return self._expert.act()[None]

@@ -49,17 +49,32 @@ def flow_loss_terms(
     return err.sum(), valid.sum()
 
 
+Guide = tuple[torch.Tensor, torch.Tensor]  # (actions (B, T, D), weights (B, T, 1) in [0, 1])
+
+
 @torch.no_grad()
 def euler_sample(
-    velocity: VelocityFn, noise: torch.Tensor, steps: int = 10, dims: torch.Tensor | float = 1.0
+    velocity: VelocityFn,
+    noise: torch.Tensor,
+    steps: int = 10,
+    dims: torch.Tensor | float = 1.0,
+    guide: Guide | None = None,
 ) -> torch.Tensor:
     """Integrate from t = 1 (noise (B, T, D)) to t = 0 with ``steps`` Euler steps; returns actions (B, T, D).
 
     ``dims`` (B, 1, D) 0/1: padded dims are held at zero at every step, as ``flow_loss_terms`` holds them in
-    training (noise and actions zeroed there), so the valid outputs never depend on padded noise."""
+    training (noise and actions zeroed there), so the valid outputs never depend on padded noise.
+
+    ``guide``: inpaint known actions (training-free, by replacement): after every step, entry (b, i) is moved a
+    fraction ``weights[b, i]`` of the way to where the straight noise-to-``actions`` path is at the new time, so
+    every other action is integrated in the context of those (weight 1: the result holds them exactly)."""
     x = noise * dims
     dt = -1.0 / steps
     for i in range(steps):
         t = torch.full((x.shape[0],), 1.0 + i * dt, dtype=x.dtype, device=x.device)
         x = (x + dt * velocity(x, t)) * dims
+        if guide is not None:
+            actions, weights = guide
+            t_next = max(0.0, 1.0 + (i + 1) * dt)
+            x = torch.lerp(x, (t_next * noise + (1 - t_next) * actions) * dims, weights)
     return x

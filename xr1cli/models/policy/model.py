@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import torch
 from torch import nn
 
-from xr1cli.models.flow import euler_sample, flow_loss_terms, valid_action_mask
+from xr1cli.models.flow import Guide, euler_sample, flow_loss_terms, valid_action_mask
 from xr1cli.models.layers import init_weights
 from xr1cli.models.policy.backbone import BackboneOutput, ObservationBackbone
 from xr1cli.models.policy.config import PolicyConfig
@@ -100,11 +100,14 @@ class XR1Policy(nn.Module):
         return -self.expert.velocity(zeros, ones, state, kv, valid, mask)
 
     @torch.no_grad()
-    def sample(self, batch: Batch, noise: torch.Tensor, steps: int | None = None) -> torch.Tensor:
+    def sample(
+        self, batch: Batch, noise: torch.Tensor, steps: int | None = None, guide: Guide | None = None
+    ) -> torch.Tensor:
         """Actions (B, T, D) from noise (B, T, D): the backbone runs once, then ``steps`` Euler steps t = 1 -> 0.
 
         ``batch`` needs image_t, camera_mask, instruction, state (and dim_mask to zero padded dims). The result is
-        in normalized action units.
+        in normalized action units. ``guide``: actions to inpaint (:func:`~xr1cli.models.flow.euler_sample`; the
+        regression head, which has no integration to steer, blends them into its one pass).
         """
         out, kv = self.prefix(batch)
         steps = steps or self.cfg.expert.flow_steps
@@ -112,8 +115,10 @@ class XR1Policy(nn.Module):
         mask = self.expert.attention_mask(out.valid)
         if self.cfg.action_head == "regression":  # deterministic: the noise is not used
             x = self._regress(batch["state"], kv, out.valid, noise, mask) * dims
+            if guide is not None:
+                x = torch.lerp(x, guide[0] * dims, guide[1])
         else:
             x = euler_sample(
-                lambda x, t: self.expert.velocity(x, t, batch["state"], kv, out.valid, mask), noise, steps, dims
+                lambda x, t: self.expert.velocity(x, t, batch["state"], kv, out.valid, mask), noise, steps, dims, guide
             )
         return x * dims
