@@ -90,3 +90,19 @@ def test_paired_difference_interval():
     assert mean == pytest.approx(0.5) and 0.3 < lo < 0.5 < hi < 0.7
     same = paired_difference(a, a)
     assert same == (0.0, 0.0, 0.0)
+
+
+def test_the_base_demo_trains_each_task_at_its_measured_budget(tmp_path):
+    from xr1cli.cli.demo import BASE_BUDGETS, DemoPlan, demo_steps
+
+    plan = DemoPlan.from_base(tmp_path / "base", "pick_place")
+    budget = BASE_BUDGETS["pick_place"]
+    assert (plan.task, plan.episodes, plan.finetune_steps, plan.chunking) == (
+        "pick_place", budget.episodes, budget.finetune_steps, budget.chunking
+    )  # fmt: skip
+    argv = {step.name: " ".join(step.argv) for step in demo_steps(plan, tmp_path / "out")}
+    assert f"--episodes {budget.episodes}" in argv["record demonstrations"]
+    assert f"--steps {budget.finetune_steps}" in argv["stage 3: finetune the base model"]
+    assert f"--chunking {budget.chunking}" in argv["deploy in simulation"]
+    default = DemoPlan.from_base(tmp_path / "base", "stack")  # no budget measured: press_button's
+    assert (default.task, default.finetune_steps) == ("stack", BASE_BUDGETS["press_button"].finetune_steps)

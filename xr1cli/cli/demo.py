@@ -49,9 +49,11 @@ class DemoPlan:
     base: Path | None = None  # stage 3 starts from this policy checkpoint; None: from scratch (stages 1 and 2 first)
 
     @staticmethod
-    def from_base(base: Path) -> DemoPlan:
-        """Fine-tune a shipped base model: stages 1 and 2 are already paid for, so the budget goes to stage 3."""
-        return DemoPlan(base=base, episodes=BASE_EPISODES, finetune_steps=BASE_FINETUNE_STEPS)
+    def from_base(base: Path, task: str = "press_button") -> DemoPlan:
+        """Fine-tune a shipped base model: stages 1 and 2 are already paid for, so the budget goes to stage 3
+        (the task's, where one was measured: :data:`BASE_BUDGETS`)."""
+        b = BASE_BUDGETS.get(task, BASE_BUDGETS["press_button"])
+        return DemoPlan(task=task, base=base, episodes=b.episodes, finetune_steps=b.finetune_steps, chunking=b.chunking)
 
     @property
     def method(self) -> str:
@@ -74,8 +76,21 @@ class DemoPlan:
         )
 
 
-BASE_EPISODES = 100  # the budget goes to stage 3 of a model that has seen the task family (docs/base-model.md)
-BASE_FINETUNE_STEPS = 1000
+@dataclass(frozen=True)
+class TaskBudget:
+    """What fine-tuning the base model on one task needs: demonstrations, stage-3 steps, chunk execution."""
+
+    episodes: int
+    finetune_steps: int
+    chunking: str
+
+
+# Measured per task (README's task table, docs/demo.md "Session 10"); other tasks get press_button's.
+BASE_BUDGETS = {
+    "press_button": TaskBudget(100, 1000, "replan:10"),  # 96 % over 3 training seeds (docs/base-model.md)
+    # a grasp: 3x the steps, and re-plans that continue the last chunk (replan:10 hovers above the cube)
+    "pick_place": TaskBudget(150, 3000, "guided:10"),
+}
 
 
 def demo_steps(plan: DemoPlan, out: Path) -> list[Step]:
@@ -163,7 +178,7 @@ def register(app: typer.Typer) -> None:
         _check_pairing(given.get("robot", DemoPlan.robot), given.get("task", DemoPlan.task))
         if from_scratch and base is not None:
             raise UsageError(f"--base {base} and --from-scratch exclude each other: stage 3 of a base, or all three")
-        plan = _plan(quick, None if from_scratch else base or BASE_MODELS[uvmc], uvmc)
+        plan = _plan(quick, None if from_scratch else base or BASE_MODELS[uvmc], uvmc, given.get("task"))
         if plan.base is not None and "action_head" in given:
             raise UsageError("--action-head is the base model's; it can only be chosen with --from-scratch")
         plan = dataclasses.replace(plan, train_seed=seed, uvmc=uvmc, **given)
@@ -188,8 +203,9 @@ def register(app: typer.Typer) -> None:
         console.print(f"total {sum(seconds.values()) / 60:.1f} min; summary: {out / 'summary.md'}")
 
 
-def _plan(quick: bool, base: Path | None, uvmc: str) -> DemoPlan:
-    """The demo's recipe: stage 3 of ``base``, or (None) all three stages (--quick: the same, a tiny budget)."""
+def _plan(quick: bool, base: Path | None, uvmc: str, task: str | None) -> DemoPlan:
+    """The demo's recipe: stage 3 of ``base`` at ``task``'s budget, or (None) all three stages (--quick: the same,
+    a tiny budget)."""
     if base is None:
         return DemoPlan.quick() if quick else DemoPlan()
     if not (base / "config.json").is_file():
@@ -198,7 +214,9 @@ def _plan(quick: bool, base: Path | None, uvmc: str) -> DemoPlan:
     if (trained == "none") != (uvmc == "none"):
         other = BASE_MODELS["none" if uvmc == "none" else "both"]
         raise UsageError(f"--base {base} was trained with --uvmc {trained}, not {uvmc} (the shipped one: {other})")
-    return dataclasses.replace(DemoPlan.quick(), base=base) if quick else DemoPlan.from_base(base)
+    return (
+        dataclasses.replace(DemoPlan.quick(), base=base) if quick else DemoPlan.from_base(base, task or DemoPlan.task)
+    )
 
 
 def _claim_folder(out: Path, plan: DemoPlan) -> None:
