@@ -79,7 +79,7 @@ class Interrupting:
     def start(self, robot, scene, episode, observation):
         self.state, self.calls = observation.state(robot.description), 0
 
-    def predict(self, observation):
+    def predict(self, observation, guide=None):
         self.calls += 1
         if self.calls > self.after:
             raise self.error("stop")
@@ -98,7 +98,7 @@ def test_interrupted_deploy_leaves_every_motor_disabled(tmp_path, tolerant, erro
 
 
 class NaNPolicy(Interrupting):
-    def predict(self, observation):
+    def predict(self, observation, guide=None):
         chunk = np.repeat(self.state[None], 5, axis=0)
         chunk[2:, 0] = np.nan
         return chunk

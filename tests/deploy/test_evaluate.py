@@ -49,14 +49,14 @@ class NaNPolicy:
     def start(self, robot, scene, episode, observation):
         self.state = observation.state(robot.description)
 
-    def predict(self, observation):
+    def predict(self, observation, guide=None):
         chunk = np.repeat(self.state[None], self.chunk, axis=0)
         chunk[2:, 0] = np.nan
         return chunk
 
 
 class WildPolicy(NaNPolicy):
-    def predict(self, observation):
+    def predict(self, observation, guide=None):
         return np.full((self.chunk, self.state.size), 1e6)
 
 

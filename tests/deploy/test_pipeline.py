@@ -97,12 +97,10 @@ def test_the_base_demo_trains_each_task_at_its_measured_budget(tmp_path):
 
     plan = DemoPlan.from_base(tmp_path / "base", "pick_place")
     budget = BASE_BUDGETS["pick_place"]
-    assert (plan.task, plan.episodes, plan.finetune_steps, plan.chunking) == (
-        "pick_place", budget.episodes, budget.finetune_steps, budget.chunking
-    )  # fmt: skip
+    assert (plan.task, plan.episodes, plan.finetune_steps) == ("pick_place", budget.episodes, budget.finetune_steps)
     argv = {step.name: " ".join(step.argv) for step in demo_steps(plan, tmp_path / "out")}
     assert f"--episodes {budget.episodes}" in argv["record demonstrations"]
     assert f"--steps {budget.finetune_steps}" in argv["stage 3: finetune the base model"]
-    assert f"--chunking {budget.chunking}" in argv["deploy in simulation"]
+    assert "--chunking guided:10" in argv["deploy in simulation"]
     default = DemoPlan.from_base(tmp_path / "base", "stack")  # no budget measured: press_button's
     assert (default.task, default.finetune_steps) == ("stack", BASE_BUDGETS["press_button"].finetune_steps)

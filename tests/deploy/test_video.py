@@ -22,7 +22,7 @@ class Watching(ExpertSource):
         super().__init__()
         self.seen = []
 
-    def predict(self, observation):
+    def predict(self, observation, guide=None):
         self.seen.append({k: v.copy() for k, v in observation.images.items()})
         return super().predict(observation)
 

@@ -113,7 +113,7 @@ class Holding:
     def start(self, robot, scene, episode, observation):  # noqa: ANN001, ANN201
         self.robot, self.state, self.calls = robot, observation.state(robot.description), 0
 
-    def predict(self, observation):  # noqa: ANN001, ANN201
+    def predict(self, observation, guide=None):  # noqa: ANN001, ANN201
         self.calls += 1
         if self.calls == self.after:
             self.robot.emulator.faults.error[1] = dm.MotorState.COIL_OVER_TEMPERATURE

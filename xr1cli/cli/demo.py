@@ -19,6 +19,7 @@ import typer
 
 from xr1cli.cli import checks
 from xr1cli.cli.common import console
+from xr1cli.deploy.chunking import DEFAULT_CHUNKING
 from xr1cli.errors import UsageError, unknown_choice
 from xr1cli.pipeline import Step, cli, record_step, run_steps, share_cores, training_done
 
@@ -40,7 +41,7 @@ class DemoPlan:
     pretrain_steps: int = 100
     finetune_steps: int = 1500
     finetune_lr: float | None = None  # None: the preset's
-    chunking: str = "replan:10"  # ensemble: 14/20 vs 4/20 on one checkpoint, 2/50 vs 4/50 on another, 3.6x slower
+    chunking: str = DEFAULT_CHUNKING
     eval_episodes: int = 50
     eval_seed: int = 100_000
     train_seed: int = 0  # every training stage's --seed: the run is a function of it (recording and eval seeds fixed)
@@ -53,7 +54,7 @@ class DemoPlan:
         """Fine-tune a shipped base model: stages 1 and 2 are already paid for, so the budget goes to stage 3
         (the task's, where one was measured: :data:`BASE_BUDGETS`)."""
         b = BASE_BUDGETS.get(task, BASE_BUDGETS["press_button"])
-        return DemoPlan(task=task, base=base, episodes=b.episodes, finetune_steps=b.finetune_steps, chunking=b.chunking)
+        return DemoPlan(task=task, base=base, episodes=b.episodes, finetune_steps=b.finetune_steps)
 
     @property
     def method(self) -> str:
@@ -78,18 +79,16 @@ class DemoPlan:
 
 @dataclass(frozen=True)
 class TaskBudget:
-    """What fine-tuning the base model on one task needs: demonstrations, stage-3 steps, chunk execution."""
+    """What fine-tuning the base model on one task needs: demonstrations and stage-3 steps."""
 
     episodes: int
     finetune_steps: int
-    chunking: str
 
 
 # Measured per task (README's task table, docs/demo.md "Session 10"); other tasks get press_button's.
 BASE_BUDGETS = {
-    "press_button": TaskBudget(100, 1000, "replan:10"),  # 96 % over 3 training seeds (docs/base-model.md)
-    # a grasp: 3x the steps, and re-plans that continue the last chunk (replan:10 hovers above the cube)
-    "pick_place": TaskBudget(150, 3000, "guided:10"),
+    "press_button": TaskBudget(100, 1000),
+    "pick_place": TaskBudget(150, 3000),  # a grasp and a place: 3x the steps
 }
 
 

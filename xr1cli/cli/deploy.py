@@ -8,6 +8,7 @@ import typer
 
 from xr1cli.cli import can_options, checks
 from xr1cli.cli.common import console, not_available, plain_table
+from xr1cli.deploy.chunking import DEFAULT_CHUNKING
 from xr1cli.errors import UsageError
 from xr1cli.progress import TaskProgress
 
@@ -42,7 +43,7 @@ def register(app: typer.Typer) -> None:
         ),
         out: Path = typer.Option(Path("deploy_out"), "--out", help="Folder for results.json, rollouts/, videos/."),
         chunking: str = typer.Option(
-            "replan:10",
+            DEFAULT_CHUNKING,
             "--chunking",
             callback=checks.chunking,
             help="replan:K (execute K actions, re-plan) | guided:K (re-plan inpainted around the rest) | ensemble[:DECAY] | async:K.",

@@ -17,7 +17,7 @@ import numpy as np
 
 from xr1cli.data.meta import EpisodeMeta
 from xr1cli.data.writer import EpisodeWriter
-from xr1cli.deploy.chunking import ChunkSpec
+from xr1cli.deploy.chunking import DEFAULT_CHUNKING, ChunkSpec
 from xr1cli.deploy.loop import EpisodeOutcome, LoopTiming, StepRecord, failed, run_episode
 from xr1cli.deploy.results import DeployResults, EpisodeResult, append_log
 from xr1cli.deploy.sources import ChunkSource
@@ -38,7 +38,7 @@ class DeployConfig:
     episodes: int
     seed: int
     out: Path
-    chunking: str = "replan:10"
+    chunking: str = DEFAULT_CHUNKING
     perturb: tuple[str, ...] = ()
     realtime: bool = False
     videos: int = 3  # MP4s of the first episodes
