@@ -8,7 +8,6 @@ import pytest
 from xr1cli.deploy.chunking import (
     AsyncReplan,
     ChunkSpec,
-    GuidedReplan,
     ReplanEvery,
     TemporalEnsemble,
     overlap_weights,
@@ -48,7 +47,7 @@ def test_guided_replan_hands_the_unexecuted_rest_of_each_chunk_to_the_next_predi
         guides.append(guide)
         return counter(observation)
 
-    strategy = GuidedReplan(policy, k=4)
+    strategy = ReplanEvery(policy, k=4, guided=True)
     actions = [strategy.next_action(step, None) for step in range(12)]
     assert [a[1] for a in actions] == [0, 1, 2, 3] * 3 and counter.calls == 3
     assert guides[0] is None  # an episode's first chunk has nothing to continue

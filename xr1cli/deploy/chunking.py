@@ -4,12 +4,13 @@ A policy predicts a chunk of H future actions from one observation. Strategies:
 
 - :class:`ReplanEvery` — execute the first ``k`` actions of each chunk open loop, then predict again. ``k = H`` is
   the reference implementation's "all actions open loop"; ``k = 1`` is fully closed loop.
+- ``ReplanEvery(guided=True)`` (``guided:K``, the default) — like ReplanEvery, but each new chunk is inpainted
+  around the previous chunk's actions not yet executed (real-time chunking's soft mask, Black et al. 2025, without
+  its delay): the new plan continues the old one where they overlap, with a weight that fades from ~1 to 0 over the
+  overlap, so re-planning corrects the far end of a plan without restarting its near end (a grasp that every fresh
+  chunk puts ~30 steps ahead).
 - :class:`TemporalEnsemble` — ACT-style: predict every step and average, for the current step, every chunk that
   covers it with weights ``exp(-decay * i)`` where ``i = 0`` is the oldest chunk (ACT's convention).
-- :class:`GuidedReplan` — like ReplanEvery, but each new chunk is inpainted around the previous chunk's actions
-  not yet executed (real-time chunking's soft mask, Black et al. 2025, without its delay): the new plan continues
-  the old one where they overlap, with a weight that fades from ~1 to 0 over the overlap, so re-planning corrects
-  the far end of a plan without restarting its near end (a grasp that every fresh chunk puts ~30 steps ahead).
 - :class:`AsyncReplan` — like ReplanEvery, but the next chunk is predicted in a background thread while the
   current one executes, so inference time overlaps execution; the new chunk is aligned by the number of steps that
   passed while it was computed.
@@ -35,12 +36,12 @@ GuidedPredict = Callable[[object, Guide | None], np.ndarray]  # (observation, gu
 
 
 class ReplanEvery:
-    """Execute ``k`` actions of each chunk, then re-plan."""
+    """Execute ``k`` actions of each chunk, then re-plan (``guided``: inpainted around the rest of the chunk)."""
 
-    def __init__(self, predict: Predict, k: int) -> None:
+    def __init__(self, predict: GuidedPredict, k: int, guided: bool = False) -> None:
         if k < 1:
             raise ValueError("k must be >= 1")
-        self.predict, self.k = predict, k
+        self.predict, self.k, self.guided = predict, k, guided
         self.reset()
 
     def reset(self) -> None:
@@ -49,7 +50,12 @@ class ReplanEvery:
 
     def next_action(self, step: int, observation: object) -> np.ndarray:
         if self._chunk is None or self._used >= min(self.k, len(self._chunk)):
-            self._chunk = np.asarray(self.predict(observation))
+            rest = None if self._chunk is None else self._chunk[self._used :]
+            if not self.guided:
+                self._chunk = np.asarray(self.predict(observation))  # type: ignore[call-arg]
+            else:
+                guide = None if rest is None or not len(rest) else (rest, overlap_weights(len(rest)))
+                self._chunk = np.asarray(self.predict(observation, guide))
             self._used = 0
         action = self._chunk[self._used]
         self._used += 1
@@ -61,30 +67,6 @@ def overlap_weights(n: int) -> np.ndarray:
     inference delay, w_i = c_i (e^c_i - 1) / (e - 1) with c_i = (n - i) / (n + 1): ~1 first, -> 0 at the end."""
     c = (n - np.arange(n)) / (n + 1)
     return c * np.expm1(c) / math.expm1(1.0)
-
-
-class GuidedReplan:
-    """Execute ``k`` actions of each chunk, then re-plan inpainted around the rest of it."""
-
-    def __init__(self, predict: GuidedPredict, k: int) -> None:
-        if k < 1:
-            raise ValueError("k must be >= 1")
-        self.predict, self.k = predict, k
-        self.reset()
-
-    def reset(self) -> None:
-        self._chunk: np.ndarray | None = None
-        self._used = 0
-
-    def next_action(self, step: int, observation: object) -> np.ndarray:
-        if self._chunk is None or self._used >= min(self.k, len(self._chunk)):
-            rest = None if self._chunk is None else self._chunk[self._used :]
-            guide = None if rest is None or not len(rest) else (rest, overlap_weights(len(rest)))
-            self._chunk = np.asarray(self.predict(observation, guide))
-            self._used = 0
-        action = self._chunk[self._used]
-        self._used += 1
-        return action
 
 
 class TemporalEnsemble:
@@ -210,12 +192,12 @@ class ChunkSpec:
             return ChunkSpec(kind, decay=decay)
         return ChunkSpec(kind, chunk_len if k is None else k)
 
-    def build(self, predict: GuidedPredict) -> ReplanEvery | GuidedReplan | TemporalEnsemble | AsyncReplan:
+    def build(self, predict: GuidedPredict) -> ReplanEvery | TemporalEnsemble | AsyncReplan:
         """The strategy over a source's ``predict(observation, guide=None)``."""
         if self.kind == "replan":
             return ReplanEvery(predict, self.k)
         if self.kind == "guided":
-            return GuidedReplan(predict, self.k)
+            return ReplanEvery(predict, self.k, guided=True)
         if self.kind == "ensemble":
             return TemporalEnsemble(predict, self.decay)
         return AsyncReplan(predict, self.k)
