@@ -90,48 +90,6 @@ def test_plan_is_smooth_and_bounded(robot: str) -> None:
         assert phase in names
 
 
-def test_blended_moves_never_stop_between_their_legs() -> None:
-    """pick_place's approach flows into its descent, and its lift into the transport and the lowering: the target
-    stands still only at a gripper action, never where one move hands over to the next (a policy that sees one
-    frame cannot tell how long a standstill lasted). Without blending, it stands still at every hand-over."""
-
-    def still_at_handovers(steps) -> list[str]:  # noqa: ANN001
-        """The moves entered at under 20 % of the plan's top speed (a smoothstep's end and start: ~5 %)."""
-        speed = [
-            np.linalg.norm(t1["arm"][:3] - t0["arm"][:3])
-            for (t0, _, _), (t1, _, _) in zip(steps, steps[1:], strict=False)
-        ]
-        top = max(speed)
-        return [
-            n1
-            for i, ((_, _, n0), (_, _, n1)) in enumerate(zip(steps, steps[1:], strict=False))
-            if n0 != n1 and n1 in ("grasp", "transport", "lower") and speed[i] < 0.2 * top
-        ]
-
-    d = load_robot("ur5e")
-    policy = ExpertPolicy(d, make_expert("pick_place"))
-    with SimRobot(d, task="pick_place", render=False) as sim:
-        obs = sim.reset(3)
-        plan = policy.reset(obs, sim.keypoints(), 3)
-    blended = policy.schedule
-    assert still_at_handovers(blended) == []
-    for seg in plan:
-        seg.blend = False
-    stopping = policy._schedule()
-    assert still_at_handovers(stopping) == ["grasp", "transport", "lower"]
-    assert len(blended) == len(stopping)  # the same duration: each leg keeps the steps its speed bound needs
-
-
-def test_a_blended_move_cannot_settle_or_close_a_gripper_after_it() -> None:
-    from xr1cli.teleop.experts.base import Segment
-
-    with pytest.raises(ValueError, match="blended"):
-        Segment("lift", settle=3, blend=True)
-    with pytest.raises(ValueError, match="blended"):
-        Segment("lift", gripper={"arm": 1.0}, blend=True)
-    Segment("approach", gripper={"arm": 0.0}, gripper_first=True, blend=True)  # opening before the move is fine
-
-
 def test_expert_actions_stay_within_limits_and_velocity() -> None:
     d = load_robot("franka_dual")
     policy = ExpertPolicy(d, make_expert("handover"))

@@ -25,10 +25,7 @@ class Segment:
     """One leg of a plan: move to ``targets`` (arm -> world_T_ee (7,)), then set ``gripper`` and hold ``settle`` steps.
 
     Arms not in ``targets`` keep their target; arms not in ``gripper`` keep their command. ``gripper_first`` sets
-    the gripper before moving (an opening before an approach) instead of after. ``blend``: the motion flows on into
-    the next segment's without stopping at this goal (one speed profile over both legs), so a demonstration has no
-    standstill in the middle of a move: a policy that sees one frame cannot tell how long a standstill has lasted,
-    and its every re-planned chunk starts the next move later (a pick that hovers above the cube for ever).
+    the gripper before moving (an opening before an approach) instead of after.
     """
 
     name: str
@@ -37,11 +34,6 @@ class Segment:
     settle: int = 0  # [control steps] held after the move and the gripper ramp
     max_speed: float | None = None  # [m/s]; None: the policy's default
     gripper_first: bool = False
-    blend: bool = False
-
-    def __post_init__(self) -> None:
-        if self.blend and (self.settle or (self.gripper and not self.gripper_first)):
-            raise ValueError(f"segment {self.name!r}: a blended move cannot settle or set the gripper after it")
 
 
 @dataclass

@@ -108,59 +108,29 @@ class ExpertPolicy:
         targets = dict(self._targets)
         gripper = dict(self.gripper)
         rate = self._gripper_rate * self.dt
-        segments = self.segments
-        i = 0
-        while i < len(segments):
-            legs = [segments[i]]  # a move and the moves it blends into
-            while legs[-1].blend and i + len(legs) < len(segments) and not segments[i + len(legs)].gripper_first:
-                legs.append(segments[i + len(legs)])
-            i += len(legs)
-            first, last = legs[0], legs[-1]
-            if first.gripper_first:
-                gripper = self._ramp(steps, targets, gripper, first, rate)
-            targets = self._move(steps, targets, gripper, legs)
-            if not last.gripper_first:
-                gripper = self._ramp(steps, targets, gripper, last, rate)
-            steps += [(targets, dict(gripper), last.name)] * last.settle
-        return steps
-
-    def _move(
-        self, steps: list[Step], targets: dict[str, np.ndarray], gripper: dict[str, float], legs: list[Segment]
-    ) -> dict[str, np.ndarray]:
-        """Append the steps of one move through every leg's goals; returns the targets at its end.
-
-        Each leg gets the steps its own speed bounds need (a smoothstep peaks at 1.5x its mean speed: stretched
-        so the peak stays under the bound); one smoothstep runs over the legs' steps together, so the move starts
-        and ends at rest and never stops at a leg's end."""
-        starts, goals, lengths = [], [], []
-        for seg in legs:
-            goal = {**targets, **{a: at(p[:3], normalize(p[3:])) for a, p in seg.targets.items()}}
+        for seg in self.segments:
+            if seg.gripper_first:
+                gripper = self._ramp(steps, targets, gripper, seg, rate)
+            goals = {a: at(p[:3], normalize(p[3:])) for a, p in seg.targets.items()}
             speed = seg.max_speed or self.expert.max_speed
+            # smoothstep peaks at 1.5x the mean speed: stretch so the peak stays under the bound
             n = max(
                 (
                     steps_between(targets[a], g, self.dt, speed / 1.5, self.expert.max_rot_speed / 1.5)
-                    for a, g in goal.items()
-                    if a in seg.targets
+                    for a, g in goals.items()
                 ),
                 default=0,
             )
-            starts.append(targets)
-            goals.append(goal)
-            lengths.append(n)
-            targets = goal
-        total = sum(lengths)
-        ends = np.cumsum(lengths)
-        for i in range(1, total + 1):
-            u = i / total
-            s = u * u * (3 - 2 * u)
-            k = 0
-            if len(legs) > 1:
-                tau = s * total  # [leg steps] along the whole move
-                k = min(int(np.searchsorted(ends, tau)), len(legs) - 1)  # the leg tau lies in
-                s = (tau - (ends[k] - lengths[k])) / lengths[k]
-            now = {a: interpolate(starts[k][a], g, s) if a in legs[k].targets else g for a, g in goals[k].items()}
-            steps.append((now, dict(gripper), legs[k].name))
-        return targets
+            starts = dict(targets)
+            for i in range(1, n + 1):
+                s = i / n
+                s = s * s * (3 - 2 * s)
+                targets = {**targets, **{a: interpolate(starts[a], g, s) for a, g in goals.items()}}
+                steps.append((targets, dict(gripper), seg.name))
+            if not seg.gripper_first:
+                gripper = self._ramp(steps, targets, gripper, seg, rate)
+            steps += [(targets, dict(gripper), seg.name)] * seg.settle
+        return steps
 
     @staticmethod
     def _ramp(steps: list, targets: dict, gripper: dict[str, float], seg: Segment, rate: float) -> dict[str, float]:

@@ -56,39 +56,34 @@ def park_others(ctx: PlanContext, arm: str) -> dict[str, np.ndarray]:
     return out
 
 
-def approach(
-    ctx: PlanContext, name: str, arm: str, target: np.ndarray, gripper: float, park: bool = True, blend: bool = False
-) -> Segment:
+def approach(ctx: PlanContext, name: str, arm: str, target: np.ndarray, gripper: float, park: bool = True) -> Segment:
     """Set ``arm``'s gripper (0 open .. 1 closed) first, then move it to ``target`` (7,) (the other arms parked
-    out of the way unless ``park`` is False); ``blend``: the move flows on into the next segment's."""
-    targets = {arm: target, **(park_others(ctx, arm) if park else {})}
-    return Segment(name, targets, {arm: gripper}, gripper_first=True, blend=blend)
+    out of the way unless ``park`` is False)."""
+    return Segment(name, {arm: target, **(park_others(ctx, arm) if park else {})}, {arm: gripper}, gripper_first=True)
 
 
 def pick(
     ctx: PlanContext, arm: str, obj: np.ndarray, grasp_quat: np.ndarray | None = None, park: bool = True
 ) -> list[Segment]:
-    """Open, pre-grasp above ``obj`` (its (7,) centre pose) and descend in one move, close, lift. Ends holding it
-    at lift height, moving on into whatever move follows (a place's transport) without a stop.
+    """Open, pre-grasp above ``obj`` (its (7,) centre pose), descend, close, lift. Ends holding it at lift height.
 
     ``park`` moves the other arms out of the way first.
     """
     quat = ctx.grasp_down(arm, obj[3:]) if grasp_quat is None else grasp_quat
     grasp = obj[:3] + [0.0, 0.0, GRASP_DEPTH]
     return [
-        approach(ctx, "pre-grasp", arm, at(grasp + [0, 0, APPROACH], quat), OPEN, park=park, blend=True),
+        approach(ctx, "pre-grasp", arm, at(grasp + [0, 0, APPROACH], quat), OPEN, park=park),
         Segment("grasp", {arm: at(grasp, quat)}, max_speed=0.12),
         Segment("close", gripper={arm: CLOSED}, settle=CLOSE_SETTLE),
-        Segment("lift", {arm: at(grasp + [0, 0, LIFT], quat)}, max_speed=0.15, blend=True),
+        Segment("lift", {arm: at(grasp + [0, 0, LIFT], quat)}, max_speed=0.15),
     ]
 
 
 def place(ctx: PlanContext, arm: str, place_pose: np.ndarray, quat: np.ndarray) -> list[Segment]:
-    """Carry to above ``place_pose`` (where the object's centre should end up) and lower in one move, open,
-    retreat up."""
+    """Carry to above ``place_pose`` (where the object's centre should end up), lower, open, retreat up."""
     goal = place_pose[:3] + [0.0, 0.0, GRASP_DEPTH + RELEASE_DROP]
     return [
-        Segment("transport", {arm: at(goal + [0, 0, LIFT], quat)}, blend=True),
+        Segment("transport", {arm: at(goal + [0, 0, LIFT], quat)}),
         Segment("lower", {arm: at(goal, quat)}, max_speed=0.1),
         Segment("release", gripper={arm: OPEN}, settle=OPEN_SETTLE),
         Segment("retreat", {arm: at(goal + [0, 0, APPROACH], quat)}, max_speed=0.15),
