@@ -142,8 +142,8 @@ class AsyncReplan:
 
 
 STRATEGIES = ("replan[:K]", "guided[:K]", "ensemble[:DECAY]", "async[:K]")
-# The default everywhere a policy is deployed: over replan:10, +4 (press_button), +24 (held-out open_drawer) and
-# +8 (pick_place) points on the same seeds (docs/deploy.md, "Chunk strategies").
+# The default everywhere a policy is deployed: over replan:10, +4 (press_button), +21 (held-out open_drawer) and
+# +25 (pick_place) points on the same checkpoints and seeds (docs/deploy.md, "Chunk strategies").
 DEFAULT_CHUNKING = "guided:10"
 
 
