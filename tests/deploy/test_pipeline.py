@@ -102,5 +102,5 @@ def test_the_base_demo_trains_each_task_at_its_measured_budget(tmp_path):
     assert f"--episodes {budget.episodes}" in argv["record demonstrations"]
     assert f"--steps {budget.finetune_steps}" in argv["stage 3: finetune the base model"]
     assert "--chunking guided:10" in argv["deploy in simulation"]
-    default = DemoPlan.from_base(tmp_path / "base", "stack")  # no budget measured: press_button's
-    assert (default.task, default.finetune_steps) == ("stack", BASE_BUDGETS["press_button"].finetune_steps)
+    default = DemoPlan.from_base(tmp_path / "base", "handover")  # no budget measured: press_button's
+    assert (default.task, default.finetune_steps) == ("handover", BASE_BUDGETS["press_button"].finetune_steps)

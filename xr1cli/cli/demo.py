@@ -89,6 +89,7 @@ class TaskBudget:
 BASE_BUDGETS = {
     "press_button": TaskBudget(100, 1000),
     "pick_place": TaskBudget(150, 3000),  # a grasp and a place: 3x the steps
+    "stack": TaskBudget(150, 3000),  # pick_place's budget; placing on a cube needs more (README's task table)
 }
 
 
