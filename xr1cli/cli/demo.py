@@ -50,7 +50,7 @@ class DemoPlan:
     base: Path | None = None  # stage 3 starts from this policy checkpoint; None: from scratch (stages 1 and 2 first)
 
     @staticmethod
-    def from_base(base: Path, task: str = "press_button") -> DemoPlan:
+    def from_base(base: Path, task: str) -> DemoPlan:
         """Fine-tune a shipped base model: stages 1 and 2 are already paid for, so the budget goes to stage 3
         (the task's, where one was measured: :data:`BASE_BUDGETS`)."""
         b = BASE_BUDGETS.get(task, BASE_BUDGETS["press_button"])
@@ -175,10 +175,11 @@ def register(app: typer.Typer) -> None:
         if uvmc not in ("both", "none"):
             raise unknown_choice("demo --uvmc", uvmc, ("both", "none"))
         given = {k: v for k, v in (("task", task), ("robot", robot), ("action_head", action_head)) if v is not None}
-        _check_pairing(given.get("robot", DemoPlan.robot), given.get("task", DemoPlan.task))
+        task_name = given.get("task", DemoPlan.task)
+        _check_pairing(given.get("robot", DemoPlan.robot), task_name)
         if from_scratch and base is not None:
             raise UsageError(f"--base {base} and --from-scratch exclude each other: stage 3 of a base, or all three")
-        plan = _plan(quick, None if from_scratch else base or BASE_MODELS[uvmc], uvmc, given.get("task"))
+        plan = _plan(quick, None if from_scratch else base or BASE_MODELS[uvmc], uvmc, task_name)
         if plan.base is not None and "action_head" in given:
             raise UsageError("--action-head is the base model's; it can only be chosen with --from-scratch")
         plan = dataclasses.replace(plan, train_seed=seed, uvmc=uvmc, **given)
@@ -203,7 +204,7 @@ def register(app: typer.Typer) -> None:
         console.print(f"total {sum(seconds.values()) / 60:.1f} min; summary: {out / 'summary.md'}")
 
 
-def _plan(quick: bool, base: Path | None, uvmc: str, task: str | None) -> DemoPlan:
+def _plan(quick: bool, base: Path | None, uvmc: str, task: str) -> DemoPlan:
     """The demo's recipe: stage 3 of ``base`` at ``task``'s budget, or (None) all three stages (--quick: the same,
     a tiny budget)."""
     if base is None:
@@ -214,9 +215,7 @@ def _plan(quick: bool, base: Path | None, uvmc: str, task: str | None) -> DemoPl
     if (trained == "none") != (uvmc == "none"):
         other = BASE_MODELS["none" if uvmc == "none" else "both"]
         raise UsageError(f"--base {base} was trained with --uvmc {trained}, not {uvmc} (the shipped one: {other})")
-    return (
-        dataclasses.replace(DemoPlan.quick(), base=base) if quick else DemoPlan.from_base(base, task or DemoPlan.task)
-    )
+    return dataclasses.replace(DemoPlan.quick(), base=base) if quick else DemoPlan.from_base(base, task)
 
 
 def _claim_folder(out: Path, plan: DemoPlan) -> None:

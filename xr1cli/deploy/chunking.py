@@ -50,10 +50,10 @@ class ReplanEvery:
 
     def next_action(self, step: int, observation: object) -> np.ndarray:
         if self._chunk is None or self._used >= min(self.k, len(self._chunk)):
-            rest = None if self._chunk is None else self._chunk[self._used :]
             if not self.guided:
                 self._chunk = np.asarray(self.predict(observation))  # type: ignore[call-arg]
             else:
+                rest = None if self._chunk is None else self._chunk[self._used :]
                 guide = None if rest is None or not len(rest) else (rest, overlap_weights(len(rest)))
                 self._chunk = np.asarray(self.predict(observation, guide))
             self._used = 0
