@@ -1,11 +1,18 @@
-"""Policy-training throughput (samples/s) of two code trees side by side, on the same data, interleaved.
+"""The demo's stage-3 training throughput of code trees side by side, on the same episodes, interleaved.
 
-The policy step of stages 2 and 3 without UVMC targets (`xr1 pretrain --uvmc none`, the `cpu` preset, batch 16)
-is what the demo's stage 3 spends its time on. Each round runs every tree once, in turn, so a change of load on
-this shared machine hits both alike; the ratio is the figure, not the absolute rate.
+Each tree runs stage 3 exactly as its own ``xr1 demo`` does: the command comes from that tree's ``demo_steps`` and
+the torch threads from its ``share_cores`` (at d2c9ca4, the commit issue #12 measured: ``finetune --from`` a
+stage-2 run, one thread; now ``finetune --fresh-expert --freeze-image --from`` the shipped base). The stages
+before it run at a few steps each: they only make the checkpoint stage 3 starts from. Each round runs every tree
+once, in turn, so a change of load on this shared machine hits both alike; the ratios are the figures.
 
-Usage: `.venv/bin/python benchmarks/train_throughput.py --data DIR --trees OLD_CHECKOUT . [--steps 60 --rounds 2]`
-(a checkout of an older commit: `git worktree add /tmp/old COMMIT`). `--smoke`: tiny preset, 4 steps, this tree.
+Reported per tree: steady samples/s (the median of the logged periods after the first), the fixed cost of the
+command (start-up, data loading and, with ``--freeze-image``, the one pass that encodes every frame), and the
+wall time of 1,000 stage-3 steps that follows from the two.
+
+Usage: `.venv/bin/python benchmarks/train_throughput.py --data EPISODES --trees OLD_CHECKOUT . [--steps 100]`
+(EPISODES: the demo's recording, e.g. demo_out/episodes; an older commit: `git worktree add /tmp/old d2c9ca4`).
+`--smoke`: this tree, 3 steps, on two generated episodes.
 """
 
 from __future__ import annotations
@@ -19,36 +26,65 @@ import sys
 import tempfile
 from pathlib import Path
 
+# Run inside a tree (PYTHONPATH=tree): its demo's plan at STEPS stage-3 steps, earlier training stages at 10 steps.
+WORKER = r"""
+import dataclasses, json, sys, time
+from pathlib import Path
+from xr1cli.cli import demo
+from xr1cli.cli.main import main
+from xr1cli.pipeline import share_cores
+import torch
 
-def samples_per_s(tree: Path, data: Path, steps: int, preset: str, work: Path) -> float:
+out, data, steps = Path(sys.argv[1]), Path(sys.argv[2]), int(sys.argv[3])
+share_cores()
+if hasattr(demo.DemoPlan, "from_base"):
+    plan = demo.DemoPlan.from_base(demo.BASE_MODELS["both"], "press_button")
+else:
+    plan = demo.DemoPlan()
+plan = dataclasses.replace(plan, finetune_steps=steps, codes_steps=10, pretrain_steps=10)
+out.mkdir(parents=True)
+(out / "episodes").symlink_to(data.resolve(), target_is_directory=True)
+for step in demo.demo_steps(plan, out):
+    quiet = [*step.argv, "--no-progress"]
+    if step.name.startswith("stage 3"):
+        start = time.perf_counter()
+        code = main([*quiet, "--log-every", str(max(1, steps // 5))])
+        wall = time.perf_counter() - start
+        print(json.dumps({"code": code, "wall_s": wall, "threads": torch.get_num_threads(), "argv": step.argv}))
+        break
+    if step.name.startswith("stage"):
+        assert main(quiet) == 0, step.name
+"""
+
+
+def run_tree(tree: Path, data: Path, steps: int, work: Path) -> dict:
     out = work / f"run-{len(list(work.iterdir()))}"
-    env = {**os.environ, "PYTHONPATH": str(tree.resolve()), "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS", "1")}
-    cmd = [
-        sys.executable,
-        "-m",
-        "xr1cli.cli.main",
-        "pretrain",
-        "--uvmc",
-        "none",
-        "--data",
-        str(data),
-        "--out",
-        str(out),
-    ]
-    cmd += ["--preset", preset, "--steps", str(steps), "--log-every", str(max(1, steps // 4)), "--no-progress"]
-    subprocess.run(cmd, check=True, env=env, cwd=tree, capture_output=True)
-    rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines() if line.strip()]
-    return statistics.median(r["samples_per_s"] for r in rows[1:] or rows)  # the first period includes warm-up
+    env = {k: v for k, v in os.environ.items() if k != "OMP_NUM_THREADS"}  # the tree's demo picks its threads
+    env["PYTHONPATH"] = str(tree.resolve())
+    r = subprocess.run(
+        [sys.executable, "-c", WORKER, str(out), str(data), str(steps)],
+        env=env,
+        cwd=tree,
+        capture_output=True,
+        text=True,
+    )
+    if r.returncode != 0:
+        raise SystemExit(f"{tree}: the stage-3 run failed:\n{r.stderr[-2000:]}")
+    res = json.loads(r.stdout.strip().splitlines()[-1])
+    rows = [json.loads(x) for x in next(out.glob("*finetune*/metrics.jsonl")).read_text().splitlines() if x.strip()]
+    batch = json.loads(next(out.glob("*finetune*/config.json")).read_text())["train"]["batch_size"]
+    steady = statistics.median(r["samples_per_s"] for r in rows[1:] or rows)
+    fixed = res["wall_s"] - steps * batch / steady
+    return {**res, "steady": steady, "fixed_s": fixed, "s_per_1000": fixed + 1000 * batch / steady}
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--data", type=Path, help="episode folder (e.g. the demo's demo_out/episodes)")
+    p.add_argument("--data", type=Path, help="the demo's episode folder (e.g. demo_out/episodes)")
     p.add_argument("--trees", type=Path, nargs="+", default=[Path(".")], help="code trees (checkouts) to compare")
-    p.add_argument("--steps", type=int, default=60)
-    p.add_argument("--rounds", type=int, default=2)
-    p.add_argument("--preset", default="cpu")
-    p.add_argument("--smoke", action="store_true", help="tiny preset, 4 steps, one round on generated data")
+    p.add_argument("--steps", type=int, default=100)
+    p.add_argument("--rounds", type=int, default=1)
+    p.add_argument("--smoke", action="store_true", help="this tree, 3 steps, on two generated episodes")
     a = p.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
@@ -56,19 +92,25 @@ def main(argv: list[str] | None = None) -> int:
             sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
             from tests.train.episodes import write_dataset
 
-            a.data, a.steps, a.rounds, a.preset = write_dataset(work / "data", 2), 4, 1, "tiny"
+            a.data, a.steps, a.rounds, a.trees = write_dataset(work / "data", 2), 3, 1, [Path(".")]
         if a.data is None:
             p.error("--data DIR is needed (or --smoke)")
         (work / "runs").mkdir()
-        rates: dict[str, list[float]] = {str(t): [] for t in a.trees}
+        runs: dict[str, list[dict]] = {str(t): [] for t in a.trees}
         for _ in range(a.rounds):
             for tree in a.trees:
-                rates[str(tree)].append(samples_per_s(tree, a.data, a.steps, a.preset, work / "runs"))
-                print(f"{tree}: {rates[str(tree)][-1]:.1f} samples/s", flush=True)
-    base = statistics.median(rates[str(a.trees[0])])
-    print("\n| tree | samples/s (median of rounds) | vs first |\n|---|---|---|")
-    for tree, r in rates.items():
-        print(f"| {tree} | {statistics.median(r):.1f} | {statistics.median(r) / base:.2f}x |")
+                res = run_tree(tree, a.data, a.steps, work / "runs")
+                runs[str(tree)].append(res)
+                print(f"{tree}: {res['steady']:.1f} samples/s, {res['threads']} thread(s): {' '.join(res['argv'][:3])}")
+    first = statistics.median(r["steady"] for r in runs[str(a.trees[0])])
+    first_wall = statistics.median(r["s_per_1000"] for r in runs[str(a.trees[0])])
+    print("\n| tree | threads | samples/s | vs first | fixed cost [s] | 1,000 steps [s] | vs first |")
+    print("|---|---|---|---|---|---|---|")
+    for tree, rs in runs.items():
+        s, f, w = (statistics.median(r[k] for r in rs) for k in ("steady", "fixed_s", "s_per_1000"))
+        print(
+            f"| {tree} | {rs[0]['threads']} | {s:.1f} | {s / first:.2f}x | {f:.0f} | {w:.0f} | {first_wall / w:.2f}x |"
+        )
     return 0
 
 

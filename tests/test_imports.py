@@ -210,3 +210,17 @@ def test_deploy_never_asks_the_robot_about_the_task():
         if (lines := _asks_the_robot(ast.parse(path.read_text())))
     }
     assert not found, found
+
+
+def test_the_cli_caps_the_openmp_spin_before_torch_is_loaded():
+    """libgomp reads GOMP_SPINCOUNT once, when torch loads it: the CLI must set it before any import of torch,
+    and leave a value the user chose alone (docs/policy.md, "Training speed")."""
+    code = "import os, sys, xr1cli.cli.main; print(os.environ['GOMP_SPINCOUNT'], 'torch' in sys.modules)"
+    env = {k: v for k, v in _env().items() if k != "GOMP_SPINCOUNT"}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["1000", "False"]
+    r = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env={**env, "GOMP_SPINCOUNT": "7"}, timeout=300
+    )
+    assert r.stdout.split() == ["7", "False"]

@@ -96,14 +96,16 @@ def training_done(run: Path) -> bool:
 
 
 def share_cores() -> None:
-    """Use half the cores for torch's intra-op threads (one on a 2-core machine).
+    """Give torch's intra-op threads every core (``OMP_NUM_THREADS`` set by the user wins).
 
-    Why: OpenMP threads spin while they wait for each other; on a small machine that other processes share, two
-    threads made a policy training step ~0.2 s at best and 3-6 s at worst, one thread a steady 0.2 s
-    (docs/demo.md). ``OMP_NUM_THREADS`` set by the user wins.
+    Why all: on an idle 2-core machine two threads make a stage-3 step 1.45x faster than one. Why this was one
+    thread until session 11: OpenMP threads spin while they wait for each other, so beside another busy process
+    two threads were 2-3x *slower* than one; the CLI now caps that spin (``xr1cli.cli.OMP_SPIN``), which
+    keeps the idle speed and bounds the loss under load (docs/policy.md, "Training speed"). On a machine shared
+    with other heavy jobs, ``OMP_NUM_THREADS=1`` is still the faster choice.
     """
     if "OMP_NUM_THREADS" in os.environ:
         return
     import torch
 
-    torch.set_num_threads(max(1, (os.cpu_count() or 2) // 2))
+    torch.set_num_threads(max(1, os.cpu_count() or 1))

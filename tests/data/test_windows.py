@@ -70,6 +70,17 @@ def test_batch_layout_and_masks(robot_dir):
     assert batch["instruction"][0] == "put the red cube on the green pad" and batch["embodiment"] == ["ur5e"] * 3
 
 
+def test_a_window_decodes_only_the_frames_its_stage_asks_for(robot_dir):
+    ds = WindowDataset(robot_dir, CFG, embodiment_check=False)
+    full = _sample_at(ds, "a", 3)
+    ds.images = ("image_t",)  # stages 2-3 without computed stage-1 targets: no future frame
+    only_t = _sample_at(ds, "a", 3)
+    assert "image_h" not in only_t and np.array_equal(only_t["image_t"], full["image_t"])
+    ds.images = ()  # a frozen image encoder's features, computed once: no frame at all
+    batch = collate_windows([_sample_at(ds, "a", 3), _sample_at(ds, "a", 4)])
+    assert not {"image_t", "image_h"} & set(batch) and batch["camera_mask"].shape == (2, 3)
+
+
 def test_human_video_has_no_actions(tmp_path):
     write_episode(tmp_path, human_meta(), n=10, seed=3, name="h")
     ds = WindowDataset(tmp_path, CFG, embodiment_check=False)

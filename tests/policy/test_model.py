@@ -171,3 +171,44 @@ def test_regression_head_trains_with_l1_on_valid_entries():
         pred = model.sample(batch, torch.zeros(4, 50, 32))
     assert int(count) == int(valid.sum())
     assert torch.allclose(err, (pred - batch["actions"]).abs()[valid].sum(), rtol=1e-4)  # L1, not squared
+
+
+def _rows(batch: dict, rows: slice) -> dict:
+    return {k: v[rows] for k, v in batch.items()}
+
+
+def test_a_camera_slot_no_sample_fills_is_left_out_and_changes_no_output():
+    """The third slot of a two-camera robot holds only masked tokens: leaving it out of the sequence (the batch
+    fills it nowhere) gives the same chunks and latent outputs as computing it (another sample fills it)."""
+    model = _policy().eval()
+    batch = synthetic_batch(4, 32, seed=1)
+    batch["camera_mask"][:] = torch.tensor([True, False])
+    batch["camera_mask"][3, 1] = True  # only the last sample fills slot 1
+    noise = torch.randn(4, 50, 32, generator=torch.Generator().manual_seed(0))
+    some, full = _rows(batch, slice(0, 3)), batch
+    out_some, _ = model.prefix(some)
+    out_full, _ = model.prefix(full)
+    assert out_some.slots.tolist() == [0] and out_full.slots.tolist() == [0, 1]
+    assert out_some.final.shape[1] < out_full.final.shape[1]
+    zmo_some, zmo_full = out_some.final[:, out_some.motion], out_full.final[:3, out_full.motion]
+    assert torch.allclose(zmo_some, zmo_full, atol=1e-5)
+    assert torch.allclose(model.sample(some, noise[:3]), model.sample(full, noise)[:3], atol=1e-5)
+    targets = _targets(3)
+    targets["vision"][:, 1] = 1e3  # an unfilled slot's targets never count
+    a = model(some, noise[:3], torch.full((3,), 0.5), targets).terms
+    b = model(some, noise[:3], torch.full((3,), 0.5), _targets(3)).terms
+    assert torch.equal(a["uvmc_vision"][0], b["uvmc_vision"][0])
+
+
+def test_encoded_images_give_the_same_outputs_as_the_images():
+    """What a frozen image encoder's cached features feed the backbone (train/image_features.py) is what the
+    backbone computes from the images."""
+    model = _policy().eval()
+    batch = synthetic_batch(4, 32, seed=2)
+    b, k = batch["camera_mask"].shape
+    with torch.no_grad():
+        feats = model.backbone.image(batch["image_t"].flatten(0, 1)).unflatten(0, (b, k))
+    noise = torch.randn(4, 50, 32, generator=torch.Generator().manual_seed(0))
+    encoded = {**batch, "image_features": feats}
+    del encoded["image_t"]
+    assert torch.allclose(model.sample(encoded, noise), model.sample(batch, noise), atol=1e-5)

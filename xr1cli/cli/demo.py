@@ -48,6 +48,9 @@ class DemoPlan:
     uvmc: str = "both"  # none: the same policy without latent tokens and without stage 1 (the baseline)
     action_head: str | None = None  # None: the preset's (flow or regression, docs/policy.md)
     base: Path | None = None  # stage 3 starts from this policy checkpoint; None: from scratch (stages 1 and 2 first)
+    # stage 3 of a base keeps the base's image encoder and encodes each frame once: 2.6x the samples/s
+    # (docs/policy.md, "Training speed")
+    freeze_image: bool = True
 
     @staticmethod
     def from_base(base: Path, task: str) -> DemoPlan:
@@ -109,6 +112,7 @@ def demo_steps(plan: DemoPlan, out: Path) -> list[Step]:
         finetune = cli(
             "finetune",
             "--fresh-expert",
+            *(["--freeze-image"] if plan.freeze_image else []),
             data=data,
             out=fine,
             steps=plan.finetune_steps,

@@ -213,7 +213,7 @@ def register(app: typer.Typer) -> None:
 
         if quick and full:
             raise UsageError("--quick and --full: choose one suite")
-        share_cores()  # one torch thread per two cores: see docs/demo.md ("Threads")
+        share_cores()  # every core, the OpenMP spin capped: docs/policy.md ("Training speed")
         plan = QUICK if quick else FULL if full else STANDARD
         plan = dataclasses.replace(
             plan,

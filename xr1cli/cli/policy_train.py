@@ -145,6 +145,12 @@ def register(app: typer.Typer) -> None:
             help="Start the action expert from fresh weights, the rest from --from (a stage-2/3 checkpoint; "
             "docs/base-model.md: 100 % vs 60 % from the shipped base).",
         ),
+        freeze_image: bool = typer.Option(
+            False,
+            "--freeze-image",
+            help="Keep the image encoder of --from (a stage-2/3 checkpoint) and encode every frame once: "
+            'faster steps (docs/policy.md, "Training speed").',
+        ),
         preset: str = typer.Option(
             "cpu", "--preset", help="Policy size when --from is a stage-1 checkpoint.", callback=checks.policy_preset
         ),
@@ -169,6 +175,13 @@ def register(app: typer.Typer) -> None:
         given = _given(state_noise=state_noise, action_head=action_head)
         cfg = _preset(preset, uvmc, language_model, given)
         spec = finetune_spec(
-            str(source.resolve()), spec_data, keep_uvmc, cfg, given, allow_inactive_codes, fresh_expert=fresh_expert
+            str(source.resolve()),
+            spec_data,
+            keep_uvmc,
+            cfg,
+            given,
+            allow_inactive_codes,
+            fresh_expert=fresh_expert,
+            freeze_image=freeze_image,
         )
         _report("stage 3", _train(spec, out, run))

@@ -4,6 +4,7 @@ Batch (from :func:`collate_windows`), with B samples, K = ``max_cameras`` slots,
 
 - ``image_t`` (B, K, 3, H, W) float32 in [-1, 1]: frame t; ``image_h`` the same for frame t + gap (clamped to the
   last frame; gap = ``frame_gap_s``, or ``human_frame_gap_s`` for human video, in frames at the episode's fps).
+  Only the keys of :attr:`WindowDataset.images` (both by default).
 - ``camera_mask`` (B, K) bool: slot holds a camera (a missing camera is an all-zero image, masked);
   ``camera_is_wrist`` (B, K) bool. Slots are fixed per embodiment: external cameras first, then wrist cameras,
   in description order (see :func:`embodiment_slots`); a camera one episode lacks is a masked zero slot.
@@ -52,6 +53,7 @@ from xr1cli.errors import DataError, UsageError, XR1Error
 from xr1cli.sample_layout import CHUNK, FRAME_GAP_S, HUMAN_FRAME_GAP_S, MAX_CAMERAS, MAX_DIM
 
 log = logging.getLogger(__name__)
+IMAGE_KEYS = ("image_t", "image_h")
 
 
 @dataclass(frozen=True)
@@ -180,6 +182,9 @@ class WindowDataset(Dataset):
                 )
         self.stats = stats if stats is not None else dataset_stats(self.index)
         self.dataset_id = dataset_id
+        # the frames a window decodes: stages that need no future frame (or no image at all, with the image
+        # encoder's features computed once) leave them out and skip their JPEG decoding
+        self.images: tuple[str, ...] = IMAGE_KEYS
         self.cache = cache if cache is not None else FrameCache(self.config.cache_bytes)
         self.slots = embodiment_slots(self.index.episodes, self.config.max_cameras)
         self.episodes: list[_Episode] = []
@@ -301,9 +306,9 @@ class WindowDataset(Dataset):
         time_mask = steps < n
         has_actions = ep.dim > 0
         actions = np.where(time_mask[:, None], ep.actions[np.minimum(steps, n - 1)], 0.0).astype(np.float32)
+        frame = {"image_t": t, "image_h": min(t + ep.gap, n - 1)}
         return {
-            "image_t": self.slot_frames(e, t),
-            "image_h": self.slot_frames(e, min(t + ep.gap, n - 1)),
+            **{k: self.slot_frames(e, frame[k]) for k in self.images},
             "camera_mask": ep.present,
             "camera_is_wrist": ep.wrist,
             "state": ep.state[t],
@@ -321,8 +326,9 @@ def collate_windows(samples: list[dict[str, Any]]) -> dict[str, Any]:
     """Stack samples into the batch dict described in the module docstring."""
     out: dict[str, Any] = {}
     mask = torch.from_numpy(np.stack([s["camera_mask"] for s in samples]))
-    for key in ("image_t", "image_h"):
-        out[key] = image_tensor(np.stack([s[key] for s in samples]), mask)
+    for key in IMAGE_KEYS:
+        if key in samples[0]:
+            out[key] = image_tensor(np.stack([s[key] for s in samples]), mask)
     out["camera_mask"] = mask
     for key in ("camera_is_wrist", "state", "actions", "action_time_mask", "dim_mask"):
         out[key] = torch.from_numpy(np.stack([s[key] for s in samples]))

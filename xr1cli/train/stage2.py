@@ -25,6 +25,7 @@ from xr1cli.models.policy.targets import IndexedWindows, Stage1Targets, collate_
 from xr1cli.train.codes import require_active_codebook
 from xr1cli.train.config import TrainConfig
 from xr1cli.train.flow_stage import flow_draws, metrics_lines, weighted_total
+from xr1cli.train.image_features import ImageFeatures
 from xr1cli.train.loop import Batch, Stage, StepContext, TrainResult, seeded, train
 from xr1cli.train.stage1 import DataSpec, load_windows, read_run_config
 
@@ -36,13 +37,15 @@ def _unwrap(model: nn.Module) -> XR1Policy:
 class PolicyLoss:
     """Weighted sum of the policy's (sum, count) terms; UVMC terms only where ``targets`` is set."""
 
-    def __init__(self, targets: Stage1Targets | None) -> None:
-        self.targets = targets
+    def __init__(self, targets: Stage1Targets | None, features: ImageFeatures | None = None) -> None:
+        self.targets, self.features = targets, features
 
     def __call__(self, model: nn.Module, batch: Batch, ctx: StepContext) -> tuple[torch.Tensor, dict[str, float]]:
         cfg = _unwrap(model).cfg
         noise, time = flow_draws(cfg, ctx)
         targets = self.targets(batch, ctx.device) if self.targets is not None else None  # from the clean batch
+        if self.features is not None:
+            batch = {**batch, "image_features": self.features(batch["window"]).to(ctx.device)}
         if cfg.state_noise > 0:  # proprio noise: the state alone must not tell where the arm is heading
             gen = torch.Generator().manual_seed(ctx.step_seed + 1)  # drawn for the global batch, like the flow noise
             jitter = (torch.randn(ctx.global_batch, cfg.max_dim, generator=gen)[ctx.rows] * cfg.state_noise).to(
@@ -110,6 +113,8 @@ class RunSpec:
     init_from: str | None  # checkpoint the weights start from (stage 1, 2 or 3)
     # stage 3 from a policy checkpoint: the action expert starts from fresh (seeded) weights, the rest from init_from
     fresh_expert: bool = False
+    # the image encoder keeps init_from's weights; its features of every frame are computed once (image_features.py)
+    freeze_image: bool = False
 
 
 def window_config(cfg: PolicyConfig, stage1: str | None) -> Any:
@@ -172,6 +177,16 @@ def run(
     robots = _robots(mixed)
     model, parts = initial_model(spec, train_cfg.seed, load=not resume)
     targets = Stage1Targets(spec.stage1, stats, mixed) if spec.uvmc_loss else None
+    features = None
+    if spec.freeze_image:
+        model.backbone.image.requires_grad_(False)
+        im = spec.model.image
+        features = ImageFeatures(model.backbone.image, mixed, ((im.image_size // im.patch) ** 2, im.encoder.width))
+    # decode only the frames a step uses: the future frame feeds computed stage-1 targets alone
+    needs_targets = targets is not None and not targets.cached
+    images = ("image_t",) * (features is None or needs_targets) + ("image_h",) * needs_targets
+    for d in mixed.datasets:
+        d.images = images
     if not spec.uvmc_loss:  # heads without a loss: frozen, so DDP does not wait for their gradients
         for head in (model.motion_head, model.vision_head):
             if head is not None:
@@ -183,13 +198,18 @@ def run(
         "robots": robots,
         "objective": {"uvmc_loss": spec.uvmc_loss},
         "stage1": spec.stage1,
-        "init": {"from": spec.init_from, "parts": parts, "fresh_expert": spec.fresh_expert},
+        "init": {
+            "from": spec.init_from,
+            "parts": parts,
+            "fresh_expert": spec.fresh_expert,
+            "freeze_image": spec.freeze_image,
+        },
     }
     summary_cfg = {**config, "_stage": spec.stage}
     stage = Stage(
         name=spec.stage,
         model=model,
-        loss=PolicyLoss(targets),
+        loss=PolicyLoss(targets, features),
         dataset=IndexedWindows(mixed),
         collate=collate_indexed,
         config=config,
@@ -213,6 +233,7 @@ def spec_from_run(out: Path, stage: str) -> tuple[RunSpec, TrainConfig]:
         c["stage1"],
         c["init"]["from"],
         bool(c["init"].get("fresh_expert", False)),  # runs before the option had none
+        bool(c["init"].get("freeze_image", False)),
     )
     return spec, TrainConfig.from_dict(c["train"])
 
@@ -245,11 +266,13 @@ def finetune_spec(
     overrides: dict[str, Any] | None = None,
     allow_inactive: bool = False,
     fresh_expert: bool = False,
+    freeze_image: bool = False,
 ) -> RunSpec:
     """Stage 3 from a stage-2/3 checkpoint (all weights, L_act; ``keep_uvmc``: + L_uvmc), or from a stage-1 one.
 
     ``fresh_expert`` (policy checkpoints only): every weight but the action expert's from ``source``; the expert
-    starts fresh. A deviation from the paper (which fine-tunes all of them), kept because a base model's expert,
+    starts fresh. ``freeze_image`` (policy checkpoints only): the image encoder keeps ``source``'s weights and its
+    features are computed once (docs/policy.md, "Training speed"). A deviation from the paper (which fine-tunes all of them), kept because a base model's expert,
     pretrained on the mix, fine-tuned to 60 % where a fresh one reached 100 % (docs/base-model.md).
 
     From stage 1 it is the paper's "DT" (Table 5): a fresh ``cfg`` backbone, the expert from the motion decoder,
@@ -259,6 +282,8 @@ def finetune_spec(
     ck = open_checkpoint(source)
     if ck.stage == STAGE1 and fresh_expert:
         raise UsageError(f"--fresh-expert: {source} is a stage-1 checkpoint; its motion decoder is the expert's start")
+    if ck.stage == STAGE1 and freeze_image:
+        raise UsageError(f"--freeze-image: {source} is a stage-1 checkpoint; a policy's image encoder is trained there")
     if ck.stage == STAGE1:
         assert cfg is not None
         require_active_codebook(source, allow_inactive)
@@ -274,4 +299,5 @@ def finetune_spec(
         stage1 = str((Path(source) / stage1).resolve())
     if keep_uvmc and stage1 is None:
         raise UsageError(f"--keep-uvmc: {source} names no stage-1 checkpoint to compute UVMC targets")
-    return RunSpec(FINETUNE, model, tuple(ck.config["vocabulary"]), data, keep_uvmc, stage1, str(source), fresh_expert)
+    vocab = tuple(ck.config["vocabulary"])
+    return RunSpec(FINETUNE, model, vocab, data, keep_uvmc, stage1, str(source), fresh_expert, freeze_image)

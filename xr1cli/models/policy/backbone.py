@@ -77,7 +77,8 @@ class BackboneOutput:
     final: torch.Tensor  # (B, N, W) after the final LayerNorm
     valid: torch.Tensor  # (B, N) bool
     motion: slice  # [ZMO] positions
-    vision: slice  # [ZVIS] positions, K x n_codes
+    vision: slice  # [ZVIS] positions, len(slots) x n_codes
+    slots: torch.Tensor  # (k,) the camera slots in the sequence: those some sample of the batch fills
 
 
 class ObservationBackbone(nn.Module):
@@ -98,15 +99,19 @@ class ObservationBackbone(nn.Module):
         self.zvis = nn.Parameter(torch.randn(1, k, cfg.n_codes, w) * 0.02) if cfg.has_vision else None
         self.transformer = Transformer(cfg.backbone)
 
-    def _image_tokens(self, flat: torch.Tensor, present: torch.Tensor) -> torch.Tensor:
-        """(N, 3, H, W) images -> (N, tokens, W); only present cameras are encoded.
+    def _image_tokens(self, flat: torch.Tensor, present: torch.Tensor, encoded: bool) -> torch.Tensor:
+        """(N, 3, H, W) images, or (N, P, C) image-encoder features where ``encoded`` -> (N, tokens, W); only
+        present cameras are encoded.
 
         A masked slot's tokens are never attended to, so computing them was wasted work (a third of the image
         encoder for a two-camera robot in three slots); they stay zero."""
 
+        def tokens(x: torch.Tensor) -> torch.Tensor:
+            return self.resampler(x if encoded else self.image(x))
+
         if bool(present.all()):
-            return self.resampler(self.image(flat))
-        out = self.resampler(self.image(flat[present]))
+            return tokens(flat)
+        out = tokens(flat[present])
         full = out.new_zeros(flat.shape[0], *out.shape[1:])
         full[present] = out
         return full
@@ -117,12 +122,23 @@ class ObservationBackbone(nn.Module):
         camera_mask: torch.Tensor,
         instructions: Sequence[str],
         state: torch.Tensor,
+        encoded: bool = False,
     ) -> BackboneOutput:
-        """Args: images (B, K, 3, H, W) in [-1, 1], K <= max_cameras slots; camera_mask (B, K); state (B, D)."""
+        """Args: images (B, K, 3, H, W) in [-1, 1], K <= max_cameras slots, or with ``encoded`` (B, K, P, C) features
+        of the image encoder (a frozen one's, computed once: ``xr1cli/train/image_features.py``); camera_mask
+        (B, K); state (B, D).
+
+        Slots that no sample of the batch fills (the third slot of a two-camera robot) hold only masked tokens:
+        they are left out of the sequence, which changes no valid token's output and saves their compute."""
+        filled = camera_mask.any(0)
+        slots = torch.arange(camera_mask.shape[1], device=camera_mask.device)
+        if not bool(filled.all()):
+            slots = slots[filled]
+            images, camera_mask = images[:, slots], camera_mask[:, slots]
         b, k = camera_mask.shape
         dev = images.device
-        img = self._image_tokens(images.flatten(0, 1), camera_mask.flatten())  # (B K, tokens, W)
-        img = img.unflatten(0, (b, k)) + self.camera[:, :k]  # (B, K, tokens, W)
+        img = self._image_tokens(images.flatten(0, 1), camera_mask.flatten(), encoded)  # (B k, tokens, W)
+        img = img.unflatten(0, (b, k)) + self.camera[:, slots]  # (B, k, tokens, W)
         n_img = img.shape[2]
         lang, lang_mask = self.language(instructions, dev)
         parts = [img.flatten(1, 2), lang, self.state_in(state)[:, None]]
@@ -136,7 +152,7 @@ class ObservationBackbone(nn.Module):
             motion = slice(start, start + self.cfg.n_codes)
             start = motion.stop
         if self.zvis is not None:
-            parts.append(self.zvis[:, :k].expand(b, -1, -1, -1).flatten(1, 2))
+            parts.append(self.zvis[:, slots].expand(b, -1, -1, -1).flatten(1, 2))
             valid.append(camera_mask[:, :, None].expand(-1, -1, self.cfg.n_codes).flatten(1))
             vision = slice(start, start + k * self.cfg.n_codes)
         x = torch.cat(parts, dim=1)
@@ -149,4 +165,4 @@ class ObservationBackbone(nn.Module):
         for blk in self.transformer.blocks:
             x = blk(x, mask)
             hiddens.append(x)
-        return BackboneOutput(hiddens, self.transformer.ln(x), ok, motion, vision)
+        return BackboneOutput(hiddens, self.transformer.ln(x), ok, motion, vision, slots)

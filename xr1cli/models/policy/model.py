@@ -50,7 +50,9 @@ class XR1Policy(nn.Module):
         self.layer_map = [max(0, round((j + 1) * d_b / d_e) - 1) for j in range(d_e)]
 
     def prefix(self, batch: Batch) -> tuple[BackboneOutput, KV]:
-        out = self.backbone(batch["image_t"], batch["camera_mask"], batch["instruction"], batch["state"])
+        encoded = "image_features" in batch  # a frozen image encoder's features, computed once
+        images = batch["image_features"] if encoded else batch["image_t"]
+        out = self.backbone(images, batch["camera_mask"], batch["instruction"], batch["state"], encoded)
         if self.cfg.layout == "encoder-decoder":
             hiddens = [out.final] * len(self.layer_map)
         else:
@@ -71,10 +73,10 @@ class XR1Policy(nn.Module):
             err = torch.where(has_actions, err, torch.zeros_like(err))
             res.terms["uvmc_motion"] = (err.sum(), has_actions.sum() * cfg.n_codes * cfg.code_dim, cfg.weights.motion)
         if targets is not None and self.vision_head is not None and "vision" in targets:
-            b, k = batch["camera_mask"].shape
+            cam = batch["camera_mask"][:, out.slots]
+            b, k = cam.shape
             pred = self.vision_head(out.final[:, out.vision]).view(b, k, cfg.n_codes, cfg.code_dim)
-            cam = batch["camera_mask"]
-            err = (pred - targets["vision"]).pow(2).sum(dim=(2, 3))
+            err = (pred - targets["vision"][:, out.slots]).pow(2).sum(dim=(2, 3))
             err = torch.where(cam, err, torch.zeros_like(err))
             res.terms["uvmc_vision"] = (err.sum(), cam.sum() * cfg.n_codes * cfg.code_dim, cfg.weights.vision)
         valid = valid_action_mask(batch["action_time_mask"], batch["dim_mask"], has_actions)

@@ -101,6 +101,11 @@ class Stage1Targets:
             self.cache = {k: torch.cat(v) for k, v in parts.items()}
             self.rows = rows
 
+    @property
+    def cached(self) -> bool:
+        """Every window's targets come from a cache (no batch needs its images for them)."""
+        return self.rows is not None and bool((self.rows >= 0).all())
+
     @torch.no_grad()
     def __call__(self, batch: Batch, device: torch.device) -> dict[str, torch.Tensor]:
         if self.rows is not None and "window" in batch:

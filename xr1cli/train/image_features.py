@@ -1,0 +1,55 @@
+"""A frozen image encoder's features of every training frame, computed once (``finetune --freeze-image``).
+
+With the image encoder frozen its output for a frame never changes between steps, so each frame is decoded and
+encoded once, at the first step, instead of in every step that draws it: the JPEG decoding and the ResNet stem
+were about half of a stage-3 step on a CPU (docs/policy.md, "Training speed"). The backbone reads the features
+where the batch has ``image_features``; at inference the same frozen encoder computes them live from the camera.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+from torch import nn
+
+from xr1cli.data.preprocess import image_tensor
+
+ENCODE_BATCH = 64  # images per encoder call while the features are built
+
+
+class ImageFeatures:
+    """``features(window_indices)`` -> (B, K, P, C): the encoder's output for frame t of each window's K slots
+    (zeros where a slot has no camera). Built on the first call, so a resumed run encodes with its loaded weights."""
+
+    def __init__(self, encoder: nn.Module, mixed: Any, shape: tuple[int, int]) -> None:
+        self.encoder, self.mixed, self.shape = encoder, mixed, shape  # shape: (P, C) per image
+        self.table: torch.Tensor | None = None  # (frames, K, P, C)
+        self.rows: torch.Tensor | None = None  # (windows,) row of each window's frame t
+
+    @torch.no_grad()
+    def build(self) -> None:
+        parts, rows, base = [], [], 0
+        for d in self.mixed.datasets:
+            starts = []
+            for e, ep in enumerate(d.episodes):
+                frames = d.frames(e)  # (T, P, H, W, 3): the present cameras, in slot order
+                t, p = frames.shape[:2]
+                images = image_tensor(frames, torch.ones(t, p, dtype=torch.bool)).flatten(0, 1)
+                full = torch.zeros(t, len(ep.present), *self.shape)
+                if p:
+                    feats = torch.cat([self.encoder(x) for x in images.split(ENCODE_BATCH)])
+                    full[:, torch.from_numpy(ep.present)] = feats.unflatten(0, (t, p))
+                parts.append(full)
+                starts.append(base)
+                base += t
+            start = torch.tensor(starts, dtype=torch.int64)
+            samples = torch.from_numpy(d.samples).to(torch.int64)
+            rows.append(start[samples[:, 0]] + samples[:, 1])
+        self.table, self.rows = torch.cat(parts), torch.cat(rows)
+
+    def __call__(self, windows: torch.Tensor) -> torch.Tensor:
+        if self.table is None:
+            self.build()
+        assert self.table is not None and self.rows is not None
+        return self.table[self.rows[windows.cpu()]]
