@@ -2,16 +2,18 @@
 
 Each tree runs stage 3 exactly as its own ``xr1 demo`` does: the command comes from that tree's ``demo_steps`` and
 the torch threads from its ``share_cores`` (at d2c9ca4, the commit issue #12 measured: ``finetune --from`` a
-stage-2 run, one thread; now ``finetune --fresh-expert --freeze-image --from`` the shipped base). The stages
-before it run at a few steps each: they only make the checkpoint stage 3 starts from. Each round runs every tree
-once, in turn, so a change of load on this shared machine hits both alike; the ratios are the figures.
+stage-2 run, one thread; now ``finetune --fresh-expert --from`` the shipped base, ``--freeze-stem`` where the
+task's budget says so, every core). The stages before it run at a few steps each: they only make the checkpoint
+stage 3 starts from. Each round runs every tree once, in turn, so a change of load on this shared machine hits
+both alike; the ratios are the figures.
 
 Reported per tree: steady samples/s (the median of the logged periods after the first), the fixed cost of the
-command (start-up, data loading and, with ``--freeze-image``, the one pass that encodes every frame), and the
+command (start-up, data loading and, with ``--freeze-stem``, the one pass that encodes every frame), and the
 wall time of 1,000 stage-3 steps that follows from the two.
 
-Usage: `.venv/bin/python benchmarks/train_throughput.py --data EPISODES --trees OLD_CHECKOUT . [--steps 100]`
-(EPISODES: the demo's recording, e.g. demo_out/episodes; an older commit: `git worktree add /tmp/old d2c9ca4`).
+Usage: `.venv/bin/python benchmarks/train_throughput.py --data EPISODES --trees OLD_CHECKOUT . [--steps 100]
+[--task pick_place]` (EPISODES: the demo's recording of the task, e.g. demo_out/episodes; an older commit:
+`git worktree add /tmp/old d2c9ca4`).
 `--smoke`: this tree, 3 steps, on two generated episodes.
 """
 
@@ -35,12 +37,12 @@ from xr1cli.cli.main import main
 from xr1cli.pipeline import share_cores
 import torch
 
-out, data, steps = Path(sys.argv[1]), Path(sys.argv[2]), int(sys.argv[3])
+out, data, steps, task = Path(sys.argv[1]), Path(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 share_cores()
 if hasattr(demo.DemoPlan, "from_base"):
-    plan = demo.DemoPlan.from_base(demo.BASE_MODELS["both"], "press_button")
-else:
-    plan = demo.DemoPlan()
+    plan = demo.DemoPlan.from_base(demo.BASE_MODELS["both"], task)
+else:  # before the shipped base (d2c9ca4): stages 1-3 on the task's demonstrations
+    plan = dataclasses.replace(demo.DemoPlan(), task=task)
 plan = dataclasses.replace(plan, finetune_steps=steps, codes_steps=10, pretrain_steps=10)
 out.mkdir(parents=True)
 (out / "episodes").symlink_to(data.resolve(), target_is_directory=True)
@@ -57,12 +59,12 @@ for step in demo.demo_steps(plan, out):
 """
 
 
-def run_tree(tree: Path, data: Path, steps: int, work: Path) -> dict:
+def run_tree(tree: Path, data: Path, steps: int, task: str, work: Path) -> dict:
     out = work / f"run-{len(list(work.iterdir()))}"
     env = {k: v for k, v in os.environ.items() if k != "OMP_NUM_THREADS"}  # the tree's demo picks its threads
     env["PYTHONPATH"] = str(tree.resolve())
     r = subprocess.run(
-        [sys.executable, "-c", WORKER, str(out), str(data), str(steps)],
+        [sys.executable, "-c", WORKER, str(out), str(data), str(steps), task],
         env=env,
         cwd=tree,
         capture_output=True,
@@ -84,6 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--trees", type=Path, nargs="+", default=[Path(".")], help="code trees (checkouts) to compare")
     p.add_argument("--steps", type=int, default=100)
     p.add_argument("--rounds", type=int, default=1)
+    p.add_argument("--task", default="press_button", help="the demo's task (its budget picks the stage-3 options)")
     p.add_argument("--smoke", action="store_true", help="this tree, 3 steps, on two generated episodes")
     a = p.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
@@ -99,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
         runs: dict[str, list[dict]] = {str(t): [] for t in a.trees}
         for _ in range(a.rounds):
             for tree in a.trees:
-                res = run_tree(tree, a.data, a.steps, work / "runs")
+                res = run_tree(tree, a.data, a.steps, a.task, work / "runs")
                 runs[str(tree)].append(res)
                 print(f"{tree}: {res['steady']:.1f} samples/s, {res['threads']} thread(s): {' '.join(res['argv'][:3])}")
     first = statistics.median(r["steady"] for r in runs[str(a.trees[0])])

@@ -200,14 +200,14 @@ def test_a_camera_slot_no_sample_fills_is_left_out_and_changes_no_output():
     assert torch.equal(a["uvmc_vision"][0], b["uvmc_vision"][0])
 
 
-def test_encoded_images_give_the_same_outputs_as_the_images():
-    """What a frozen image encoder's cached features feed the backbone (train/image_features.py) is what the
+def test_patch_embeddings_give_the_same_outputs_as_the_images():
+    """What a frozen stem's cached patch embeddings feed the backbone (train/image_features.py) is what the
     backbone computes from the images."""
     model = _policy().eval()
     batch = synthetic_batch(4, 32, seed=2)
     b, k = batch["camera_mask"].shape
     with torch.no_grad():
-        feats = model.backbone.image(batch["image_t"].flatten(0, 1)).unflatten(0, (b, k))
+        feats = model.backbone.image.patches(batch["image_t"].flatten(0, 1)).unflatten(0, (b, k))
     noise = torch.randn(4, 50, 32, generator=torch.Generator().manual_seed(0))
     encoded = {**batch, "image_features": feats}
     del encoded["image_t"]

@@ -94,7 +94,7 @@ def test_finetune_from_pretrain_drops_or_keeps_uvmc(tmp_path, pretrained, single
     rows = _metrics(out)
     assert ("uvmc_motion" in rows[0]) is keep and "action" in rows[0]
     ck = open_checkpoint(out, "stage3")
-    init = {"from": str(pretrained.resolve()), "parts": ["all weights"], "fresh_expert": False, "freeze_image": False}
+    init = {"from": str(pretrained.resolve()), "parts": ["all weights"], "fresh_expert": False, "freeze_stem": False}
     assert ck.config["init"] == init
     # the very first step of fine-tuning already sees the pretrained weights: its action loss is pretrain-level
     assert rows[0]["action"] < 1.5 * _mean(_metrics(pretrained)[-5:], "action")
@@ -116,26 +116,25 @@ def test_finetune_fresh_expert_keeps_the_backbone_and_starts_the_expert_fresh(tm
     assert refused.code == 2 and "is a stage-1 checkpoint" in refused.err
 
 
-def test_finetune_freeze_image_keeps_the_encoder_and_feeds_the_features_it_computes(
-    tmp_path, pretrained, stage1, single
-):
+def test_finetune_freeze_stem_keeps_the_stem_and_feeds_the_embeddings_it_computes(tmp_path, pretrained, stage1, single):
     args = ["finetune", "--from", str(pretrained), "--data", str(single), "--steps", "3", "--log-every", "1"]
     live, frozen = tmp_path / "live", tmp_path / "frozen"
     assert run_cli(*args, "--out", str(live), "--no-progress").code == 0
-    r = run_cli(*args, "--out", str(frozen), "--freeze-image", "--stop-at", "1", "--no-progress")
+    r = run_cli(*args, "--out", str(frozen), "--freeze-stem", "--stop-at", "1", "--no-progress")
     assert r.code == 0, r.err
     r = run_cli("finetune", "--resume", "--out", str(frozen), "--no-progress")  # rebuilds the features, frozen
     assert r.code == 0, r.err
-    # step 1 computes the same forward pass: the features encoded once are the live encoder's
+    # step 1 computes the same forward pass: the patch embeddings computed once are the live stem's
     assert _metrics(frozen)[0]["loss"] == pytest.approx(_metrics(live)[0]["loss"], rel=1e-4)
     ck = open_checkpoint(frozen, "stage3")
-    assert ck.config["init"]["freeze_image"] is True and _metrics(frozen)[-1]["step"] == 3
+    assert ck.config["init"]["freeze_stem"] is True and _metrics(frozen)[-1]["step"] == 3
     before, after = open_checkpoint(pretrained, "stage2").weights(), ck.weights()
-    image = [k for k in after if k.startswith("backbone.image.")]
-    assert image and all(torch.equal(after[k], before[k]) for k in image)
-    assert not all(torch.equal(after[k], before[k]) for k in after if k.startswith("backbone.transformer."))
+    stem = [k for k in after if k.startswith("backbone.image.embed.")]  # the tiny preset's linear patch stem
+    assert stem and all(torch.equal(after[k], before[k]) for k in stem)
+    for trained in ("backbone.image.transformer.", "backbone.transformer."):  # the encoder's layers still train
+        assert not all(torch.equal(after[k], before[k]) for k in after if k.startswith(trained))
     refused = run_cli("finetune", "--from", str(stage1), "--data", str(single), "--out",
-                      str(tmp_path / "x"), "--freeze-image", "--steps", "1", "--no-progress")  # fmt: skip
+                      str(tmp_path / "x"), "--freeze-stem", "--steps", "1", "--no-progress")  # fmt: skip
     assert refused.code == 2 and "is a stage-1 checkpoint" in refused.err
 
 

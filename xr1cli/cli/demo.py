@@ -48,16 +48,18 @@ class DemoPlan:
     uvmc: str = "both"  # none: the same policy without latent tokens and without stage 1 (the baseline)
     action_head: str | None = None  # None: the preset's (flow or regression, docs/policy.md)
     base: Path | None = None  # stage 3 starts from this policy checkpoint; None: from scratch (stages 1 and 2 first)
-    # stage 3 of a base keeps the base's image encoder and encodes each frame once: 2.6x the samples/s
-    # (docs/policy.md, "Training speed")
-    freeze_image: bool = True
+    # stage 3 of a base keeps the base's image stem and runs each frame through it once (finetune --freeze-stem:
+    # 3.5x the samples/s; docs/policy.md, "Training speed"), on the tasks where that was measured to cost nothing
+    freeze_stem: bool = False
 
     @staticmethod
     def from_base(base: Path, task: str) -> DemoPlan:
         """Fine-tune a shipped base model: stages 1 and 2 are already paid for, so the budget goes to stage 3
         (the task's, where one was measured: :data:`BASE_BUDGETS`)."""
-        b = BASE_BUDGETS.get(task, BASE_BUDGETS["press_button"])
-        return DemoPlan(task=task, base=base, episodes=b.episodes, finetune_steps=b.finetune_steps)
+        b = BASE_BUDGETS.get(task, OTHER_TASKS)
+        return DemoPlan(
+            task=task, base=base, episodes=b.episodes, finetune_steps=b.finetune_steps, freeze_stem=b.freeze_stem
+        )
 
     @property
     def method(self) -> str:
@@ -82,18 +84,23 @@ class DemoPlan:
 
 @dataclass(frozen=True)
 class TaskBudget:
-    """What fine-tuning the base model on one task needs: demonstrations and stage-3 steps."""
+    """What fine-tuning the base model on one task needs: demonstrations, stage-3 steps, whether the image stem
+    may stay frozen (``finetune --freeze-stem``)."""
 
     episodes: int
     finetune_steps: int
+    freeze_stem: bool = False
 
 
-# Measured per task (README's task table, docs/demo.md "Session 10"); other tasks get press_button's.
+# Measured per task (README's task table, docs/demo.md "Sessions 10-11"). A frozen stem keeps press_button at
+# 148/150 over three training seeds and 3.5x faster; it drops pick_place from 33/50 to 4/50 (its grasp needs
+# the image features trained on the cube), so it is only where it was measured harmless.
 BASE_BUDGETS = {
-    "press_button": TaskBudget(100, 1000),
+    "press_button": TaskBudget(100, 1000, freeze_stem=True),
     "pick_place": TaskBudget(150, 3000),  # a grasp and a place: 3x the steps
     "stack": TaskBudget(150, 3000),  # pick_place's budget; placing on a cube needs more (README's task table)
 }
+OTHER_TASKS = TaskBudget(100, 1000)  # press_button's budget, the stem trained
 
 
 def demo_steps(plan: DemoPlan, out: Path) -> list[Step]:
@@ -112,7 +119,7 @@ def demo_steps(plan: DemoPlan, out: Path) -> list[Step]:
         finetune = cli(
             "finetune",
             "--fresh-expert",
-            *(["--freeze-image"] if plan.freeze_image else []),
+            *(["--freeze-stem"] if plan.freeze_stem else []),
             data=data,
             out=fine,
             steps=plan.finetune_steps,

@@ -145,11 +145,11 @@ def register(app: typer.Typer) -> None:
             help="Start the action expert from fresh weights, the rest from --from (a stage-2/3 checkpoint; "
             "docs/base-model.md: 100 % vs 60 % from the shipped base).",
         ),
-        freeze_image: bool = typer.Option(
+        freeze_stem: bool = typer.Option(
             False,
-            "--freeze-image",
-            help="Keep the image encoder of --from (a stage-2/3 checkpoint) and encode every frame once: "
-            'faster steps (docs/policy.md, "Training speed").',
+            "--freeze-stem",
+            help="Keep the image stem (the convolutions) of --from (a stage-2/3 checkpoint) and run every frame "
+            'through it once: faster steps (docs/policy.md, "Training speed").',
         ),
         preset: str = typer.Option(
             "cpu", "--preset", help="Policy size when --from is a stage-1 checkpoint.", callback=checks.policy_preset
@@ -182,6 +182,6 @@ def register(app: typer.Typer) -> None:
             given,
             allow_inactive_codes,
             fresh_expert=fresh_expert,
-            freeze_image=freeze_image,
+            freeze_stem=freeze_stem,
         )
         _report("stage 3", _train(spec, out, run))

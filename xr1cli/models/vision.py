@@ -106,7 +106,18 @@ class ImageEncoder(nn.Module):
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
         """(N, 3, H, W) in [-1, 1] -> (N, P, W) patch features."""
-        x = self.stem(images) if self.stem is not None else self.embed(patchify(images, self.patch))
+        return self.from_patches(self.patches(images))
+
+    def patches(self, images: torch.Tensor) -> torch.Tensor:
+        """(N, 3, H, W) -> (N, P, W): the patch embedding (the stem), before positions and the transformer."""
+        return self.stem(images) if self.stem is not None else self.embed(patchify(images, self.patch))
+
+    def patch_embedding(self) -> nn.Module:
+        """The module :meth:`patches` runs (what ``finetune --freeze-stem`` freezes)."""
+        return self.stem if self.stem is not None else self.embed
+
+    def from_patches(self, x: torch.Tensor) -> torch.Tensor:
+        """(N, P, W) patch embeddings -> (N, P, W) patch features."""
         return self.transformer(x + self.pos)
 
 

@@ -1,17 +1,18 @@
-"""A frozen image encoder's features of every training frame, computed once (``finetune --freeze-image``).
+"""A frozen image stem's output for every training frame, computed once (``finetune --freeze-stem``).
 
-With the image encoder frozen its output for a frame never changes between steps, so each frame is decoded and
-encoded once, at the first step, instead of in every step that draws it: the JPEG decoding and the ResNet stem
-were about half of a stage-3 step on a CPU (docs/policy.md, "Training speed"). The backbone reads the features
-where the batch has ``image_features``; at inference the same frozen encoder computes them live from the camera.
+With the image encoder's patch stem (the ResNet convolutions) frozen, its output for a frame never changes
+between steps, so each frame is decoded and run through the stem once, at the first step, instead of in every
+step that draws it: the JPEG decoding and the stem were about half of a stage-3 step on a CPU (docs/policy.md,
+"Training speed"). The image encoder's transformer and everything after it still train, on these patch
+embeddings (the batch's ``image_features``); at inference the same frozen stem runs live on the camera images.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import torch
-from torch import nn
 
 from xr1cli.data.preprocess import image_tensor
 
@@ -19,10 +20,10 @@ ENCODE_BATCH = 64  # images per encoder call while the features are built
 
 
 class ImageFeatures:
-    """``features(window_indices)`` -> (B, K, P, C): the encoder's output for frame t of each window's K slots
+    """``features(window_indices)`` -> (B, K, P, C): ``encoder``'s output for frame t of each window's K slots
     (zeros where a slot has no camera). Built on the first call, so a resumed run encodes with its loaded weights."""
 
-    def __init__(self, encoder: nn.Module, mixed: Any, shape: tuple[int, int]) -> None:
+    def __init__(self, encoder: Callable[[torch.Tensor], torch.Tensor], mixed: Any, shape: tuple[int, int]) -> None:
         self.encoder, self.mixed, self.shape = encoder, mixed, shape  # shape: (P, C) per image
         self.table: torch.Tensor | None = None  # (frames, K, P, C)
         self.rows: torch.Tensor | None = None  # (windows,) row of each window's frame t

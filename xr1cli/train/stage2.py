@@ -113,8 +113,8 @@ class RunSpec:
     init_from: str | None  # checkpoint the weights start from (stage 1, 2 or 3)
     # stage 3 from a policy checkpoint: the action expert starts from fresh (seeded) weights, the rest from init_from
     fresh_expert: bool = False
-    # the image encoder keeps init_from's weights; its features of every frame are computed once (image_features.py)
-    freeze_image: bool = False
+    # the image encoder's stem keeps init_from's weights; its output for every frame is computed once
+    freeze_stem: bool = False
 
 
 def window_config(cfg: PolicyConfig, stage1: str | None) -> Any:
@@ -178,10 +178,11 @@ def run(
     model, parts = initial_model(spec, train_cfg.seed, load=not resume)
     targets = Stage1Targets(spec.stage1, stats, mixed) if spec.uvmc_loss else None
     features = None
-    if spec.freeze_image:
-        model.backbone.image.requires_grad_(False)
+    if spec.freeze_stem:
+        image = model.backbone.image
+        image.patch_embedding().requires_grad_(False)
         im = spec.model.image
-        features = ImageFeatures(model.backbone.image, mixed, ((im.image_size // im.patch) ** 2, im.encoder.width))
+        features = ImageFeatures(image.patches, mixed, ((im.image_size // im.patch) ** 2, im.encoder.width))
     # decode only the frames a step uses: the future frame feeds computed stage-1 targets alone
     needs_targets = targets is not None and not targets.cached
     images = ("image_t",) * (features is None or needs_targets) + ("image_h",) * needs_targets
@@ -202,7 +203,7 @@ def run(
             "from": spec.init_from,
             "parts": parts,
             "fresh_expert": spec.fresh_expert,
-            "freeze_image": spec.freeze_image,
+            "freeze_stem": spec.freeze_stem,
         },
     }
     summary_cfg = {**config, "_stage": spec.stage}
@@ -233,7 +234,7 @@ def spec_from_run(out: Path, stage: str) -> tuple[RunSpec, TrainConfig]:
         c["stage1"],
         c["init"]["from"],
         bool(c["init"].get("fresh_expert", False)),  # runs before the option had none
-        bool(c["init"].get("freeze_image", False)),
+        bool(c["init"].get("freeze_stem", False)),
     )
     return spec, TrainConfig.from_dict(c["train"])
 
@@ -266,13 +267,13 @@ def finetune_spec(
     overrides: dict[str, Any] | None = None,
     allow_inactive: bool = False,
     fresh_expert: bool = False,
-    freeze_image: bool = False,
+    freeze_stem: bool = False,
 ) -> RunSpec:
     """Stage 3 from a stage-2/3 checkpoint (all weights, L_act; ``keep_uvmc``: + L_uvmc), or from a stage-1 one.
 
     ``fresh_expert`` (policy checkpoints only): every weight but the action expert's from ``source``; the expert
-    starts fresh. ``freeze_image`` (policy checkpoints only): the image encoder keeps ``source``'s weights and its
-    features are computed once (docs/policy.md, "Training speed"). A deviation from the paper (which fine-tunes all of them), kept because a base model's expert,
+    starts fresh. ``freeze_stem`` (policy checkpoints only): the image encoder's patch stem keeps ``source``'s
+    weights and its output for every frame is computed once (docs/policy.md, "Training speed"). A deviation from the paper (which fine-tunes all of them), kept because a base model's expert,
     pretrained on the mix, fine-tuned to 60 % where a fresh one reached 100 % (docs/base-model.md).
 
     From stage 1 it is the paper's "DT" (Table 5): a fresh ``cfg`` backbone, the expert from the motion decoder,
@@ -282,8 +283,8 @@ def finetune_spec(
     ck = open_checkpoint(source)
     if ck.stage == STAGE1 and fresh_expert:
         raise UsageError(f"--fresh-expert: {source} is a stage-1 checkpoint; its motion decoder is the expert's start")
-    if ck.stage == STAGE1 and freeze_image:
-        raise UsageError(f"--freeze-image: {source} is a stage-1 checkpoint; a policy's image encoder is trained there")
+    if ck.stage == STAGE1 and freeze_stem:
+        raise UsageError(f"--freeze-stem: {source} is a stage-1 checkpoint; a policy's image stem is trained there")
     if ck.stage == STAGE1:
         assert cfg is not None
         require_active_codebook(source, allow_inactive)
@@ -300,4 +301,4 @@ def finetune_spec(
     if keep_uvmc and stage1 is None:
         raise UsageError(f"--keep-uvmc: {source} names no stage-1 checkpoint to compute UVMC targets")
     vocab = tuple(ck.config["vocabulary"])
-    return RunSpec(FINETUNE, model, vocab, data, keep_uvmc, stage1, str(source), fresh_expert, freeze_image)
+    return RunSpec(FINETUNE, model, vocab, data, keep_uvmc, stage1, str(source), fresh_expert, freeze_stem)

@@ -100,14 +100,14 @@ class ObservationBackbone(nn.Module):
         self.transformer = Transformer(cfg.backbone)
 
     def _image_tokens(self, flat: torch.Tensor, present: torch.Tensor, encoded: bool) -> torch.Tensor:
-        """(N, 3, H, W) images, or (N, P, C) image-encoder features where ``encoded`` -> (N, tokens, W); only
-        present cameras are encoded.
+        """(N, 3, H, W) images, or (N, P, C) patch embeddings of the image encoder's stem where ``encoded`` ->
+        (N, tokens, W); only present cameras are encoded.
 
         A masked slot's tokens are never attended to, so computing them was wasted work (a third of the image
         encoder for a two-camera robot in three slots); they stay zero."""
 
         def tokens(x: torch.Tensor) -> torch.Tensor:
-            return self.resampler(x if encoded else self.image(x))
+            return self.resampler(self.image.from_patches(x) if encoded else self.image(x))
 
         if bool(present.all()):
             return tokens(flat)
@@ -124,9 +124,9 @@ class ObservationBackbone(nn.Module):
         state: torch.Tensor,
         encoded: bool = False,
     ) -> BackboneOutput:
-        """Args: images (B, K, 3, H, W) in [-1, 1], K <= max_cameras slots, or with ``encoded`` (B, K, P, C) features
-        of the image encoder (a frozen one's, computed once: ``xr1cli/train/image_features.py``); camera_mask
-        (B, K); state (B, D).
+        """Args: images (B, K, 3, H, W) in [-1, 1], K <= max_cameras slots, or with ``encoded`` (B, K, P, C) patch
+        embeddings of the image encoder's stem (a frozen stem's, computed once: ``xr1cli/train/image_features.py``);
+        camera_mask (B, K); state (B, D).
 
         Slots that no sample of the batch fills (the third slot of a two-camera robot) hold only masked tokens:
         they are left out of the sequence, which changes no valid token's output and saves their compute."""

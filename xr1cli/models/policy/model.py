@@ -50,7 +50,7 @@ class XR1Policy(nn.Module):
         self.layer_map = [max(0, round((j + 1) * d_b / d_e) - 1) for j in range(d_e)]
 
     def prefix(self, batch: Batch) -> tuple[BackboneOutput, KV]:
-        encoded = "image_features" in batch  # a frozen image encoder's features, computed once
+        encoded = "image_features" in batch  # a frozen stem's patch embeddings, computed once
         images = batch["image_features"] if encoded else batch["image_t"]
         out = self.backbone(images, batch["camera_mask"], batch["instruction"], batch["state"], encoded)
         if self.cfg.layout == "encoder-decoder":
