@@ -49,7 +49,7 @@ class DemoPlan:
     action_head: str | None = None  # None: the preset's (flow or regression, docs/policy.md)
     base: Path | None = None  # stage 3 starts from this policy checkpoint; None: from scratch (stages 1 and 2 first)
     # stage 3 of a base keeps the base's image stem and runs each frame through it once (finetune --freeze-stem:
-    # 3.5x the samples/s; docs/policy.md, "Training speed"), on the tasks where that was measured to cost nothing
+    # 3.1x the samples/s; docs/policy.md, "Training speed"), on the tasks where it cost no significant success
     freeze_stem: bool = False
 
     @staticmethod
@@ -93,7 +93,7 @@ class TaskBudget:
 
 
 # Measured per task (README's task table, docs/demo.md "Sessions 10-11"). A frozen stem keeps press_button at
-# 148/150 over three training seeds and 3.5x faster; it drops pick_place from 33/50 to 4/50 (its grasp needs
+# 147/150 over three training seeds and 3.1x faster; it drops pick_place from 33/50 to 4/50 (its grasp needs
 # the image features trained on the cube), so it is only where it was measured harmless.
 BASE_BUDGETS = {
     "press_button": TaskBudget(100, 1000, freeze_stem=True),
