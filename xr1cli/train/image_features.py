@@ -1,29 +1,30 @@
 """A frozen image stem's output for every training frame, computed once (``finetune --freeze-stem``).
 
 With the image encoder's patch stem (the ResNet convolutions) frozen, its output for a frame never changes
-between steps, so each frame is decoded and run through the stem once, at the first step, instead of in every
-step that draws it: the JPEG decoding and the stem were about half of a stage-3 step on a CPU (docs/policy.md,
+between steps, so each frame is decoded and run through the stem once, before the first step, instead of in
+every step that draws it: the JPEG decoding and the stem were about half of a stage-3 step on a CPU (docs/policy.md,
 "Training speed"). The image encoder's transformer and everything after it still train, on these patch
 embeddings (the batch's ``image_features``); at inference the same frozen stem runs live on the camera images.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import torch
 
 from xr1cli.data.preprocess import image_tensor
+from xr1cli.models.vision import ImageEncoder
 
 ENCODE_BATCH = 64  # images per encoder call while the features are built
 
 
 class ImageFeatures:
-    """``features(window_indices)`` -> (B, K, P, C): ``encoder``'s output for frame t of each window's K slots
-    (zeros where a slot has no camera). Built on the first call, so a resumed run encodes with its loaded weights."""
+    """``features(window_indices)`` -> (B, K, P, C): ``encoder.patches`` of frame t of each window's K slots
+    (zeros where a slot has no camera). Built by :meth:`build`, or on the first call (a resumed run: with its
+    loaded weights)."""
 
-    def __init__(self, encoder: Callable[[torch.Tensor], torch.Tensor], mixed: Any, shape: tuple[int, int]) -> None:
+    def __init__(self, encoder: ImageEncoder, mixed: Any, shape: tuple[int, int]) -> None:
         self.encoder, self.mixed, self.shape = encoder, mixed, shape  # shape: (P, C) per image
         self.table: torch.Tensor | None = None  # (frames, K, P, C)
         self.rows: torch.Tensor | None = None  # (windows,) row of each window's frame t
@@ -39,7 +40,8 @@ class ImageFeatures:
                 images = image_tensor(frames, torch.ones(t, p, dtype=torch.bool)).flatten(0, 1)
                 full = torch.zeros(t, len(ep.present), *self.shape)
                 if p:
-                    feats = torch.cat([self.encoder(x) for x in images.split(ENCODE_BATCH)])
+                    dev = next(self.encoder.parameters()).device  # CPU, or a resumed run's GPU
+                    feats = torch.cat([self.encoder.patches(x.to(dev)).cpu() for x in images.split(ENCODE_BATCH)])
                     full[:, torch.from_numpy(ep.present)] = feats.unflatten(0, (t, p))
                 parts.append(full)
                 starts.append(base)

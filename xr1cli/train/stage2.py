@@ -182,7 +182,9 @@ def run(
         image = model.backbone.image
         image.patch_embedding().requires_grad_(False)
         im = spec.model.image
-        features = ImageFeatures(image.patches, mixed, ((im.image_size // im.patch) ** 2, im.encoder.width))
+        features = ImageFeatures(image, mixed, ((im.image_size // im.patch) ** 2, im.encoder.width))
+        if not resume:  # before the progress bar starts; a resume builds it at its first step, with loaded weights
+            features.build()
     # decode only the frames a step uses: the future frame feeds computed stage-1 targets alone
     needs_targets = targets is not None and not targets.cached
     images = ("image_t",) * (features is None or needs_targets) + ("image_h",) * needs_targets
