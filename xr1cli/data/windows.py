@@ -182,8 +182,8 @@ class WindowDataset(Dataset):
                 )
         self.stats = stats if stats is not None else dataset_stats(self.index)
         self.dataset_id = dataset_id
-        # the frames a window decodes: stages that need no future frame (or no image at all, with the image
-        # encoder's features computed once) leave them out and skip their JPEG decoding
+        # the frames a window decodes: stages that need no future frame (or no image at all, with a frozen
+        # stem's output computed once: train/image_features.py) leave them out and skip their JPEG decoding
         self.images: tuple[str, ...] = IMAGE_KEYS
         self.cache = cache if cache is not None else FrameCache(self.config.cache_bytes)
         self.slots = embodiment_slots(self.index.episodes, self.config.max_cameras)

@@ -24,23 +24,24 @@ class ImageFeatures:
     (zeros where a slot has no camera). Built by :meth:`build`, or on the first call (a resumed run: with its
     loaded weights)."""
 
-    def __init__(self, encoder: ImageEncoder, mixed: Any, shape: tuple[int, int]) -> None:
-        self.encoder, self.mixed, self.shape = encoder, mixed, shape  # shape: (P, C) per image
+    def __init__(self, encoder: ImageEncoder, mixed: Any) -> None:
+        self.encoder, self.mixed = encoder, mixed
         self.table: torch.Tensor | None = None  # (frames, K, P, C)
         self.rows: torch.Tensor | None = None  # (windows,) row of each window's frame t
 
     @torch.no_grad()
     def build(self) -> None:
         parts, rows, base = [], [], 0
+        shape = self.encoder.pos.shape[1:]  # (P, C) per image
+        dev = self.encoder.pos.device  # CPU, or a resumed run's GPU
         for d in self.mixed.datasets:
             starts = []
             for e, ep in enumerate(d.episodes):
                 frames = d.frames(e)  # (T, P, H, W, 3): the present cameras, in slot order
                 t, p = frames.shape[:2]
                 images = image_tensor(frames, torch.ones(t, p, dtype=torch.bool)).flatten(0, 1)
-                full = torch.zeros(t, len(ep.present), *self.shape)
+                full = torch.zeros(t, len(ep.present), *shape)
                 if p:
-                    dev = next(self.encoder.parameters()).device  # CPU, or a resumed run's GPU
                     feats = torch.cat([self.encoder.patches(x.to(dev)).cpu() for x in images.split(ENCODE_BATCH)])
                     full[:, torch.from_numpy(ep.present)] = feats.unflatten(0, (t, p))
                 parts.append(full)

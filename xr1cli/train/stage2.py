@@ -179,15 +179,14 @@ def run(
     targets = Stage1Targets(spec.stage1, stats, mixed) if spec.uvmc_loss else None
     features = None
     if spec.freeze_stem:
-        image = model.backbone.image
-        image.patch_embedding().requires_grad_(False)
-        im = spec.model.image
-        features = ImageFeatures(image, mixed, ((im.image_size // im.patch) ** 2, im.encoder.width))
+        model.backbone.image.patch_embedding().requires_grad_(False)
+        features = ImageFeatures(model.backbone.image, mixed)
         if not resume:  # before the progress bar starts; a resume builds it at its first step, with loaded weights
             features.build()
-    # decode only the frames a step uses: the future frame feeds computed stage-1 targets alone
-    needs_targets = targets is not None and not targets.cached
-    images = ("image_t",) * (features is None or needs_targets) + ("image_h",) * needs_targets
+    # decode only the frames a step uses: frame t for the backbone (unless its stem output is cached) and for
+    # stage-1 targets computed per batch, the future frame for those targets alone
+    computed_targets = targets is not None and not targets.cached
+    images = ("image_t", "image_h") if computed_targets else ("image_t",) if features is None else ()
     for d in mixed.datasets:
         d.images = images
     if not spec.uvmc_loss:  # heads without a loss: frozen, so DDP does not wait for their gradients
