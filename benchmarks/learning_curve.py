@@ -1,104 +1,114 @@
-"""Learning curve of the demo's recipe: success on unseen seeds against training CPU time, per method and seed.
+"""Learning curve of `xr1 demo`: success on unseen seeds against training wall time, per method and training seed.
 
-Each (method, training seed) runs the demo's budget (`DemoPlan`: 150 scripted press_button demonstrations on ur5e,
-recorded once and shared; stage 1 / 2 / 3 = 60 / 100 / 1500 steps of the cpu presets) with the xr1 commands, but
-stage 3 runs in segments (`finetune --stop-at K`, then `--resume`: the same run as one uninterrupted command, an
-exact resume) and every segment's checkpoint is evaluated on the same unseen seeds (paired).
+Each (method, training seed) runs the demo's own commands (``demo_steps`` of its ``DemoPlan``), on one recording
+of the task shared by all runs. By default that is the demo's recipe: stage 3 of a shipped base, XR-1 from
+``checkpoints/xr1-sim-base`` and the baseline from ``checkpoints/xr1-sim-base-nouvmc`` (the same policy pretrained
+without UVMC), each with its task budget; ``--from-scratch``: stages 1-3 on the task's demonstrations (the baseline
+without stage 1). The stage-3 command gets ``--keep-every K``: one uninterrupted run keeps a deployable checkpoint
+every K steps, and each is deployed on the demo's unseen seeds (the same seeds for every checkpoint: paired).
 
-The x axis is training CPU time (user + system of the xr1 commands, stages 1-3): the demo trains on one thread, so
-on a quiet machine this is its wall time, and it does not grow when other jobs share the cores.
+The x axis is training wall time up to a kept checkpoint: the training commands before stage 3, then stage 3
+from its launch to that checkpoint's save (start-up, data loading and a frozen stem's one pass included). The
+runs go one at a time, each with the demo's threads (every core): side by side their wall times mean nothing.
+The shipped bases' own stages 1-2 are paid once for every task and are not on the axis.
 
 Usage: `.venv/bin/python benchmarks/learning_curve.py --out /tmp/curve [--methods both none] [--seeds 0 1 2]
-[--at 500 1000 1500] [--jobs 2]` (~20 min of one core per method x seed); `--task T --robot R --steps N` runs the
-same recipe on another task with a stage-3 budget of N steps, `--episodes-from DIR` reuses a finished recording;
-`--smoke`: tiny models, a few steps, a temporary folder (the suite's check that this script still runs).
-Writes OUT/curve.json (every evaluation, per-episode outcomes) and OUT/curve.png; prints a table.
+[--keep-every 200] [--task T --robot R --steps N] [--from-scratch] [--episodes-from DIR]` (press_button: ~5 min a
+run on the 2-core machine); `--smoke`: the tiny from-scratch plan, a few steps, a temporary folder (the suite's
+check that this script still runs). Writes OUT/curve.json (every evaluation, per-episode outcomes) and
+OUT/curve.png; prints a table. Rerun with the same --out to continue: finished runs and evaluations are kept.
 """
 
 from __future__ import annotations
 
 import argparse
-import concurrent.futures
 import json
 import os
-import shutil
 import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 
-from xr1cli.cli.demo import DemoPlan
+from xr1cli.cli.demo import BASE_MODELS, DemoPlan, demo_steps
 from xr1cli.deploy.results import wilson_interval
-from xr1cli.train.checkpoint import export_weights
+from xr1cli.train.checkpoint import KEPT_DIR
 
 LABELS = {"both": "XR-1", "none": "baseline (--uvmc none)"}
 
 
-@dataclass(frozen=True)
-class Curve:
-    plan: DemoPlan
-    at: tuple[int, ...]  # stage-3 steps where a checkpoint is evaluated (the last is plan.finetune_steps)
-    curve_episodes: int  # evaluation episodes at the intermediate checkpoints (the last uses plan.eval_episodes)
+def xr1(argv: tuple[str, ...] | list[str]) -> float:
+    """Run one xr1 command in its own process, output hidden; its wall seconds."""
+    start = time.perf_counter()
+    env = {**os.environ, "MUJOCO_GL": "egl"}
+    subprocess.run([sys.executable, "-m", "xr1cli.cli.main", *argv], env=env, stdout=subprocess.DEVNULL, check=True)
+    return time.perf_counter() - start
 
 
-def xr1(*args: str) -> float:
-    """Run one xr1 command; its CPU seconds (user + system of that child alone: runs may go side by side)."""
-    env = {**os.environ, "MUJOCO_GL": "egl", "OMP_NUM_THREADS": "1"}
-    cmd = [sys.executable, "-m", "xr1cli.cli.main", *args]
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL)
-    _, status, usage = os.wait4(proc.pid, 0)
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    if proc.returncode != 0:
-        raise subprocess.CalledProcessError(proc.returncode, cmd)
-    return usage.ru_utime + usage.ru_stime
+def plan_for(a: argparse.Namespace, method: str, seed: int) -> DemoPlan:
+    task = a.task or DemoPlan.task
+    if a.smoke:
+        plan = DemoPlan.quick()
+    elif a.from_scratch:
+        plan = replace(DemoPlan(), task=task)
+    else:
+        plan = DemoPlan.from_base(BASE_MODELS[method], task)
+    changes = {"robot": a.robot, "finetune_steps": a.steps}
+    return replace(plan, uvmc=method, train_seed=seed, **{k: v for k, v in changes.items() if v is not None})
 
 
 def record(plan: DemoPlan, out: Path) -> Path:
-    data = out / "episodes"
-    if not (data / ".complete").exists():
-        shutil.rmtree(data, ignore_errors=True)
-        xr1("record", "--robot", plan.robot, "--task", plan.task, "--teleop", "scripted",
-            "--episodes", str(plan.episodes), "--seed", "0", "--out", str(data))  # fmt: skip
-        (data / ".complete").write_text("")
-    return data
+    """The task's demonstrations, recorded once (the demo's record step) into OUT/episodes."""
+    step = demo_steps(plan, out)[0]
+    if not step.done():
+        xr1(step.argv)
+        step.after()
+    return out / "episodes"
 
 
-def evaluate(curve: Curve, ckpt: Path, episodes: int) -> list[bool]:
-    p = curve.plan
+def train(plan: DemoPlan, data: Path, run: Path, keep_every: int) -> Path:
+    """The plan's training commands, stage 3 keeping every ``keep_every``-th step; the stage-3 run folder.
+    RUN/timing.json: the wall seconds before stage 3, and when stage 3 was launched (epoch seconds)."""
+    fine = run / "finetune"
+    if (run / "timing.json").is_file():
+        return fine
+    run.mkdir(parents=True, exist_ok=True)
+    if not (run / "episodes").exists():
+        (run / "episodes").symlink_to(data.resolve(), target_is_directory=True)
+    *earlier, stage3 = [s for s in demo_steps(plan, run) if s.resumable is not None]
+    if stage3.resumable != fine:
+        raise SystemExit(f"the demo's last training step writes {stage3.resumable}, not {fine}")
+    before = sum(xr1([*s.argv, "--no-progress"]) for s in earlier)
+    launch = time.time()
+    xr1([*stage3.argv, "--no-progress", "--keep-every", str(keep_every)])
+    (run / "timing.json").write_text(json.dumps({"before_s": before, "stage3_launch": launch}))
+    return fine
+
+
+def evaluate(plan: DemoPlan, ckpt: Path) -> list[bool]:
+    """The demo's deploy step on one kept checkpoint; per-episode success."""
     out = ckpt / "deploy"
     if not (out / "results.json").exists():
-        xr1("deploy", "--overwrite", "--backend", "sim", "--checkpoint", str(ckpt), "--task", p.task,
-            "--robot", p.robot, "--episodes", str(episodes), "--seed", str(p.eval_seed), "--out", str(out),
-            "--chunking", p.chunking)  # fmt: skip
+        argv = list(demo_steps(plan, ckpt.parent)[-1].argv)
+        for flag, value in (("--checkpoint", ckpt), ("--out", out)):
+            argv[argv.index(flag) + 1] = str(value)
+        xr1(argv)
     return [bool(e["success"]) for e in json.loads((out / "results.json").read_text())["episodes"]]
 
 
-def train_and_evaluate(curve: Curve, data: Path, out: Path, method: str, seed: int) -> list[dict]:
-    """One (method, seed): stages 1-2, then stage 3 in segments with an evaluation after each."""
-    p, run = curve.plan, out / f"{method}-seed{seed}"
-    run.mkdir(parents=True, exist_ok=True)
-    common = ["--data", str(data), "--seed", str(seed), "--no-progress"]
-    cpu = 0.0
-    codes = []
-    if method != "none":
-        cpu += xr1("learn-codes", *common, "--out", str(run / "codes"), "--preset", p.preset_codes,
-                   "--steps", str(p.codes_steps))  # fmt: skip
-        codes = ["--codes", str(run / "codes")]
-    cpu += xr1("pretrain", *common, "--out", str(run / "pretrain"), "--preset", p.preset_policy,
-               "--steps", str(p.pretrain_steps), "--uvmc", method, *codes)  # fmt: skip
-    rows, fine = [], run / "finetune"
-    for i, step in enumerate(curve.at):
-        if i == 0:
-            cpu += xr1("finetune", *common, "--from", str(run / "pretrain"), "--out", str(fine),
-                       "--steps", str(p.finetune_steps), "--stop-at", str(step))  # fmt: skip
-        else:
-            cpu += xr1("finetune", "--out", str(fine), "--resume", "--stop-at", str(step), "--no-progress")
-        episodes = p.eval_episodes if step == curve.at[-1] else curve.curve_episodes
-        outcomes = evaluate(curve, export_weights(fine, run / f"step{step}"), episodes)
+def curve_rows(a: argparse.Namespace, data: Path, out: Path, method: str, seed: int) -> list[dict]:
+    plan = plan_for(a, method, seed)
+    run = out / f"{method}-seed{seed}"
+    fine = train(plan, data, run, a.keep_every)
+    timing = json.loads((run / "timing.json").read_text())
+    rows = []
+    for ckpt in sorted((fine / KEPT_DIR).iterdir()):
+        saved = (ckpt / "model.safetensors").stat().st_mtime  # export keeps the save's mtime
+        outcomes = evaluate(plan, ckpt)
         rows.append(
-            {"method": method, "seed": seed, "step": step, "cpu_minutes": cpu / 60,
+            {"method": method, "seed": seed, "step": int(ckpt.name),
+             "wall_minutes": (timing["before_s"] + saved - timing["stage3_launch"]) / 60,
              "successes": sum(outcomes), "episodes": len(outcomes), "outcomes": outcomes}
         )  # fmt: skip
         print(json.dumps({k: v for k, v in rows[-1].items() if k != "outcomes"}), flush=True)
@@ -117,26 +127,16 @@ def plot(rows: list[dict], path: Path, title: str) -> None:
         pts = [r for r in rows if r["method"] == method]
         for seed in sorted({r["seed"] for r in pts}):
             line = sorted((r for r in pts if r["seed"] == seed), key=lambda r: r["step"])
-            ax.plot([r["cpu_minutes"] for r in line], [100 * r["successes"] / r["episodes"] for r in line],
+            ax.plot([r["wall_minutes"] for r in line], [100 * r["successes"] / r["episodes"] for r in line],
                     "o-", color=colours.get(method, "grey"), alpha=0.35, lw=1)  # fmt: skip
         steps = sorted({r["step"] for r in pts})
-        mean_x = [
-            sum(r["cpu_minutes"] for r in pts if r["step"] == s) / len([r for r in pts if r["step"] == s])
-            for s in steps
-        ]
-        pooled = [
-            sum(r["successes"] for r in pts if r["step"] == s) / sum(r["episodes"] for r in pts if r["step"] == s)
-            for s in steps
-        ]
+        at = [[r for r in pts if r["step"] == s] for s in steps]
+        mean_x = [sum(r["wall_minutes"] for r in group) / len(group) for group in at]
+        pooled = [sum(r["successes"] for r in group) / sum(r["episodes"] for r in group) for group in at]
         ax.plot(mean_x, [100 * v for v in pooled], "o-", color=colours.get(method, "grey"), lw=2.5,
                 label=f"{LABELS.get(method, method)}: pooled over {len({r['seed'] for r in pts})} seeds")  # fmt: skip
     ax.axhline(80, color="grey", ls=":", lw=1)
-    ax.set(
-        xlabel="training CPU time, stages 1-3 [min] (one thread)",
-        ylabel="success on unseen seeds [%]",
-        ylim=(0, 100),
-        title=title,
-    )
+    ax.set(xlabel="training wall time [min]", ylabel="success on unseen seeds [%]", ylim=(0, 100), title=title)
     ax.legend(loc="lower right", fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
@@ -145,36 +145,26 @@ def plot(rows: list[dict], path: Path, title: str) -> None:
 
 
 def table(rows: list[dict]) -> str:
-    lines = [
-        "| method | seed | stage-3 step | CPU min | success | 95 % CI |",
-        "|---|---|---|---|---|---|",
-    ]
+    lines = ["| method | seed | stage-3 step | wall min | success | 95 % CI |", "|---|---|---|---|---|---|"]
     for r in rows:
         lo, hi = wilson_interval(r["successes"], r["episodes"])
         lines.append(
-            f"| {LABELS.get(r['method'], r['method'])} | {r['seed']} | {r['step']} | "
-            f"{r['cpu_minutes']:.1f} | {r['successes']}/{r['episodes']} = {100 * r['successes'] / r['episodes']:.0f} % | "
+            f"| {LABELS.get(r['method'], r['method'])} | {r['seed']} | {r['step']} | {r['wall_minutes']:.1f} | "
+            f"{r['successes']}/{r['episodes']} = {100 * r['successes'] / r['episodes']:.0f} % | "
             f"{100 * lo:.0f}-{100 * hi:.0f} % |"
         )
     return "\n".join(lines)
 
 
 def run(a: argparse.Namespace, out: Path) -> int:
-    plan = DemoPlan.quick() if a.smoke else DemoPlan()
-    changes = {"task": a.task, "robot": a.robot, "finetune_steps": a.steps}
-    plan = replace(plan, **{k: v for k, v in changes.items() if v is not None})
-    at = tuple(a.at) if not a.smoke else (10, 20)
-    if at[-1] != plan.finetune_steps:
-        at = (*[s for s in at if s < plan.finetune_steps], plan.finetune_steps)
-    curve = Curve(plan, at, a.curve_episodes if not a.smoke else 1)
     out.mkdir(parents=True, exist_ok=True)
-    data = a.episodes_from or record(plan, out)
-    jobs = [(m, s) for s in a.seeds for m in a.methods]
-    with concurrent.futures.ThreadPoolExecutor(max_workers=a.jobs) as pool:
-        futures = [pool.submit(train_and_evaluate, curve, data, out, m, s) for m, s in jobs]
-        rows = [r for f in futures for r in f.result()]
-    (out / "curve.json").write_text(json.dumps({"at": at, "rows": rows}, indent=1))
-    plot(rows, out / "curve.png", f"{plan.task} on {plan.robot}, {plan.episodes} demos, {time.strftime('%Y-%m-%d')}")
+    first = plan_for(a, a.methods[0], a.seeds[0])
+    data = a.episodes_from or record(first, out)
+    rows = [r for s in a.seeds for m in a.methods for r in curve_rows(a, data, out, m, s)]
+    (out / "curve.json").write_text(json.dumps({"keep_every": a.keep_every, "rows": rows}, indent=1))
+    recipe = "from scratch" if a.from_scratch or a.smoke else "stage 3 of the shipped bases"
+    title = f"{first.task} on {first.robot}, {first.episodes} demos, {recipe}, {time.strftime('%Y-%m-%d')}"
+    plot(rows, out / "curve.png", title)
     print(table(rows))
     return 0
 
@@ -184,18 +174,17 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, default=Path("/tmp/curve"))
     p.add_argument("--methods", nargs="+", default=["both", "none"], choices=["both", "none"])
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    p.add_argument("--at", type=int, nargs="+", default=[500, 1000, 1500], help="stage-3 steps to evaluate")
+    p.add_argument("--keep-every", type=int, default=200, help="stage-3 steps between evaluated checkpoints")
     p.add_argument("--task", help="the demo's task unless given")
     p.add_argument("--robot", help="the demo's robot unless given")
-    p.add_argument("--steps", type=int, help="stage-3 budget (the demo's unless given; the last checkpoint evaluated)")
+    p.add_argument("--steps", type=int, help="stage-3 budget (the task's unless given)")
+    p.add_argument("--from-scratch", action="store_true", help="stages 1-3 on the task, not stage 3 of the bases")
     p.add_argument("--episodes-from", type=Path, help="reuse this recording of the task instead of recording")
-    p.add_argument("--curve-episodes", type=int, default=25, help="evaluation episodes before the last checkpoint")
-    p.add_argument("--jobs", type=int, default=1, help="(method, seed) runs side by side (one thread each)")
     p.add_argument("--smoke", action="store_true", help="tiny models, a few steps, a temporary folder")
     a = p.parse_args(argv)
     if not a.smoke:
         return run(a, a.out)
-    a.methods, a.seeds = a.methods[-1:], a.seeds[:1]  # the baseline: no stage 1, the quickest
+    a.methods, a.seeds, a.keep_every = a.methods[-1:], a.seeds[:1], 10  # the baseline: no stage 1, the quickest
     with tempfile.TemporaryDirectory(prefix="xr1-smoke-curve-") as tmp:
         return run(a, Path(tmp))
 

@@ -68,6 +68,29 @@ def test_metrics_after_the_snapshot_are_dropped_on_resume(tmp_path):
     assert steps == sorted(set(steps)) == [1, 2, 3, 4, 5, 6]
 
 
+def test_kept_steps_are_the_run_as_it_was_at_each_step_and_deploy_as_checkpoints(tmp_path):
+    import dataclasses
+
+    from xr1cli.checkpoints import open_checkpoint
+
+    keep = dataclasses.replace(_cfg(), keep_every=2)
+    train(_stage(), keep, tmp_path / "full", progress=False)
+    train(_stage(), _cfg(), tmp_path / "at4", progress=False, stop_at=4)
+    kept = tmp_path / "full" / "steps"
+    assert sorted(d.name for d in kept.iterdir()) == ["000002", "000004", "000006"]
+    _assert_same(_weights(kept / "000004"), _weights(tmp_path / "at4"))
+    _assert_same(_weights(kept / "000006"), _weights(tmp_path / "full"))
+    assert open_checkpoint(kept / "000004").stage == "stage1"  # config and stats travel with the weights
+    assert not (kept / "000004" / "training_state").exists()
+    # stopped at 3 with a half-written step 4 left behind (a crash while keeping it): the resume writes it anew
+    train(_stage(), keep, tmp_path / "split", progress=False, stop_at=3)
+    (tmp_path / "split" / "steps" / "000004").mkdir()
+    (tmp_path / "split" / "steps" / "000004" / "model.safetensors.partial").write_bytes(b"")
+    train(_stage(), keep, tmp_path / "split", resume=True, progress=False)
+    assert not (tmp_path / "split" / "steps" / "000004" / "model.safetensors.partial").exists()
+    _assert_same(_weights(tmp_path / "split" / "steps" / "000004"), _weights(kept / "000004"))
+
+
 def test_existing_run_needs_resume_and_resume_needs_a_run(tmp_path):
     train(_stage(), _cfg(steps=1), tmp_path / "run", progress=False)
     with pytest.raises(UsageError, match="--resume"):

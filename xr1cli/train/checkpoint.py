@@ -233,3 +233,21 @@ def export_weights(run: Path, dest: Path, stage1: str | None = None) -> Path:
         config["stage1"] = stage1
         write_json(dest / "config.json", config)
     return dest
+
+
+KEPT_DIR = "steps"  # --keep-every: RUN/steps/STEP, each a deployable checkpoint
+
+
+def keep_step(run: Path, step: int) -> Path:
+    """Copy the run as just saved at ``step`` to ``RUN/steps/STEP`` (six digits, so listings sort by step)."""
+    dest = run / KEPT_DIR / f"{step:06d}"
+    with writing(f"keeping the weights of step {step} in", dest, "the run itself is saved"):
+        return export_weights(run, dest)
+
+
+def drop_kept_after(run: Path, step: int) -> None:
+    """Remove kept steps after ``step``: a resume from that snapshot writes them again."""
+    kept = run / KEPT_DIR
+    for d in kept.iterdir() if kept.is_dir() else ():
+        if d.name.isdigit() and int(d.name) > step:
+            shutil.rmtree(d)

@@ -30,6 +30,9 @@ class TrainConfig:
     seed: int = option(0, help="Training seed: weights, batches and noise are a function of it.")
     log_every: int = option(10, help="metrics.jsonl period [steps].", min=1)
     save_every: int = option(500, help="Checkpoint period [steps].", min=1)
+    keep_every: int = option(
+        0, help="Also keep every N-th step's weights as a deployable checkpoint, OUT/steps/STEP (0: never).", min=0
+    )
     num_workers: int = option(0, help="DataLoader worker processes.", min=0)
     tensorboard: bool = option(False, help="Also log to OUT/tensorboard (extra).")
     device: str = option("auto", help="auto | cpu | cuda | cuda:N.", check="device")

@@ -241,6 +241,7 @@ def train(
         (out / "metrics.jsonl").write_text("")
     if info.is_main:
         _truncate_metrics(out / "metrics.jsonl", start)
+        ckpt.drop_kept_after(out, start)
     barrier()
     step_fn = loss_step(model, stage.loss, info)
     stop = cfg.steps if stop_at is None else min(stop_at, cfg.steps)
@@ -308,8 +309,11 @@ def train(
                         for k, v in metrics.items():
                             writer.add_scalar(k, v, step)
             bar.update(step, float(loss.detach()), terms)
-            if step % cfg.save_every == 0 or step == stop:
+            keep = cfg.keep_every > 0 and step % cfg.keep_every == 0
+            if step % cfg.save_every == 0 or step == stop or keep:
                 save()
+            if keep and info.is_main:
+                ckpt.keep_step(out, step)
     if writer is not None:
         writer.close()
     return TrainResult(out, step, metrics)
