@@ -106,6 +106,6 @@ def test_the_base_demo_trains_each_task_at_its_measured_budget(tmp_path):
     assert "--freeze-stem" not in argv["stage 3: finetune the base model"]
     press = {s.name: " ".join(s.argv) for s in demo_steps(DemoPlan.from_base(tmp_path / "b", "press_button"), tmp_path)}
     assert "--freeze-stem" in press["stage 3: finetune the base model"]
-    default = DemoPlan.from_base(tmp_path / "base", "handover")  # no budget measured: press_button's, stem trained
-    assert (default.task, default.finetune_steps) == ("handover", BASE_BUDGETS["press_button"].finetune_steps)
-    assert not default.freeze_stem
+    from xr1cli.sim.tasks import task_names
+
+    assert sorted(BASE_BUDGETS) == sorted(task_names())  # a task added to the library needs a measured budget

@@ -55,8 +55,8 @@ class DemoPlan:
     @staticmethod
     def from_base(base: Path, task: str) -> DemoPlan:
         """Fine-tune a shipped base model: stages 1 and 2 are already paid for, so the budget goes to stage 3
-        (the task's, where one was measured: :data:`BASE_BUDGETS`)."""
-        b = BASE_BUDGETS.get(task, OTHER_TASKS)
+        (the task's, as measured: :data:`BASE_BUDGETS`)."""
+        b = BASE_BUDGETS[task]
         return DemoPlan(
             task=task, base=base, episodes=b.episodes, finetune_steps=b.finetune_steps, freeze_stem=b.freeze_stem
         )
@@ -92,15 +92,16 @@ class TaskBudget:
     freeze_stem: bool = False
 
 
-# Measured per task (README's task table, docs/demo.md "Sessions 10-11"). A frozen stem keeps press_button at
+# Every task's, measured (README's task table, docs/demo.md "Sessions 10-11"). A frozen stem keeps press_button at
 # 147/150 over three training seeds and 3.1x faster; it drops pick_place from 33/50 to 4/50 (its grasp needs
 # the image features trained on the cube), so it is only where it was measured harmless.
 BASE_BUDGETS = {
     "press_button": TaskBudget(100, 1000, freeze_stem=True),
     "pick_place": TaskBudget(150, 3000),  # a grasp and a place: 3x the steps
     "stack": TaskBudget(150, 3000),  # pick_place's budget; placing on a cube needs more (README's task table)
+    "open_drawer": TaskBudget(50, 1500),  # held out of the base: 93/100 over two training seeds (session 10)
+    "handover": TaskBudget(150, 3000),  # two arms (--robot ur5e_dual): 25/50 at 3,000 steps, 0/25 at 1,000
 }
-OTHER_TASKS = TaskBudget(100, 1000)  # press_button's budget, the stem trained
 
 
 def demo_steps(plan: DemoPlan, out: Path) -> list[Step]:
