@@ -13,7 +13,7 @@ runs go one at a time, each with the demo's threads (every core): side by side t
 The shipped bases' own stages 1-2 are paid once for every task and are not on the axis.
 
 Usage: `.venv/bin/python benchmarks/learning_curve.py --out /tmp/curve [--methods both none] [--seeds 0 1 2]
-[--keep-every 200] [--task T --robot R --steps N] [--from-scratch] [--episodes-from DIR]` (press_button: ~5 min a
+[--keep-every 200] [--task T --robot R --steps N] [--train-stem] [--from-scratch] [--episodes-from DIR]` (press_button: ~5 min a
 run on the 2-core machine); `--smoke`: the tiny from-scratch plan, a few steps, a temporary folder (the suite's
 check that this script still runs). Writes OUT/curve.json (every evaluation, per-episode outcomes) and
 OUT/curve.png; prints a table. Rerun with the same --out to continue: finished runs and evaluations are kept.
@@ -54,7 +54,7 @@ def plan_for(a: argparse.Namespace, method: str, seed: int) -> DemoPlan:
         plan = replace(DemoPlan(), task=task)
     else:
         plan = DemoPlan.from_base(BASE_MODELS[method], task)
-    changes = {"robot": a.robot, "finetune_steps": a.steps}
+    changes = {"robot": a.robot, "finetune_steps": a.steps, "freeze_stem": False if a.train_stem else None}
     return replace(plan, uvmc=method, train_seed=seed, **{k: v for k, v in changes.items() if v is not None})
 
 
@@ -178,6 +178,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--task", help="the demo's task unless given")
     p.add_argument("--robot", help="the demo's robot unless given")
     p.add_argument("--steps", type=int, help="stage-3 budget (the task's unless given)")
+    p.add_argument("--train-stem", action="store_true", help="train the image stem where the task's budget freezes it")
     p.add_argument("--from-scratch", action="store_true", help="stages 1-3 on the task, not stage 3 of the bases")
     p.add_argument("--episodes-from", type=Path, help="reuse this recording of the task instead of recording")
     p.add_argument("--smoke", action="store_true", help="tiny models, a few steps, a temporary folder")
