@@ -115,7 +115,7 @@ def curve_rows(a: argparse.Namespace, data: Path, out: Path, method: str, seed: 
     return rows
 
 
-def plot(rows: list[dict], path: Path, title: str) -> None:
+def plot(rows: list[dict], path: Path, title: str, xlabel: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -136,7 +136,7 @@ def plot(rows: list[dict], path: Path, title: str) -> None:
         ax.plot(mean_x, [100 * v for v in pooled], "o-", color=colours.get(method, "grey"), lw=2.5,
                 label=f"{LABELS.get(method, method)}: pooled over {len({r['seed'] for r in pts})} seeds")  # fmt: skip
     ax.axhline(80, color="grey", ls=":", lw=1)
-    ax.set(xlabel="training wall time [min]", ylabel="success on unseen seeds [%]", ylim=(0, 100), title=title)
+    ax.set(xlabel=xlabel, ylabel="success on unseen seeds [%]", ylim=(0, 100), title=title)
     ax.legend(loc="lower right", fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
@@ -162,9 +162,11 @@ def run(a: argparse.Namespace, out: Path) -> int:
     data = a.episodes_from or record(first, out)
     rows = [r for s in a.seeds for m in a.methods for r in curve_rows(a, data, out, m, s)]
     (out / "curve.json").write_text(json.dumps({"keep_every": a.keep_every, "rows": rows}, indent=1))
-    recipe = "from scratch" if a.from_scratch or a.smoke else "stage 3 of the shipped bases"
+    scratch = a.from_scratch or a.smoke
+    recipe = "from scratch" if scratch else "stage 3 of the shipped bases"
     title = f"{first.task} on {first.robot}, {first.episodes} demos, {recipe}, {time.strftime('%Y-%m-%d')}"
-    plot(rows, out / "curve.png", title)
+    axis = "stages 1-3" if scratch else "stage 3"
+    plot(rows, out / "curve.png", title, f"training wall time, {axis}, {os.cpu_count()} cores [min]")
     print(table(rows))
     return 0
 
