@@ -13,7 +13,7 @@ runs go one at a time, each with the demo's threads (every core): side by side t
 The shipped bases' own stages 1-2 are paid once for every task and are not on the axis.
 
 Usage: `.venv/bin/python benchmarks/learning_curve.py --out /tmp/curve [--methods both none] [--seeds 0 1 2]
-[--keep-every 200] [--task T --robot R --steps N] [--train-stem] [--from-scratch] [--episodes-from DIR]` (press_button: ~5 min a
+[--keep-every 200] [--task T --robot R --steps N] [--train-stem] [--from-scratch] [--episodes-from DIR]` (press_button: ~6.5 min a
 run on the 2-core machine); `--smoke`: the tiny from-scratch plan, a few steps, a temporary folder (the suite's
 check that this script still runs). Writes OUT/curve.json (every evaluation, per-episode outcomes) and
 OUT/curve.png; prints a table. Rerun with the same --out to continue: finished runs and evaluations are kept.
