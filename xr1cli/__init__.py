@@ -1,3 +1,3 @@
 """xr1: the XR-1 vision-language-action method as one command-line program."""
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
