@@ -24,7 +24,7 @@ import torch
 
 from xr1cli.checkpoints import POLICY_STAGES, loading, open_checkpoint
 from xr1cli.data.preprocess import InputLayout, observation_inputs
-from xr1cli.errors import CheckpointError, unknown_choice
+from xr1cli.errors import CheckpointError, UsageError, unknown_choice
 from xr1cli.robots.interface import Observation
 
 
@@ -48,21 +48,35 @@ PAPER_SAMPLING = Sampling()
 class Policy:
     """A stage-2 or stage-3 checkpoint, ready to predict action chunks."""
 
-    def __init__(self, model: Any, config: dict[str, Any], stats: Any, device: torch.device, path: Path) -> None:
+    def __init__(
+        self, model: Any, config: dict[str, Any], stats: Any, device: torch.device, path: Path, engine: str = "eager"
+    ) -> None:
+        from xr1cli.models.policy.engine import make_engine
+
         self.model, self.config, self.stats, self.device, self.path = model, config, stats, device, path
         self.robots: dict[str, dict[str, Any]] = config["robots"]
         self._layouts: dict[str, InputLayout] = {}
+        if engine != "eager" and device.type != "cpu":
+            raise UsageError(f"the {engine} engine runs on the CPU; use device cpu or the eager engine")
+        self.engine = make_engine(engine, model)
 
     @classmethod
-    def from_checkpoint(cls, path: str | Path, device: str = "cpu") -> Policy:
+    def from_checkpoint(cls, path: str | Path, device: str = "cpu", engine: str = "eager") -> Policy:
         """Load a stage-2 (pretrain) or stage-3 (finetune) checkpoint folder.
+
+        ``engine``: what runs the network, ``eager`` (PyTorch) or ``onnx`` (ONNX Runtime on the CPU, extra
+        ``[onnx]``; the same chunks within 1e-4, about 2x faster on one thread: docs/policy.md, "Speed").
 
         Raises:
             CheckpointError: not a checkpoint, or one of another stage.
+            UsageError: an unknown engine. NotAvailableError: the engine's extra is not installed.
         """
         from xr1cli.data.stats import DatasetStats
         from xr1cli.models.policy.config import PolicyConfig
+        from xr1cli.models.policy.engine import check_engine
         from xr1cli.models.policy.model import XR1Policy
+
+        check_engine(engine)  # before the weights load: a typo answers at once
 
         ck = open_checkpoint(path)
         if ck.stage not in POLICY_STAGES:
@@ -73,7 +87,7 @@ class Policy:
             model.load_state_dict(ck.weights())
             stats = DatasetStats.from_json(ck.stats)
         dev = torch.device(device)
-        return cls(model.to(dev).eval(), ck.config, stats, dev, Path(path))
+        return cls(model.to(dev).eval(), ck.config, stats, dev, Path(path), engine)
 
     @property
     def embodiment_names(self) -> tuple[str, ...]:
@@ -130,7 +144,7 @@ class Policy:
         noise = noise * sampling.noise_scale
         dim = self.action_dim(embodiment)
         guide_t = None if guide is None else self._guide(guide, embodiment)
-        actions = self.model.sample(batch, noise.to(self.device), sampling.flow_steps, guide_t)[0, :, :dim]
+        actions = self.engine.sample(batch, noise.to(self.device), sampling.flow_steps, guide_t)[0, :, :dim]
         return self.stats.unnormalize(embodiment, "action", actions.double().cpu().numpy())
 
     def _guide(self, guide: tuple[np.ndarray, np.ndarray], embodiment: str) -> tuple[torch.Tensor, torch.Tensor]:

@@ -11,7 +11,7 @@ Losses (sums and counts, like stage 1, so the stage turns them into DDP-aware me
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import torch
@@ -112,15 +112,31 @@ class XR1Policy(nn.Module):
         regression head, which has no integration to steer, blends them into its one pass).
         """
         out, kv = self.prefix(batch)
+        mask = self.expert.attention_mask(out.valid)
+        return self.integrate(
+            lambda x, t: self.expert.velocity(x, t, batch["state"], kv, out.valid, mask), batch, noise, steps, guide
+        )
+
+    @torch.no_grad()
+    def integrate(
+        self,
+        velocity: Callable[[torch.Tensor, torch.Tensor], torch.Tensor],
+        batch: Batch,
+        noise: torch.Tensor,
+        steps: int | None = None,
+        guide: Guide | None = None,
+    ) -> torch.Tensor:
+        """:meth:`sample` after the prefix: ``velocity(x_t, t)`` is the expert on this batch's cached prefix.
+
+        Shared by every inference engine (``xr1cli.models.policy.engine``), so an engine that computes the same
+        velocity gives the same chunk: the Euler loop, the guide and the padded dims are this code."""
         steps = steps or self.cfg.expert.flow_steps
         dims = batch["dim_mask"][:, None, :].to(noise.dtype) if "dim_mask" in batch else 1.0
-        mask = self.expert.attention_mask(out.valid)
-        if self.cfg.action_head == "regression":  # deterministic: the noise is not used
-            x = self._regress(batch["state"], kv, out.valid, noise, mask) * dims
+        if self.cfg.action_head == "regression":  # deterministic: the noise is not used; -v(x = 0, t = 1)
+            ones = torch.ones(noise.shape[0], dtype=noise.dtype, device=noise.device)
+            x = -velocity(torch.zeros_like(noise), ones) * dims
             if guide is not None:
                 x = torch.lerp(x, guide[0] * dims, guide[1])
         else:
-            x = euler_sample(
-                lambda x, t: self.expert.velocity(x, t, batch["state"], kv, out.valid, mask), noise, steps, dims, guide
-            )
+            x = euler_sample(velocity, noise, steps, dims, guide)
         return x * dims
