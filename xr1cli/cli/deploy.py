@@ -25,6 +25,12 @@ def _video_height(value: int) -> int:
     return value
 
 
+def _engine(value: str) -> str:
+    from xr1cli.models.policy.engine import ENGINES
+
+    return checks.choice("inference engine", ENGINES)(value)
+
+
 def register(app: typer.Typer) -> None:
     @app.command(help="Run a policy on a robot, closed loop: seeded episodes, results.json, rollouts, videos.")
     def deploy(
@@ -56,6 +62,13 @@ def register(app: typer.Typer) -> None:
         ),
         flow_steps: int | None = typer.Option(
             None, "--flow-steps", min=1, help="A flow policy's Euler steps per chunk. Default: the checkpoint's (10)."
+        ),
+        engine: str = typer.Option(
+            "eager",
+            "--engine",
+            callback=_engine,
+            help="What runs the policy: eager (PyTorch) | onnx (ONNX Runtime, extra [onnx]: the same actions, faster; "
+            "docs/policy.md).",
         ),
         perturb: str = typer.Option(
             "", "--perturb", callback=checks.perturbations, help="Comma-separated perturbations (paper Table 3)."
@@ -103,7 +116,7 @@ def register(app: typer.Typer) -> None:
         else:
             from xr1cli.policy import Policy, Sampling
 
-            policy = Policy.from_checkpoint(checkpoint)
+            policy = Policy.from_checkpoint(checkpoint, engine=engine)
             robot = robot or _only(policy.embodiment_names, checkpoint)
             if robot not in policy.embodiment_names:
                 raise UsageError(
