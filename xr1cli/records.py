@@ -403,7 +403,7 @@ TABLES: dict[str, Table] = {
     "system": Table(SYSTEM_IDS, (field("label", "what"), RESULT, field("command"), measured_column())),
     "base-model-card": _standard("demo-press-button", "task-open-drawer", "heldout-gap-nouvmc-50", "task-pick-place"),
     "nouvmc-model-card": _standard("curve-nouvmc-1000", "heldout-nouvmc-base-50", "heldout-nouvmc-base-20"),
-    "codes-model-card": _standard("stage1-perplexity", "stage1-phase-retrieval"),
+    "codes-model-card": _standard("stage1-perplexity", "stage1-vision-code-use", "stage1-phase-retrieval"),
 }
 
 
