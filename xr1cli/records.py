@@ -400,6 +400,16 @@ TABLES: dict[str, Table] = {
     "bench": _standard(
         *BENCH_IDS, extra=(field("vs_baseline", "minus baseline"), field("vs_control", "minus control"))
     ),
+    "chunking": Table(
+        ("chunking-press-button", "chunking-open-drawer", "chunking-pick-place"),
+        (
+            field("label", "task (checkpoints)"),
+            field("replan", "`replan:10`"),
+            Column("`guided:10`", lambda r, link: per_seed(r)),
+            Column("difference, 95 % interval", lambda r, link: format_result(r["result"])),
+            measured_column(),
+        ),
+    ),
     "system": Table(SYSTEM_IDS, (field("label", "what"), RESULT, field("command"), measured_column())),
     "base-model-card": _standard("demo-press-button", "task-open-drawer", "heldout-gap-nouvmc-50", "task-pick-place"),
     "nouvmc-model-card": _standard("curve-nouvmc-1000", "heldout-nouvmc-base-50", "heldout-nouvmc-base-20"),
