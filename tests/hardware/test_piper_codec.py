@@ -174,8 +174,13 @@ status_bytes = st.tuples(
 @bounded
 @given(status_bytes)
 def test_status_matches_sdk(data: bytes) -> None:
-    ours = pf.decode_status(data)
     theirs = sdk_decode(pf.STATUS_ID, data).arm_status_msgs
+    if data[3] > 7 or data[4] > 1:  # a teach or motion state the protocol does not define: the SDK says 0xFF
+        assert 0xFF in (int(theirs.teach_status), int(theirs.motion_status))
+        with pytest.raises(pp.PiperFrameError, match="unknown (teach|motion) state"):
+            pf.decode_status(data)
+        return
+    ours = pf.decode_status(data)
     assert (int(theirs.ctrl_mode), int(theirs.arm_status), int(theirs.mode_feed)) == (
         ours.ctrl_mode,
         ours.state,

@@ -22,6 +22,9 @@ larger step is ramped over as long as it takes). Safe states (``docs/hardware.md
   logs it) naming the motor, the fault and the safe state, and is kept in ``last_trip``; ``act()`` raises
   RobotTripped (a SafetyError) naming the cause; ``observe()`` returns the frozen positions with ``stale=True``.
   Only an explicit ``rearm()`` (or a reconnect) leaves it.
+- ``rearming``: ``rearm()`` in progress (the servo cycle and the host watchdog stand aside; only the re-arm sends;
+  ``act()`` is refused). Left for ``hold`` once fresh feedback shows every arm enabled and normal, or back to
+  ``disabled`` (one line saying why) when a motor does not come back or a stop came meanwhile.
 Every MIT command carries a feed-forward torque, the robot's gravity at the measured state by default
 (:mod:`xr1cli.hardware.feedforward`), through the torque check.
 Leaving the context (normal end, Ctrl-C, exception) stops the servo thread and disables every motor.
@@ -131,6 +134,7 @@ class CanRobot(ServoMixin, BringUpMixin, Robot):
         self._lock = threading.Lock()
         self.state = SafeState.DISABLED
         self.reason = "not connected"
+        self._rearm_abort: str | None = None  # a stop that came during rearm() (it aborts with this reason)
         self.drivers: list[ArmDriver] = []
         self._transport: Transport | None = None  # the Damiao motors' bus, once connected
         self.bus: MotorBus | None = None  # the Damiao motors, once connected
@@ -236,7 +240,7 @@ class CanRobot(ServoMixin, BringUpMixin, Robot):
     def _act(self, action: np.ndarray) -> None:
         if triggered(self.estop):
             self.trip("e-stop")
-        if self.state is SafeState.DISABLED:
+        if self.state.stopped:
             raise self._stopped()
         try:
             target = np.clip(require_finite(action, self.action_space), self._low, self._high)
@@ -244,6 +248,8 @@ class CanRobot(ServoMixin, BringUpMixin, Robot):
             self._enter_hold("non-finite action")
             raise
         with self._lock:
+            if self.state.stopped:  # tripped (or a re-arm began) since the check above
+                raise self._stopped()
             now = time.monotonic()
             # from what the motors were last sent: never a jump, however late this act() or stalled the servo
             start = self._hold if self.state is SafeState.HOLD else self._setpoint.copy()
@@ -265,7 +271,7 @@ class CanRobot(ServoMixin, BringUpMixin, Robot):
             timestamp=now - self._t0,
             ee_poses=self._fk.ee_poses(joint_positions),
             # tripped: positions frozen at the last reading; or a motor without fresh feedback for its timeout
-            stale=self.state is SafeState.DISABLED or now - oldest > self.hardware.feedback_timeout,
+            stale=self.state.stopped or now - oldest > self.hardware.feedback_timeout,
         )
 
     def reposition(self, move: Callable[[], np.ndarray]) -> Observation:
@@ -284,7 +290,7 @@ class CanRobot(ServoMixin, BringUpMixin, Robot):
             SafetyError: the robot is disabled (or ``move()`` failed: the robot trips).
             HardwareError: no fresh feedback within 1 s of the move.
         """
-        if self.state is SafeState.DISABLED:
+        if self.state.stopped:
             raise self._stopped()
         with self._cycle_lock, self._lock:  # no command cycle in flight from here on
             self._paused = True
@@ -295,7 +301,7 @@ class CanRobot(ServoMixin, BringUpMixin, Robot):
             self._paused = False
             raise
         with self._lock:
-            if self.state is not SafeState.DISABLED:
+            if not self.state.stopped:
                 home = np.clip(joints, self._low, self._high)
                 self._hold = home
                 self.state, self.reason = SafeState.HOLD, "reset"
@@ -321,7 +327,7 @@ class CanRobot(ServoMixin, BringUpMixin, Robot):
                 obs = self._observe()
                 if np.abs(obs.state(self.description) - joints)[arm_joints].max() <= REPOSITION_TOLERANCE:
                     return obs
-            if time.monotonic() > deadline or self.state is SafeState.DISABLED:
+            if time.monotonic() > deadline or self.state.stopped:
                 raise HardwareError(f"no feedback at the reset pose after resetting the emulated scene ({self.reason})")
             time.sleep(0.002)
 

@@ -21,14 +21,21 @@ class BringUpMixin:
     """Bring-up (each arm driver's, then the first hold), cameras and measured joint positions."""
 
     def _bring_up(self) -> None:
+        self._bring_up_drivers()
+        self._hold_measured("connected, no command yet")
+
+    def _bring_up_drivers(self) -> None:
         for d in self.drivers:
             d.bring_up()  # enables its hardware: the servo thread must follow at once (a Damiao watchdog runs)
+
+    def _hold_measured(self, reason: str) -> None:
+        """Enter ``hold`` at the measured position (after a bring-up)."""
         q = require_finite(self._measured(), self.action_space, "state")
         self._hold = np.clip(q, self._low, self._high)
         self._set_ramp(self._hold.copy(), self._hold.copy(), time.monotonic())
         self._setpoint = self._hold.copy()
         self._last_cycle = time.monotonic()  # the servo's last cycle: its stalls pause the ramp (servo.py)
-        self.state, self.reason, self._disables_left = SafeState.HOLD, "connected, no command yet", 0
+        self.state, self.reason, self._disables_left = SafeState.HOLD, reason, 0
 
     def _open_cameras(self) -> None:
         configured = {c.name: c.source for c in self.hardware.cameras}

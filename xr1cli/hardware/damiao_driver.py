@@ -73,12 +73,16 @@ class DamiaoDriver(ArmDriver):
     def bring_up(self) -> None:
         bus = self.bus
         assert bus is not None
+        self.stop_requested()
         bus.read_limits()
         for i, m in enumerate(self.motors):
+            self.stop_requested()
             bus.write_param(i, dm.Register.TIMEOUT, m.can_timeout)
         self._retry(lambda idx: bus.refresh(idx, 0.05), "refresh")
         for s in bus.status:
             assert s.feedback is not None
+            if s.undefined_state:
+                raise HardwareError(f"motor '{s.config.joint}' reports an undefined state ({s.undefined_what})")
             if s.feedback.state is dm.MotorState.COMMUNICATION_LOST:
                 bus.special_all(dm.Special.CLEAR_FAULT, 0.05)  # left over from an earlier session: benign
             elif s.feedback.state.is_fault:
@@ -99,6 +103,7 @@ class DamiaoDriver(ArmDriver):
         assert self.bus is not None
         answered: set[int] = set()
         for _ in range(tries):
+            self.stop_requested()
             missing = [i for i in range(len(self.bus.status)) if i not in answered]
             if not missing:
                 return
@@ -118,6 +123,20 @@ class DamiaoDriver(ArmDriver):
         self.transport.reset_health()
         self.bus.special_all(dm.Special.CLEAR_FAULT, 0.05)
         self.bus.forget_pending()  # frames sent while it was disabled (or silent) answer nothing now
+
+    def confirm_running(self, since: float) -> None:
+        assert self.bus is not None
+        stale = [s for s in self.bus.status if s.last_seen <= since]
+        if stale:  # the enable's own answers came before this: refresh once more
+            self._retry(lambda idx: self.bus.refresh(idx, 0.05), "refresh")  # type: ignore[union-attr]
+        for s in self.bus.status:
+            fb, joint = s.feedback, s.config.joint
+            if s.undefined_state:
+                raise HardwareError(f"motor '{joint}' reports an undefined state ({s.undefined_what})")
+            if fb is None or s.last_seen <= since:
+                raise HardwareError(f"motor '{joint}' sends no fresh feedback")
+            if fb.state is not dm.MotorState.ENABLED:
+                raise HardwareError(f"motor '{joint}' reports {fb.state.name}, not ENABLED")
 
     # -- cycles ----------------------------------------------------------------------------------
     def measured(self) -> np.ndarray:
@@ -164,6 +183,10 @@ class DamiaoDriver(ArmDriver):
         assert self.bus is not None
         for s in self.bus.status:
             fb = s.feedback
+            if s.undefined_state >= 2:  # two in a row: one corrupted reply is not the motor's word
+                return Fault(
+                    f"motor '{s.config.joint}' reports an undefined state ({s.undefined_what})", s.config.joint
+                )
             if fb is not None and fb.state.is_fault:
                 return Fault(f"motor '{s.config.joint}' reports {fb.state.name}", s.config.joint)
             if fb is not None and fb.state is dm.MotorState.DISABLED:

@@ -19,17 +19,23 @@ emulator of its own.
 from __future__ import annotations
 
 import abc
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from xr1cli.errors import SafetyError
 from xr1cli.hardware.transport import Transport
 
 if TYPE_CHECKING:
     from xr1cli.hardware.config import BusConfig
 
 ERROR_BURST, ERROR_WINDOW = 10, 0.1  # this many error frames within this many [s] disable the robot
+
+
+class RearmAborted(SafetyError):
+    """A stop (the e-stop, a trip from another thread) came during a re-arm: the bring-up ended where it was."""
 
 
 @dataclass(frozen=True)
@@ -50,6 +56,8 @@ class ArmDriver(abc.ABC):
         rows: (n,) indices into the action vector.
         own_watchdog: Whether the hardware stops by itself when commands stop (Damiao motors' CAN timeout). A
             driver without one gets the robot's host-side watchdog (:mod:`xr1cli.hardware.watchdog`).
+        interrupt: Set by the robot during a re-arm: returns why to stop (the e-stop, a trip), else None. Every
+            wait of a bring-up asks it (:meth:`stop_requested`).
     """
 
     name: str
@@ -58,6 +66,12 @@ class ArmDriver(abc.ABC):
     rows: np.ndarray
     own_watchdog: bool = True
     transport: Transport | None = None
+    interrupt: Callable[[], str | None] | None = None
+
+    def stop_requested(self) -> None:
+        """Raise :class:`RearmAborted` when the re-arm in progress is to stop."""
+        if self.interrupt is not None and (why := self.interrupt()) is not None:
+            raise RearmAborted(why)
 
     def open(self) -> None:
         """Open the bus."""
@@ -69,6 +83,15 @@ class ArmDriver(abc.ABC):
 
         Raises:
             HardwareError: it does not answer, reports a fault, or does not enable (one line naming what).
+        """
+
+    @abc.abstractmethod
+    def confirm_running(self, since: float) -> None:
+        """After a re-arm's bring-up: wait (bounded) until feedback newer than ``since`` (time.monotonic()) shows
+        every motor enabled and without a fault.
+
+        Raises:
+            HardwareError: it does not (one line naming the motor and what its feedback says).
         """
 
     @abc.abstractmethod

@@ -3,8 +3,9 @@
 One thread serves a port (the in-process python-can ``virtual`` bus, or an emulated SLCAN adapter on a loopback
 TCP port), answers every command with feedback, keeps the motors' watchdogs and steps the physics in real time.
 A :class:`Faults` table, changeable while running, injects what real buses do to a host: lost, late, garbage and
-misaddressed replies, motor faults, a motor that stops answering, error frames, bus-off, an emulator that stops
-reading (full queues: the host's sends fail).
+misaddressed replies, motor faults, a motor that stops answering, a motor that loses power (disabled), a state
+nibble the protocol does not define, error frames, bus-off, an emulator that stops reading (full queues: the host's
+sends fail).
 """
 
 from __future__ import annotations
@@ -38,6 +39,8 @@ class Faults:
     silent: set[int] = field(default_factory=set)  # dead motors: ignore everything, answer nothing
     wrong_id: set[int] = field(default_factory=set)  # replies carry another motor's id nibble
     error: dict[int, dm.MotorState] = field(default_factory=dict)  # the motor enters this fault and stops driving
+    unpowered: set[int] = field(default_factory=set)  # motors that lost power: disabled, enable frames do nothing
+    state_nibble: dict[int, int] = field(default_factory=dict)  # feedback's state nibble sent as this (0x2: undefined)
     garbage: float = 0.0  # probability per handled frame of an extra random frame on a random id
     error_frames: int = 0  # one-shot: emit this many error frames (virtual bus only)
     bus_off: bool = False  # one-shot: emit a bus-off error frame (virtual bus only)
@@ -156,6 +159,8 @@ class Emulator(PortServing):
             while self.plant.time + dt <= now and steps < MAX_STEPS_PER_TURN:
                 steps += 1
                 for i, motor in enumerate(self.motors):
+                    if motor.config.can_id in self.faults.unpowered:
+                        motor.enabled, motor.command = False, None
                     if motor.config.can_id in self.faults.error and motor.fault is None:
                         motor.fault, motor.command = self.faults.error[motor.config.can_id], None
                     self.plant.set_law(i, *motor.law())
@@ -219,7 +224,12 @@ class Emulator(PortServing):
             q, dq, tau = self.plant.motor_state(i)
         can_id = motor.config.can_id
         nibble = (can_id + 1) & 0xF if can_id in self.faults.wrong_id else None
-        self._queue(motor, motor.feedback(q, dq, tau, motor_id=nibble))
+        if can_id in self.faults.unpowered:
+            motor.enabled, motor.command = False, None
+        payload = motor.feedback(q, dq, tau, motor_id=nibble)
+        if (state := self.faults.state_nibble.get(can_id)) is not None:
+            payload = bytes([(state & 0xF) << 4 | payload[0] & 0xF]) + payload[1:]
+        self._queue(motor, payload)
 
     def _queue(self, motor: EmulatedMotor, payload: bytes) -> None:
         can_id = motor.config.can_id

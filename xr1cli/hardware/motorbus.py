@@ -51,6 +51,8 @@ class MotorStatus:
     last_sent: float = 0.0  # [s] clock time of the last frame sent to it
     silent_cycles: int = 0  # exchanges in a row (sent to it, or skipped in resync) without its fresh feedback
     quiet_cycles: int = 0  # frames in a row sent to it during whose exchange nothing valid arrived from it
+    undefined_state: int = 0  # replies in a row with its id but a state nibble the protocol does not define
+    undefined_what: str = ""  # what the last of them said ("unknown motor state 0x5")
 
 
 @dataclass
@@ -243,9 +245,12 @@ class MotorBus:
             return None  # a late parameter answer, not feedback
         try:
             fb = dm.unpack_feedback(data, s.limits)
-        except ValueError:
+        except ValueError as e:
             self.stats.garbage += 1
+            if data[0] & 0xF == s.config.can_id & 0xF:  # its own id nibble: the motor says a state nobody defined
+                s.undefined_state, s.undefined_what = s.undefined_state + 1, str(e)
             return None
+        s.undefined_state = 0
         if fb.motor_id != s.config.can_id & 0xF:
             self.stats.wrong_id += 1
             return None

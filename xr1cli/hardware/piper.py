@@ -344,8 +344,11 @@ def encode_gripper(cmd: GripperCommand, limits: PiperLimits = DOCUMENTED_LIMITS)
 
 
 def decode_gripper(data: bytes) -> GripperCommand:
-    """0x159 -> GripperCommand (no limits applied: the receiver judges the stroke)."""
+    """0x159 -> GripperCommand (no stroke limits applied: the receiver judges the stroke). An effort above the
+    documented 5 N·m is refused (an effort code of 0x8000 and more is not a torque the gripper takes)."""
     stroke, effort, code, zero = struct.unpack(">iHBB", eight_bytes(data, "gripper command"))
+    if effort > round(GRIPPER_EFFORT_MAX * 1000):
+        raise PiperFrameError(f"0x159 gripper effort {effort / 1000:g} N·m is above {GRIPPER_EFFORT_MAX:g} N·m")
     if zero not in (0, SET_ZERO):
         raise PiperFrameError(f"0x159 set-zero byte 0x{zero:02X} is neither 0x00 nor 0xAE")
     return GripperCommand(
@@ -371,6 +374,23 @@ def decode_enable(data: bytes) -> tuple[int, bool]:
     if data[0] not in _MOTORS or data[1] not in (0x01, 0x02):
         raise PiperFrameError(f"0x471 motor 0x{data[0]:02X} / flag 0x{data[1]:02X} is not an enable command")
     return data[0], data[1] == 0x02
+
+
+def motion_command(arb: int, data: bytes) -> str | None:
+    """What a host frame asks of the arm that must never follow an emergency stop before its resume (0x150 D0
+    0x02): "enable" (0x471 enabling), "control mode" (0x151), "joint targets" (0x155-0x157), "gripper enable"
+    (0x159 with an enable code). None for the rest: stop, resume, disable, a gripper disable, collision levels,
+    queries."""
+    if arb == ENABLE_ID:
+        return "enable" if len(data) > 1 and data[1] == 0x02 else None
+    if arb == MODE_ID:
+        return "control mode"
+    if arb in JOINT_TARGET_IDS:
+        return "joint targets"
+    if arb == GRIPPER_ID:
+        enabling = len(data) > 6 and data[6] in (GripperCode.ENABLE, GripperCode.ENABLE_CLEAR_ERROR)
+        return "gripper enable" if enabling else None
+    return None
 
 
 # -- 0x47A / 0x47B / 0x477 -------------------------------------------------------------------------

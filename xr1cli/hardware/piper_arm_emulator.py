@@ -19,7 +19,8 @@ real arm sags under gravity).
 
 :class:`PiperFaults` injects, while running: a forced arm state, lost joints (communication bits set, their motor
 frames stop, the joint freezes), joints beyond limit (limit bits), a collision on a joint (state COLLISION, the
-driver's collision bit, the arm stops), extra driver status bits, dropped, late and garbage feedback.
+driver's collision bit, the arm stops), extra driver and gripper status bits, motors that lose enable (power
+loss), a hot driver, an undefined state byte, dropped, late and garbage feedback.
 """
 
 from __future__ import annotations
@@ -53,6 +54,10 @@ class PiperFaults:
     limit_joints: set[int] = field(default_factory=set)  # joint-limit bits
     collision_joint: int | None = None  # state COLLISION and that driver's collision bit; cleared by a reset
     driver_flags: dict[int, pf.DriverFlag] = field(default_factory=dict)  # extra status bits per joint
+    gripper_flags: pf.GripperFlag = pf.GripperFlag(0)  # extra gripper status bits
+    unpowered: set[int] = field(default_factory=set)  # motors (joints 1-6, 7 = the gripper) that lost enable
+    temperature: dict[int, int] = field(default_factory=dict)  # [degC] a joint driver's reported temperature
+    raw_state: int | None = None  # 0x2A1 D1 sent as this byte (e.g. 0x10, a state the protocol does not define)
     drop: float = 0.0  # probability that a feedback frame is lost (1.0: feedback stops)
     delay: float = 0.0  # [s] feedback frames leave this late
     garbage: float = 0.0  # probability per feedback cycle of an extra malformed frame
@@ -216,6 +221,9 @@ class PiperArmEmulator(PortServing):
             and not self.reported_state().is_fault
         )
         alpha = 1.0 - math.exp(-dt / self.tau) if dt > 0 else 0.0
+        for m in self.faults.unpowered:
+            if 1 <= m <= pp.N_JOINTS + 1:
+                self.enabled[m - 1] = False  # no power: held off while listed (enable frames do nothing)
         for j in range(pp.N_JOINTS):
             if not (moving and self.enabled[j] and j + 1 not in self.faults.lost_joints):
                 self.dq[j] = 0.0
@@ -235,7 +243,7 @@ class PiperArmEmulator(PortServing):
         with self.lock:
             status = pf.ArmStatus(
                 ctrl_mode=self.mode.ctrl_mode,
-                state=self.reported_state(),
+                state=self.reported_state() if f.raw_state is None else f.raw_state,  # type: ignore[arg-type]
                 move_mode=self.mode.move_mode,
                 motion_state=int(any(abs(t - q) > 1e-3 for t, q in zip(self.target, self.q, strict=True))),
                 limit_bits=sum(1 << (j - 1) for j in f.limit_joints),
@@ -244,6 +252,7 @@ class PiperArmEmulator(PortServing):
             q, stroke = measured if measured is not None else (self.q, self.stroke)
             frames = [pf.encode_status(status), *pf.encode_joint_feedback(q)]
             grip_flags = pf.GripperFlag.ZEROED | (pf.GripperFlag.ENABLED if self.enabled[pp.N_JOINTS] else 0)
+            grip_flags |= f.gripper_flags
             frames.append(pf.encode_gripper_feedback(pf.GripperFeedback(stroke, 0.0, grip_flags)))
             for m in range(1, pp.N_JOINTS + 1):
                 if m in f.lost_joints:
@@ -254,7 +263,8 @@ class PiperArmEmulator(PortServing):
                 flags |= f.driver_flags.get(m, pf.DriverFlag(0))
                 if f.collision_joint == m:
                     flags |= pf.DriverFlag.COLLISION
-                frames.append(pf.encode_low_speed(pf.MotorLowSpeed(m, BUS_VOLTAGE, 35, 30, flags, 0.0)))
+                hot = f.temperature.get(m, 35)
+                frames.append(pf.encode_low_speed(pf.MotorLowSpeed(m, BUS_VOLTAGE, hot, 30, flags, 0.0)))
         for arb, data in frames:
             if self._rng.random() >= f.drop:
                 self._queue(arb, data)

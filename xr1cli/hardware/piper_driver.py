@@ -19,12 +19,13 @@ disable the gripper. The controller has no documented command timeout, so the ro
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from xr1cli.errors import HardwareError
+from xr1cli.errors import HardwareError, SafetyError
 from xr1cli.hardware import piper as pp
 from xr1cli.hardware import piper_feedback as pf
 from xr1cli.hardware.config import BusConfig, HardwareDescription, PiperArmConfig
@@ -63,6 +64,8 @@ class PiperFeedback:
     heard: set[object] = field(default_factory=set)  # pair indices, "status", "gripper" heard since the last cycle
     garbage: int = 0  # frames that cannot be this arm's
     frames: int = 0
+    undefined_status: int = 0  # 0x2A1 frames in a row with a state, mode or code the protocol does not define
+    undefined_what: str = ""  # what the last of them said ("unknown arm state 0x10")
 
     def take(self, arb: int, data: bytes, now: float) -> None:
         """Decode one received frame into this state (or count it as garbage)."""
@@ -73,8 +76,7 @@ class PiperFeedback:
             if arb in pf.JOINT_FEEDBACK_IDS:
                 self._pair(pf.JOINT_FEEDBACK_IDS.index(arb), pp.decode_joint_pair(data), now)
             elif arb == pf.STATUS_ID:
-                self.prev_status, self.status, self.t_status = self.status, pf.decode_status(data), now
-                self.heard.add("status")
+                self._status(data, now)
             elif arb == pf.GRIPPER_FEEDBACK_ID:
                 g = pf.decode_gripper_feedback(data)
                 if not STROKE_RANGE[0] <= g.stroke <= STROKE_RANGE[1]:
@@ -92,6 +94,21 @@ class PiperFeedback:
                 self.collision_levels = pp.decode_collision_levels(data)
         except (pp.PiperFrameError, ValueError):
             self.garbage += 1
+
+    def _status(self, data: bytes, now: float) -> None:
+        try:
+            status = pf.decode_status(data)
+        except pp.PiperFrameError as e:
+            if len(data) == 8:  # a status frame that says something the protocol does not define
+                self.undefined_status, self.undefined_what = self.undefined_status + 1, str(e)
+            raise
+        self.undefined_status = 0
+        self.prev_status, self.status, self.t_status = self.status, status, now
+        self.heard.add("status")
+
+    def complete_since(self, t: float) -> bool:
+        """Status, joint angles and gripper arrived after ``t``, and every motor's frame at least once."""
+        return self.t_status > t and bool(np.all(self.t_pair > t)) and self.t_gripper > t and self.complete()
 
     def _pair(self, k: int, angles: tuple[float, float], now: float) -> None:
         lo_hi = pp.DOCUMENTED_LIMITS.joints
@@ -166,11 +183,31 @@ class PiperDriver(ArmDriver):
         self._silent_low = np.zeros(pp.N_JOINTS, dtype=int)  # per motor: cycles in a row without its 0x26x frame
         self._cycles = 0
         self._running = False  # enabled and commanded: a disabled joint is a fault
+        self._tx_lock = threading.Lock()  # one frame set at a time on the wire (the servo, a re-arm, the watchdog)
+        self.stopped = False  # an emergency stop was sent and no resume since: nothing that moves may follow
 
     # -- frames ------------------------------------------------------------------------------------
     def _send(self, frames: tuple[pp.Frame, ...] | list[pp.Frame]) -> bool:
+        """Send ``frames`` in order. After an emergency stop, nothing that enables or moves the arm goes out until
+        a resume did (the Piper's order; checked with the frames under one lock, whichever thread sends).
+
+        Raises:
+            SafetyError: such a frame after a stop (none of ``frames`` is sent).
+        """
         assert self.transport is not None
-        return all([self.transport.send(arb, data) for arb, data in frames])
+        with self._tx_lock:
+            stopped = self.stopped
+            for arb, data in frames:
+                if arb == pp.EMERGENCY_ID:
+                    stopped = data[0] == pp.Emergency.STOP or (stopped and data[0] != pp.Emergency.RESUME)
+                elif stopped and (what := pp.motion_command(arb, data)) is not None:
+                    raise SafetyError(f"{self.label}: refusing to send {what} after an emergency stop without a resume")
+            sent = []
+            for arb, data in frames:
+                sent.append(self.transport.send(arb, data))
+                if arb == pp.EMERGENCY_ID:
+                    self.stopped = data[0] == pp.Emergency.STOP or (self.stopped and data[0] != pp.Emergency.RESUME)
+            return all(sent)
 
     def _read(self) -> None:
         assert self.transport is not None
@@ -181,6 +218,7 @@ class PiperDriver(ArmDriver):
         assert self.transport is not None
         deadline = time.monotonic() + timeout
         while not done():
+            self.stop_requested()  # a re-arm stops here when the e-stop or a trip says so
             left = deadline - time.monotonic()
             if left <= 0:
                 return False
@@ -200,17 +238,22 @@ class PiperDriver(ArmDriver):
         self.fb.accept_jump = True
         assert self.transport is not None
         self.transport.drain()  # a backlog (cameras opened first, a re-arm) would delay, or overflow, what we await
-        if not self._await(self.fb.complete, 2 * STEP_TIMEOUT):
+        start = time.monotonic()  # judged on feedback sent from here on (what came before may be the old state)
+        if not self._await(lambda: self.fb.complete_since(start) or self.fb.undefined_status >= 2, 2 * STEP_TIMEOUT):
             raise self._fail(
                 f"sends no feedback (status, joint angles, gripper and motor frames) within {2000 * STEP_TIMEOUT:.0f} ms"
             )
+        if self.fb.undefined_status >= 2:
+            raise self._fail(f"reports an undefined status ({self.fb.undefined_what}); fix it, then clear it")
         status = self.fb.status
         assert status is not None
         if status.ctrl_mode in (pp.CtrlMode.TEACHING, pp.CtrlMode.LINKAGE_TEACHING_INPUT):
             raise self._fail(f"is in {status.ctrl_mode.name} mode (a leader arm, or teaching): not commandable")
         if status.state is pf.ArmState.EMERGENCY_STOP and self.fb.disabled():
             self._resume()  # xr1's own safe state, every motor already off: resuming moves nothing
-        elif status.is_fault:
+            status = self.fb.status
+            assert status is not None
+        if status.is_fault:
             raise self._fail(describe_status(status, self.joint_names, self.fb.low).reason + "; fix it, then clear it")
         q = self.fb.q
         outside = [j for j in range(pp.N_JOINTS) if not self._low[j] - 0.01 <= q[j] <= self._high[j] + 0.01]
@@ -236,6 +279,7 @@ class PiperDriver(ArmDriver):
             "enable every joint and the gripper",
             lambda: self._send([*self._frames(hold), pp.encode_enable(pp.ALL_MOTORS, True)]),
             self.fb.enabled,
+            self._not_enabled,
         )
         self._running = True
         self._silent = 0
@@ -244,29 +288,110 @@ class PiperDriver(ArmDriver):
         s = self.fb.status
         return s is not None and s.ctrl_mode is ctrl and s.move_mode is move
 
-    def _step(self, what: str, send, done) -> None:  # noqa: ANN001 - () -> bool each
+    def _step(self, what: str, send, done, why=None) -> None:  # noqa: ANN001 - () -> bool each; () -> str
         assert self.transport is not None
         for _ in range(TRIES):
+            self.stop_requested()
             self._read()  # what came so far (the arm repeats everything but the answer awaited: none is lost)
             send()
             if self._await(done, STEP_TIMEOUT):
                 return
-        raise self._fail(f"did not {what} ({TRIES} tries, {STEP_TIMEOUT * 1000:.0f} ms each)")
+        cause = f": {why()}" if why is not None else ""
+        raise self._fail(f"did not {what} ({TRIES} tries, {STEP_TIMEOUT * 1000:.0f} ms each){cause}")
+
+    def _not_enabled(self) -> str:
+        """Which motors the last feedback shows disabled (after an enable that did not take)."""
+        off = [f"joint {m} ('{self.joint_names[m - 1]}')" for m in range(1, pp.N_JOINTS + 1)
+               if m not in self.fb.low or pf.DriverFlag.ENABLED not in self.fb.low[m].flags]  # fmt: skip
+        if pf.GripperFlag.ENABLED not in self.fb.gripper_flags:
+            off.append(f"the gripper ('{self.config.arm}_gripper')")
+        return f"{', '.join(off)} still disabled" if off else "every motor reports enabled now"
 
     def _resume(self) -> None:
-        self._step(
-            "leave its emergency stop",
-            lambda: self._send([pp.encode_emergency(pp.Emergency.RESUME)]),
-            lambda: self.fb.status is not None and self.fb.status.state is not pf.ArmState.EMERGENCY_STOP,
-        )
+        """0x150 resume (the SDK: "the arm loses power, errors cleared"), only with every motor seen disabled on
+        fresh feedback; done when fresh status no longer says EMERGENCY_STOP."""
+        sent = [time.monotonic()]
+
+        def send() -> bool:
+            sent[0] = time.monotonic()
+            return self._send([pp.encode_emergency(pp.Emergency.RESUME)])
+
+        def done() -> bool:
+            s = self.fb.status
+            fresh = self.fb.t_status > sent[0] and s is not None and s.state is not pf.ArmState.EMERGENCY_STOP
+            return fresh or self.fb.undefined_status >= 2
+
+        self._step("leave its emergency stop", send, done, self._status_now)
+        if self.fb.undefined_status >= 2:
+            raise self._fail(f"reports an undefined status ({self.fb.undefined_what}); fix it, then clear it")
+
+    def _status_now(self) -> str:
+        if self.fb.undefined_status:
+            return f"it reports an undefined status ({self.fb.undefined_what})"
+        s = self.fb.status
+        return f"its status says {s.state.name}" if s is not None else "no status"
+
+    def _await_disabled(self) -> None:
+        """Fresh motor and gripper feedback shows every motor disabled (the safe frames are sent again if not)."""
+        t_last = time.monotonic()
+        for _ in range(TRIES):
+            t_last = time.monotonic()
+            if self._await(lambda t=t_last: self._fresh_since(t) and self.fb.disabled(), STEP_TIMEOUT):
+                return
+            self._send(self._safe_frames())
+        joints = [f"joint {m} ('{self.joint_names[m - 1]}')" for m in range(1, pp.N_JOINTS + 1)]
+        if silent := [j for j, t in zip(joints, self.fb.t_low, strict=True) if t <= t_last]:
+            raise self._fail(f"no fresh motor feedback from {', '.join(silent)} after its emergency stop: not resumed")
+        enabled = [joints[m - 1] for m, f in sorted(self.fb.low.items()) if pf.DriverFlag.ENABLED in f.flags]
+        if pf.GripperFlag.ENABLED in self.fb.gripper_flags:
+            enabled.append(f"the gripper ('{self.config.arm}_gripper')")
+        raise self._fail(f"{', '.join(enabled) or 'the gripper'} still enabled after its emergency stop: not resumed "
+                         "(it would drop)")  # fmt: skip
+
+    def _fresh_since(self, t: float) -> bool:
+        return bool(np.all(self.fb.t_low > t)) and self.fb.t_gripper > t
 
     def clear_faults(self) -> None:
         assert self.transport is not None
         self.transport.reset_health()
         self._read()
-        if self.fb.status is not None and self.fb.status.state is pf.ArmState.EMERGENCY_STOP:
+        if self.stopped or (self.fb.status is not None and self.fb.status.state is pf.ArmState.EMERGENCY_STOP):
+            self._await_disabled()
             self._resume()
         self.fb.prev_status = None
+        self.fb.undefined_status = 0
+
+    def confirm_running(self, since: float) -> None:
+        if not self._await(lambda: self._not_running(since) is None, STEP_TIMEOUT):
+            raise self._fail(self._not_running(since) or "did not confirm it runs")
+
+    def _not_running(self, since: float) -> str | None:
+        """Why feedback newer than ``since`` does not show the arm normal, in CAN command mode, every joint and the
+        gripper enabled (None: it does)."""
+        fb, names, grip = self.fb, self.joint_names, f"{self.config.arm}_gripper"
+        if fb.undefined_status:
+            return f"reports an undefined status ({fb.undefined_what})"
+        if fb.status is None or fb.t_status <= since:
+            return "sends no fresh status"
+        if fb.status.is_fault:
+            return describe_status(fb.status, names, fb.low).reason
+        if fb.status.ctrl_mode is not pp.CtrlMode.CAN_COMMAND:
+            return f"is in {fb.status.ctrl_mode.name} mode, not CAN command mode"
+        for m in range(1, pp.N_JOINTS + 1):
+            low, joint = fb.low.get(m), f"joint {m} ('{names[m - 1]}')"
+            if low is None or fb.t_low[m - 1] <= since:
+                return f"no fresh motor feedback from {joint}"
+            if low.faults:
+                return f"{joint} driver reports {low.faults.name}"
+            if pf.DriverFlag.ENABLED not in low.flags:
+                return f"{joint} did not enable"
+        if fb.t_gripper <= since:
+            return f"no fresh feedback from the gripper ('{grip}')"
+        if bad := fb.gripper_flags & pf.GRIPPER_FAULTS:
+            return f"gripper ('{grip}') reports {bad.name}"
+        if pf.GripperFlag.ENABLED not in fb.gripper_flags:
+            return f"gripper ('{grip}') did not enable"
+        return None
 
     # -- cycles ------------------------------------------------------------------------------------
     def _frames(self, q: np.ndarray) -> list[pp.Frame]:
@@ -307,7 +432,10 @@ class PiperDriver(ArmDriver):
 
     def check(self, now: float, silent_cycles: int) -> Fault | None:
         fb, arm, names = self.fb, f"arm '{self.config.arm}'", self.joint_names
+        grip = f"{self.config.arm}_gripper"
         timeout = self.hardware.feedback_timeout
+        if fb.undefined_status >= 2:  # two in a row, as for a fault: one corrupted frame is not the arm's word
+            return Fault(f"{arm} reports an undefined status ({fb.undefined_what})")
         oldest = self.oldest_feedback()
         if self._silent >= silent_cycles and now - oldest > timeout:
             return Fault(
@@ -333,7 +461,9 @@ class PiperDriver(ArmDriver):
             if self._silent_low[m - 1] >= 2 * silent_cycles and now - float(fb.t_low[m - 1]) > 2 * timeout:
                 return Fault(f"{arm}: no motor feedback from joint {m} ('{joint}')", joint)
         if bad := fb.gripper_flags & fb.prev_gripper_flags & pf.GRIPPER_FAULTS:
-            return Fault(f"{arm}: gripper reports {bad.name}", f"{self.config.arm}_gripper")
+            return Fault(f"{arm}: gripper ('{grip}') reports {bad.name}", grip)
+        if self._running and pf.GripperFlag.ENABLED not in fb.gripper_flags | fb.prev_gripper_flags:
+            return Fault(f"{arm}: gripper ('{grip}') is disabled (power loss or reset?)", grip)
         return None
 
     def oldest_feedback(self) -> float:

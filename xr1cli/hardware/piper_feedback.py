@@ -4,7 +4,7 @@ Layouts (8 data bytes, big-endian two's complement; read from piper-sdk 0.6.2's 
 and ``piper_msgs/msg_v2/feedback``):
 
 - 0x2A1 arm status: D0 control mode (:class:`~xr1cli.hardware.piper.CtrlMode`), D1 arm state
-  (:class:`ArmState`), D2 move mode, D3 teach state, D4 motion state (0 target reached, 1 not yet), D5 offline
+  (:class:`ArmState`), D2 move mode, D3 teach state (0x00-0x07), D4 motion state (0 target reached, 1 not yet), D5 offline
   trajectory point, D6 joint-limit bits (bit j-1 = joint j beyond its limit), D7 joint-communication bits
   (bit j-1 = joint j not answering the controller). The SDK reads D6-D7 as one uint16 ``err_code``.
 - 0x2A5 / 0x2A6 / 0x2A7 joint angles J1,J2 / J3,J4 / J5,J6: two int32 [0.001 deg].
@@ -50,6 +50,7 @@ GRIPPER_FEEDBACK_ID = 0x2A8
 HIGH_SPEED_IDS = tuple(range(0x251, 0x257))  # motor 1..6
 LOW_SPEED_IDS = tuple(range(0x261, 0x267))  # motor 1..6
 FEEDBACK_IDS = frozenset({STATUS_ID, *JOINT_FEEDBACK_IDS, GRIPPER_FEEDBACK_ID, *HIGH_SPEED_IDS, *LOW_SPEED_IDS})
+TEACH_STATE_MAX = 0x07  # 0x2A1 D3: 0 off .. 7 move to the trajectory's start (SDK)
 FEEDBACK_PERIOD = 0.005  # [s] each feedback frame's nominal period (~200 Hz)
 # [N·m per A]: the SDK's fixed current-to-torque factors (ArmMsgFeedbackHighSpd.cal_effort)
 TORQUE_PER_AMP = (1.18125, 1.18125, 1.18125, 0.95844, 0.95844, 0.95844)
@@ -233,9 +234,13 @@ def encode_low_speed(m: MotorLowSpeed) -> Frame:
 
 # -- decoding (the host's side) --------------------------------------------------------------------
 def decode_status(data: bytes) -> ArmStatus:
-    """0x2A1 -> ArmStatus. Raises PiperFrameError on a wrong length or a control mode / state / move mode
-    the protocol does not define (an unknown state must not read as "normal")."""
+    """0x2A1 -> ArmStatus. Raises PiperFrameError on a wrong length or a control mode / state / move mode /
+    teach state / motion state the protocol does not define (an unknown state must not read as "normal")."""
     d = eight_bytes(data, "arm status")
+    if d[3] > TEACH_STATE_MAX:
+        raise PiperFrameError(f"unknown teach state 0x{d[3]:02X}")
+    if d[4] not in (0, 1):
+        raise PiperFrameError(f"unknown motion state 0x{d[4]:02X}")
     return ArmStatus(
         ctrl_mode=decode_enum(CtrlMode, d[0], "control mode"),  # type: ignore[arg-type]
         state=decode_enum(ArmState, d[1], "arm state"),  # type: ignore[arg-type]

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from xr1cli.errors import SafetyError
-from xr1cli.hardware.driver import ERROR_BURST, ERROR_WINDOW
+from xr1cli.errors import SafetyError, XR1Error
+from xr1cli.hardware.driver import ERROR_BURST, ERROR_WINDOW, RearmAborted
 from xr1cli.hardware.estop import triggered
 
 __all__ = ["ERROR_BURST", "ERROR_WINDOW", "SafeState", "ServoMixin", "Trip"]
@@ -50,9 +50,17 @@ class Trip:
 
 
 class SafeState(enum.StrEnum):
+    """running -> (a trip) disabled -> (rearm()) rearming -> hold -> (act()) running; a failed re-arm: disabled."""
+
     RUNNING = "running"
     HOLD = "hold"
     DISABLED = "disabled"
+    REARMING = "rearming"  # rearm() in progress: only it sends to the motors; act() is refused
+
+    @property
+    def stopped(self) -> bool:
+        """No command reaches the motors: ``disabled`` or ``rearming``."""
+        return self in (SafeState.DISABLED, SafeState.REARMING)
 
 
 class ServoMixin:
@@ -63,6 +71,9 @@ class ServoMixin:
         """Enter the latched ``disabled`` state (the servo thread sends the disable frames) and say so: one line on
         stderr and on this module's logger (a deploy log), kept in :attr:`last_trip`. Left only by ``rearm()``."""
         with self._lock:
+            if self.state is SafeState.REARMING:  # the re-arm stops and says so (one line): no trip line here
+                self._rearm_abort = self._rearm_abort or reason
+                return
             if self.state is SafeState.DISABLED:
                 return
             self.state, self.reason, self._disables_left = SafeState.DISABLED, reason, 3
@@ -77,34 +88,78 @@ class ServoMixin:
         """Leave the latched ``disabled`` state on purpose: clear the hardware's faults, enable it again and hold
         the measured position (``hold``, as after connect). Nothing re-arms by itself.
 
+        The re-arm is a state of its own (``rearming``): the servo cycle is held (nothing else sends to the
+        motors), the host watchdog stands aside (the re-arm's every wait is bounded), ``act()`` is refused, and a
+        stop that comes meanwhile (the e-stop, a trip from another thread) aborts it. It returns only once fresh
+        feedback (newer than the start of the re-arm) shows every arm enabled and normal.
+
         Raises:
-            SafetyError: the e-stop still says stop, or the servo thread ended (an internal error): reconnect.
-            HardwareError: a motor does not answer, still reports a fault, or does not enable (it stays disabled).
+            SafetyError: the e-stop still says stop or stopped the re-arm, or the servo thread ended: one line; the
+                robot stays disabled.
+            HardwareError: a motor does not answer, still reports a fault, or does not enable: one line naming the
+                arm, the motor and the cause; the robot stays disabled (the disable frames were sent again).
         """
+        name = self.description.name
         if self.state is not SafeState.DISABLED:
             return
         if not self.drivers or self._thread is None or not self._thread.is_alive():
-            raise SafetyError(f"robot '{self.description.name}' cannot be re-armed ({self.reason}): reconnect it")
+            raise SafetyError(f"robot '{name}' cannot be re-armed ({self.reason}): reconnect it")
         if triggered(self.estop):
-            raise SafetyError(f"robot '{self.description.name}': the e-stop still says stop; release it first")
+            raise SafetyError(f"robot '{name}': the e-stop still says stop; release it first")
         with self._cycle_lock:  # no servo cycle while the motors are brought up again
+            with self._lock:
+                if self.state is not SafeState.DISABLED:
+                    return
+                after = self.reason
+                self.state, self.reason, self._rearm_abort = SafeState.REARMING, f"re-arming after: {after}", None
+            for d in self.drivers:
+                d.interrupt = self._rearm_interrupted
             try:
                 for d in self.drivers:
                     d.clear_faults()
-                self._bring_up()  # each driver's bring-up (fault check, enable), then hold the measured position
-            except BaseException:
+                since = time.monotonic()
+                self._bring_up_drivers()  # each driver's fault check and enable (every wait bounded)
+                for d in self.drivers:
+                    d.confirm_running(since)  # fresh feedback: enabled and normal
+                with self._lock:
+                    if (why := self._rearm_interrupted()) is not None:
+                        raise RearmAborted(why)
+                    self._hold_measured("re-armed, no command yet")
+            except BaseException as e:
                 for d in self.drivers:
                     with contextlib.suppress(Exception):
                         d.disable(0.02)
-                self.state = SafeState.DISABLED
+                with self._lock:
+                    self.state, self._disables_left = SafeState.DISABLED, 3
+                    self.reason = f"re-arm failed: {e}" if isinstance(e, XR1Error) else after
+                self._last_cycle = time.monotonic()  # the servo resumes (sending the safe state): not a stall
+                if isinstance(e, RearmAborted):
+                    line = f"robot '{name}' re-arm aborted ({e}): it stays disabled (every motor disabled)"
+                    log.error(line)
+                    raise SafetyError(line) from e
+                if isinstance(e, XR1Error):
+                    line = f"robot '{name}' not re-armed: {e}; it stays disabled (every motor disabled)"
+                    log.error(line)
+                    raise type(e)(line) from e
                 raise
+            finally:
+                for d in self.drivers:
+                    d.interrupt = None
             self.tripped_cycle = -1
-        log.warning("robot '%s' re-armed after: %s", self.description.name, self.last_trip and self.last_trip.reason)
+            if self._watchdog is not None:
+                self._watchdog.fired = False
+        log.warning("robot '%s' re-armed after: %s", name, self.last_trip and self.last_trip.reason)
+
+    def _rearm_interrupted(self) -> str | None:
+        """What stops the re-arm in progress: the e-stop, or a trip that came meanwhile (None: go on)."""
+        if triggered(self.estop):
+            return "the e-stop"
+        return self._rearm_abort
 
     def _enter_hold(self, reason: str) -> None:
         """Stop the ramp where it is now and hold that commanded position (no jump on the bus)."""
         with self._lock:
-            if self.state is SafeState.DISABLED:
+            if self.state.stopped:
                 return
             if self.state is SafeState.RUNNING:
                 self._hold = np.clip(self._setpoint, self._low, self._high)  # where the motors were sent
@@ -149,6 +204,8 @@ class ServoMixin:
                 next_t = time.monotonic()
 
     def _cycle(self) -> None:
+        if self.state is SafeState.REARMING:
+            return  # rearm() holds the cycle lock; should a cycle get here, it sends nothing
         if triggered(self.estop):
             self.trip("e-stop")
         for d in self.drivers:
@@ -179,6 +236,8 @@ class ServoMixin:
             if self._paused:  # a remote scene reset: feedback only (the hardware keeps its last command a moment)
                 d.refresh()
                 continue
+            if self.state.stopped:  # tripped during this cycle (another thread: the watchdog, act()): no command
+                return
             try:
                 d.command(q[d.rows], dq[d.rows])
             except SafetyError as e:

@@ -6,6 +6,12 @@ dead), this thread trips the robot and sends those drivers' safe-state frames it
 thread-safe transport), within ``[control] stream_timeout`` (default 70 ms) plus one :data:`POLL` of the last
 servo cycle.
 A stall of the whole process stops this thread too: that is beyond what a host can guard (docs/hardware.md).
+
+It knows the robot's states: in ``rearming`` the servo cycle is held by ``rearm()`` on purpose (which sends alone,
+bounds its every wait and is stopped by the e-stop), so the watchdog stands aside; in ``disabled`` it sends the
+safe-state frames only while the servo has not sent them yet (a trip from another thread with the servo stuck).
+Whatever it sends is the Piper's safe state, never a command: nothing that enables or moves follows a stop it
+sent until a re-arm resumes the arm (the send gate of :meth:`~xr1cli.hardware.piper_driver.PiperDriver._send`).
 """
 
 from __future__ import annotations
@@ -41,8 +47,11 @@ class HostWatchdog:
         robot = self.robot
         paused_at = 0.0  # [s] the last time a reposition paused the commands (the stream is stopped on purpose)
         while not self._stop.wait(POLL):
-            if robot.state is SafeState.DISABLED and self.fired:
-                continue
+            state = robot.state
+            if state is SafeState.REARMING:
+                continue  # rearm() holds the servo cycle on purpose, sends alone and bounds its every wait
+            if state is SafeState.DISABLED and (self.fired or robot._disables_left <= 0):
+                continue  # the safe state was sent (by this thread, or by the servo after the trip)
             now = time.monotonic()
             if robot._paused:
                 paused_at = now
