@@ -11,7 +11,7 @@ import typer
 from typer.testing import CliRunner
 
 from xr1cli.cli import main as cli_main
-from xr1cli.cli.common import dataclass_options, shared_options
+from xr1cli.cli.common import PRESET_DEFAULT, dataclass_options, shared_options
 from xr1cli.cli.training_options import RunOptions
 from xr1cli.optionfields import option, option_fields
 from xr1cli.train.config import TrainConfig
@@ -29,12 +29,12 @@ def test_every_option_field_is_an_option_with_its_default_and_help(command):
     assert {"steps", "warmup_steps", "num_workers", "resume", "stop_at"} <= {f.name for f in fields}
     for f in fields:
         p = params[f.name]
-        shown = p.help.replace("\\[", "[")  # plain_help escaped "[steps]" for rich
+        shown = p.help.replace("\\[", "[")  # escaped "[steps]" for rich (xr1cli.cli.helptext)
         assert p.opts == ["--" + f.name.replace("_", "-")]
         assert p.default == (None if f.spec.from_preset else f.default), f.name
-        assert shown.startswith(f.spec.help.removesuffix(".")), f.name
-        if f.spec.from_preset:
-            assert shown.endswith("(default: the preset's).")
+        assert shown == f.spec.help, f.name
+        # one way to state a default: typer's "[default: ...]", the preset's where the preset decides
+        assert p.show_default == (PRESET_DEFAULT if f.spec.from_preset else True), f.name
     # what is not an option field stays out: the loop's fixed settings, and RunOptions' container of the values
     assert not {"weight_decay", "betas", "grad_clip", "min_lr_ratio", "train"} & set(params)
 

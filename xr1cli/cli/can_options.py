@@ -17,6 +17,7 @@ INTERFACE = typer.Option(
     None,
     "--interface",
     callback=_interface,
+    metavar="NAME",
     help="--backend can: python-can interface (virtual, slcan, socketcan, pcan, serial, …).",
 )
 CHANNEL = typer.Option(
@@ -26,5 +27,6 @@ EMULATOR_CONTROL = typer.Option(
     None,
     "--emulator-control",
     callback=checks.host_port,
+    metavar="HOST:PORT",
     help="--backend can: 127.0.0.1:PORT of `xr1 hw emulate --task T --control-port P` (emulator only).",
 )

@@ -126,6 +126,11 @@ def positive(value: float | None) -> float | None:
     return value
 
 
+# The bound a check enforces, shown beside the option's type in its help (xr1cli.cli.helptext), as typer shows min.
+positive.shown_range = "x>0"  # type: ignore[attr-defined]
+weights.shown_range = "x>=0"  # type: ignore[attr-defined]
+
+
 _DEVICE = re.compile(r"auto|cpu|mps|cuda(:\d+)?")
 
 

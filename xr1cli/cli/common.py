@@ -12,12 +12,28 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
+from rich.text import Text
 
 from xr1cli.errors import NotAvailableError
 from xr1cli.optionfields import option_fields
 
-console = Console()
-err_console = Console(stderr=True)
+
+class MessageConsole(Console):
+    """A rich console whose messages stay one line each in a log.
+
+    On a terminal rich wraps text at the terminal's width. Written to a file, a pipe or a CI log it would wrap at
+    80 columns (or ``$COLUMNS``), and one message would become several lines; there, text (``str`` and ``Text``) is
+    printed soft-wrapped: as long as it is. Tables and other renderables keep their layout.
+    """
+
+    def print(self, *objects: Any, soft_wrap: bool | None = None, **options: Any) -> None:
+        if soft_wrap is None and not self.is_terminal and all(isinstance(o, str | Text) for o in objects):
+            soft_wrap = True
+        super().print(*objects, soft_wrap=soft_wrap, **options)
+
+
+console = MessageConsole()
+err_console = MessageConsole(stderr=True)
 
 
 def plain_table(*headers: str, **options: Any) -> Table:
@@ -25,38 +41,16 @@ def plain_table(*headers: str, **options: Any) -> Table:
     return Table(*(escape(h) for h in headers), **options)
 
 
-def plain_help(app: typer.Typer) -> None:
-    """Make every help text of ``app`` and its groups plain text, once, after all commands are registered.
-
-    Help texts state units in brackets (``"Image width [px]."``); typer renders help as rich markup, where
-    ``[px]`` is a style tag and vanishes. No help text here uses markup, so all of it is escaped.
-    """
-    seen: set[int] = set()
-
-    def fix(info: object) -> None:
-        if id(info) not in seen and isinstance(getattr(info, "help", None), str):
-            seen.add(id(info))  # an option object shared by several commands is escaped once
-            info.help = escape(info.help)  # type: ignore[attr-defined]
-
-    def walk(t: typer.Typer) -> None:
-        fix(t.info)
-        for command in t.registered_commands:
-            fix(command)
-            if command.callback is not None:
-                for p in inspect.signature(command.callback).parameters.values():
-                    if isinstance(p.default, typer.models.ParameterInfo):
-                        fix(p.default)
-        for sub in t.registered_groups:
-            fix(sub)
-            if sub.typer_instance is not None:
-                walk(sub.typer_instance)
-
-    walk(app)
+PRESET_DEFAULT = "the preset's"  # shown as typer's "[default: (the preset's)]"
 
 
 def group(help_text: str) -> typer.Typer:
     """A sub-command group with the house settings."""
-    return typer.Typer(help=help_text, no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False)
+    from xr1cli.cli.helptext import HelpGroup
+
+    return typer.Typer(
+        help=help_text, no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False, cls=HelpGroup
+    )
 
 
 def not_available(command: str, issue: str) -> None:
@@ -101,7 +95,8 @@ def dataclass_options(cls: type) -> dict[str, tuple[Any, Any]]:
     """The :func:`shared_options` of the option fields of dataclass ``cls`` (``xr1cli.optionfields``).
 
     Each is ``--`` + the field's name with dashes, with the field's default (``...``: required where it has none)
-    and its help, ``min`` and check; a ``from_preset`` field defaults to None and its help says the preset's.
+    and its help, ``min`` and check; a ``from_preset`` field defaults to None, shown as ``[default: (the
+    preset's)]``. Metavars and ranges come from the types, ``min`` and the check (``xr1cli.cli.helptext``).
     """
     from xr1cli.cli import checks
 
@@ -112,7 +107,8 @@ def dataclass_options(cls: type) -> dict[str, tuple[Any, Any]]:
         option = typer.Option(
             default,
             "--" + f.name.replace("_", "-"),
-            help=spec.help.removesuffix(".") + " (default: the preset's)." if spec.from_preset else spec.help,
+            help=spec.help,
+            show_default=PRESET_DEFAULT if spec.from_preset else True,
             min=spec.min,
             callback=getattr(checks, spec.check) if spec.check else None,
         )

@@ -14,6 +14,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from xr1cli.cli.common import console, err_console, group
+from xr1cli.cli.helptext import examples
 from xr1cli.errors import DataError, UsageError, unknown_choice
 
 FORMATS = ("lerobot",)
@@ -33,7 +34,10 @@ def _size(text: str | None) -> tuple[int, int] | None:
 def register(app: typer.Typer) -> None:
     data = group("Episode and dataset tools: one MCAP file per episode (see docs/episodes.md).")
 
-    @data.command(help="Summarise a folder of episodes (searched recursively) from the MCAP summaries.")
+    @data.command(
+        help="Summarise a folder of episodes (searched recursively) from the MCAP summaries.",
+        epilog=examples(("Episodes, frames and cameras per robot and task", "xr1 data info demos")),
+    )
     def info(
         folder: Path = typer.Argument(..., help="Dataset folder (or one episode file)."),
         as_json: bool = typer.Option(False, "--json", help="Print machine-readable JSON."),
@@ -89,7 +93,13 @@ def register(app: typer.Typer) -> None:
         if not index.episodes and s["invalid"]:
             raise DataError(f"{folder}: no valid episodes, {len(s['invalid'])} invalid file(s) (listed above)")
 
-    @data.command(help="Read every episode fully; exit 1 naming each invalid one and why.")
+    @data.command(
+        help="Read every episode fully; exit 1 naming each invalid one and why.",
+        epilog=examples(
+            ("Check a dataset before training on it", "xr1 data validate demos"),
+            ("Episodes of a robot xr1 has no folder for", "xr1 data validate imported --no-robot-check"),
+        ),
+    )
     def validate(
         folder: Path = typer.Argument(..., help="Dataset folder (or one episode file)."),
         no_robot_check: bool = typer.Option(
@@ -108,10 +118,20 @@ def register(app: typer.Typer) -> None:
         if bad:
             raise DataError(f"{len(bad)} of {len(report)} episode files in {folder} are invalid")
 
-    @data.command(help="Salvage a partial (.mcap.part) or truncated episode into a valid one.")
+    @data.command(
+        help="Salvage a partial (.mcap.part) or truncated episode into a valid one.",
+        epilog=examples(
+            (
+                "The episode a crash left unfinished: a valid .mcap beside it",
+                "xr1 data recover demos/press_button-ur5e-s7-20261225-101500-3f2a9c.mcap.part",
+            )
+        ),
+    )
     def recover(
         file: Path = typer.Argument(..., help="The damaged or unfinished episode file."),
-        out: Path | None = typer.Option(None, "--out", help="Output file [default: x.mcap.part -> x.mcap]."),
+        out: Path | None = typer.Option(
+            None, "--out", show_default="FILE without .part", help="Output episode file (.mcap)."
+        ),
     ) -> None:
         from xr1cli.data.recover import recover_episode
 
@@ -121,25 +141,47 @@ def register(app: typer.Typer) -> None:
             f"The original {file} is unchanged: delete it once satisfied."
         )
 
-    @data.command(help="Export one camera of an episode as an MP4 video.")
+    @data.command(
+        help="Export one camera of an episode as an MP4 video.",
+        epilog=examples(
+            (
+                "The front camera of one episode",
+                (
+                    "xr1 data video demos/press_button-ur5e-s0-20261225-101200-8e41d0.mcap",
+                    "--camera front --out s0.mp4",
+                ),
+            )
+        ),
+    )
     def video(
         episode: Path = typer.Argument(..., help="Episode file (.mcap)."),
-        camera: str = typer.Option(..., "--camera", help="Camera name."),
+        camera: str = typer.Option(..., "--camera", help="Camera name (see `xr1 data info`)."),
         out: Path = typer.Option(..., "--out", help="Output video file (.mp4)."),
-        fps: float | None = typer.Option(None, "--fps", help="Frame rate [Hz] [default: the episode's]."),
+        fps: float | None = typer.Option(None, "--fps", show_default="the episode's", help="Frame rate [Hz]."),
     ) -> None:
         from xr1cli.data.video import export_video
 
         path = export_video(episode, camera, out, fps)
         console.print(f"wrote {path}")
 
-    @data.command("import-video", help="Turn a plain video into an actionless human-video episode.")
+    @data.command(
+        "import-video",
+        help="Turn a plain video into an actionless human-video episode.",
+        epilog=examples(
+            (
+                "A phone video at 10 Hz and 96x96 pixels",
+                "xr1 data import-video pour.mp4 --instruction 'pour water' --out human --fps 10 --size 96x96",
+            )
+        ),
+    )
     def import_video(
         video_file: Path = typer.Argument(..., metavar="VIDEO", help="Video file (any format OpenCV reads)."),
         instruction: str = typer.Option(..., "--instruction", help="What the person does, in words."),
         out: Path = typer.Option(..., "--out", help="Output folder for the episode."),
-        fps: float | None = typer.Option(None, "--fps", help="Resample to this rate [Hz] [default: the video's]."),
-        size: str | None = typer.Option(None, "--size", help="Resize to HEIGHTxWIDTH [px], e.g. 96x96."),
+        fps: float | None = typer.Option(None, "--fps", show_default="the video's", help="Resample to this rate [Hz]."),
+        size: str | None = typer.Option(
+            None, "--size", metavar="HxW", show_default="the video's", help="Resize to HEIGHTxWIDTH [px], e.g. 96x96."
+        ),
         task: str = typer.Option("human-video", "--task", help="Task name stored in the metadata."),
     ) -> None:
         from xr1cli.data.reader import inspect_episode
@@ -149,15 +191,31 @@ def register(app: typer.Typer) -> None:
         meta, _ = inspect_episode(path)
         console.print(f"wrote {path}: {meta.n_frames} frames at {meta.fps:g} Hz")
 
-    @data.command("import", help="Import a dataset of another format (a local folder) as xr1 episodes.")
+    @data.command(
+        "import",
+        help="Import a dataset of another format (a local folder) as xr1 episodes.",
+        epilog=examples(
+            (
+                "A LeRobot dataset from the hub (a robot xr1 does not know gets a data-only robot folder)",
+                "xr1 data import ~/datasets/koch_pick_place --format lerobot --out imported",
+            ),
+            (
+                "Named as an xr1 robot and task, its actions declared",
+                (
+                    "xr1 data import ~/datasets/so100_stack --format lerobot --out so100",
+                    "--embodiment so100 --task stack --action-space joint_positions",
+                ),
+            ),
+        ),
+    )
     def import_(
         src: Path = typer.Argument(..., metavar="SRC", help="The dataset folder, e.g. a downloaded hub snapshot."),
         fmt: str = typer.Option(..., "--format", help="Dataset format: lerobot (v3.0, v2.1, v2.0)."),
         out: Path = typer.Option(..., "--out", help="Output folder for the episodes."),
         embodiment: str | None = typer.Option(
-            None, "--embodiment", help="xr1 robot name [default: the dataset's robot_type]."
+            None, "--embodiment", show_default="the dataset's robot_type", help="xr1 robot name."
         ),
-        task: str | None = typer.Option(None, "--task", help="xr1 task name [default: the folder name]."),
+        task: str | None = typer.Option(None, "--task", show_default="the folder name", help="xr1 task name."),
         action_space: str = typer.Option(
             "unknown",
             "--action-space",
@@ -190,7 +248,13 @@ def register(app: typer.Typer) -> None:
                 f"{rep.robot_problem}. `xr1 data validate {out} --no-robot-check` checks the episodes without one"
             )
 
-    @data.command(help="Export a folder of xr1 episodes as a dataset of another format.")
+    @data.command(
+        help="Export a folder of xr1 episodes as a dataset of another format.",
+        epilog=examples(
+            ("A LeRobot v3.0 dataset, H.264 videos", "xr1 data export demos --format lerobot --out demos-lerobot"),
+            ("AV1 videos, as LeRobot's own", "xr1 data export demos --format lerobot --out demos-av1 --codec av1"),
+        ),
+    )
     def export(
         folder: Path = typer.Argument(..., help="Folder of xr1 episodes (one embodiment)."),
         fmt: str = typer.Option(..., "--format", help="Dataset format: lerobot (v3.0)."),

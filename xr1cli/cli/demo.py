@@ -19,6 +19,7 @@ import typer
 
 from xr1cli.cli import checks
 from xr1cli.cli.common import console
+from xr1cli.cli.helptext import examples
 from xr1cli.deploy.chunking import DEFAULT_CHUNKING
 from xr1cli.errors import UsageError, unknown_choice
 from xr1cli.pipeline import Step, cli, record_step, run_steps, share_cores, training_done
@@ -92,14 +93,14 @@ class TaskBudget:
     freeze_stem: bool = False
 
 
-# Every task's, measured (README's task table, docs/demo.md "Sessions 10-11"). A frozen stem keeps press_button at
+# Every task's, measured (README's task table, docs/demo.md). A frozen stem keeps press_button at
 # 147/150 over three training seeds and 3.1x faster; it drops pick_place from 33/50 to 4/50 (its grasp needs
 # the image features trained on the cube), so it is only where it was measured harmless.
 BASE_BUDGETS = {
     "press_button": TaskBudget(100, 1000, freeze_stem=True),
     "pick_place": TaskBudget(150, 3000),  # a grasp and a place: 3x the steps
     "stack": TaskBudget(150, 3000),  # pick_place's budget; placing on a cube needs more (README's task table)
-    "open_drawer": TaskBudget(50, 1500),  # held out of the base: 93/100 over two training seeds (session 10)
+    "open_drawer": TaskBudget(50, 1500),  # held out of the base: 93/100 over two training seeds
     "handover": TaskBudget(150, 3000),  # two arms (--robot ur5e_dual): 25/50 at 3,000 steps, 0/25 at 1,000
 }
 
@@ -153,16 +154,26 @@ def demo_steps(plan: DemoPlan, out: Path) -> list[Step]:
     ]
 
 
+EXAMPLES = examples(
+    ("The default: press_button on the UR5e, fine-tuned from the shipped base model", "xr1 demo"),
+    ("A smoke run of the same pipeline (its success rate means nothing)", "xr1 demo --quick --out /tmp/demo"),
+    ("Another task at its budget, another training seed", "xr1 demo --task open_drawer --seed 1 --out demo_drawer"),
+    ("A two-arm task", "xr1 demo --task handover --robot ur5e_dual --out demo_handover"),
+    ("All three stages on the task's demonstrations, no base model", "xr1 demo --from-scratch --out demo_scratch"),
+)
+
+
 def register(app: typer.Typer) -> None:
     @app.command(
         help="The whole system on one task: scripted demonstrations, stage 3 of the shipped base model "
         "(--from-scratch: stages 1 -> 2 -> 3), deploy on unseen seeds in simulation, the success rate. Interrupted? "
-        "Run it again: finished steps are kept."
+        "Run it again: finished steps are kept.",
+        epilog=EXAMPLES,
     )
     def demo(
         out: Path = typer.Option(DEMO_OUT, "--out", help="Output folder (episodes, checkpoints, deploy results)."),
         quick: bool = typer.Option(
-            False, "--quick", help="A one-minute smoke run: a few steps of the base (--from-scratch: tiny models)."
+            False, "--quick", help="A smoke run: a few steps of the base (--from-scratch: tiny models)."
         ),
         from_scratch: bool = typer.Option(
             False, "--from-scratch", help="Train all three stages on the task's demonstrations instead of a base."
@@ -175,23 +186,28 @@ def register(app: typer.Typer) -> None:
         base: Path = typer.Option(
             None,
             "--base",
-            help="The base model to fine-tune. Default: the shipped checkpoints/xr1-sim-base "
-            "(checkpoints/xr1-sim-base-nouvmc for --uvmc none).",
+            show_default="checkpoints/xr1-sim-base; --uvmc none: checkpoints/xr1-sim-base-nouvmc",
+            help="The base model to fine-tune.",
         ),
-        task: str = typer.Option(None, "--task", callback=checks.task, help="Task (default press_button)."),
-        robot: str = typer.Option(None, "--robot", callback=checks.robot, help="Robot (default ur5e)."),
+        task: str = typer.Option(DemoPlan.task, "--task", callback=checks.task, help="Task (see `xr1 tasks list`)."),
+        robot: str = typer.Option(
+            DemoPlan.robot, "--robot", callback=checks.robot, help="Robot (see `xr1 robots list`)."
+        ),
         action_head: str = typer.Option(
-            None, "--action-head", callback=checks.action_head, help="flow | regression. Default: the preset's."
+            None,
+            "--action-head",
+            callback=checks.action_head,
+            show_default="the preset's",
+            help="--from-scratch: flow | regression.",
         ),
     ) -> None:
         if uvmc not in ("both", "none"):
             raise unknown_choice("demo --uvmc", uvmc, ("both", "none"))
-        given = {k: v for k, v in (("task", task), ("robot", robot), ("action_head", action_head)) if v is not None}
-        task_name = given.get("task", DemoPlan.task)
-        _check_pairing(given.get("robot", DemoPlan.robot), task_name)
+        given = {"task": task, "robot": robot} | ({} if action_head is None else {"action_head": action_head})
+        _check_pairing(robot, task)
         if from_scratch and base is not None:
             raise UsageError(f"--base {base} and --from-scratch exclude each other: stage 3 of a base, or all three")
-        plan = _plan(quick, None if from_scratch else base or BASE_MODELS[uvmc], uvmc, task_name)
+        plan = _plan(quick, None if from_scratch else base or BASE_MODELS[uvmc], uvmc, task)
         if plan.base is not None and "action_head" in given:
             raise UsageError("--action-head is the base model's; it can only be chosen with --from-scratch")
         plan = dataclasses.replace(plan, train_seed=seed, uvmc=uvmc, **given)

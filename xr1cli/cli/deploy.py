@@ -8,6 +8,7 @@ import typer
 
 from xr1cli.cli import can_options, checks
 from xr1cli.cli.common import console, not_available, plain_table
+from xr1cli.cli.helptext import examples
 from xr1cli.deploy.chunking import DEFAULT_CHUNKING
 from xr1cli.errors import UsageError
 from xr1cli.progress import TaskProgress
@@ -19,10 +20,34 @@ def _judge(value: str | None) -> str | None:
     return checks.choice("judge", JUDGES)(value)
 
 
-def _video_height(value: int) -> int:
-    if not 120 <= value <= 2160:
-        raise typer.BadParameter(f"must be within 120..2160 [px], got {value}")
-    return value
+EVAL_SEED = 100_000  # xr1cli.deploy.evaluate.DEFAULT_EVAL_SEED, without importing it here (a test keeps them equal)
+
+EXAMPLES = examples(
+    (
+        "Evaluate a fine-tuned policy on 50 unseen seeds in simulation",
+        "xr1 deploy --checkpoint runs/finetune --task press_button --out eval",
+    ),
+    (
+        "The task's scripted expert: the loop itself, no policy",
+        "xr1 deploy --expert --robot ur5e --task pick_place --episodes 10",
+    ),
+    (
+        "On emulated CAN motors in this process, the task's scene behind them",
+        "xr1 deploy --checkpoint runs/finetune --task press_button --backend can --emulate --out can",
+    ),
+    (
+        "Motors and scene emulated in another process (the second example of `xr1 hw emulate --help`)",
+        (
+            "xr1 deploy --checkpoint runs/finetune --task press_button --out eval-slcan --backend can",
+            "--interface slcan --channel socket://127.0.0.1:7000 --emulator-control 127.0.0.1:7001",
+        ),
+    ),
+)
+
+BENCH_EXAMPLES = examples(
+    ("The smoke suite, two seeds trained side by side", "xr1 bench --quick --jobs 2 --out bench_quick"),
+    ("The standard suite without the ablations", "xr1 bench --no-ablations --out bench_out"),
+)
 
 
 def _engine(value: str) -> str:
@@ -32,7 +57,9 @@ def _engine(value: str) -> str:
 
 
 def register(app: typer.Typer) -> None:
-    @app.command(help="Run a policy on a robot, closed loop: seeded episodes, results.json, rollouts, videos.")
+    @app.command(
+        help="Run a policy on a robot, closed loop: seeded episodes, results.json, rollouts, videos.", epilog=EXAMPLES
+    )
     def deploy(
         checkpoint: Path | None = typer.Option(
             None, "--checkpoint", callback=checks.checkpoint, help="A stage-2 or stage-3 checkpoint folder."
@@ -40,18 +67,21 @@ def register(app: typer.Typer) -> None:
         expert: bool = typer.Option(False, "--expert", help="Run the task's scripted expert instead of a policy."),
         task: str = typer.Option(..., "--task", callback=checks.task, help="Task name (see `xr1 tasks list`)."),
         robot: str | None = typer.Option(
-            None, "--robot", callback=checks.robot, help="Robot; default: the checkpoint's only embodiment."
+            None,
+            "--robot",
+            callback=checks.robot,
+            show_default="the checkpoint's only robot",
+            help="Robot (see `xr1 robots list`).",
         ),
         backend: str = typer.Option("sim", "--backend", callback=checks.backend, help="sim | can."),
         episodes: int = typer.Option(50, "--episodes", min=1, help="Number of seeded episodes."),
-        seed: int | None = typer.Option(
-            None, "--seed", min=0, help="First evaluation seed (default 100000; seeds S, S+1, …)."
-        ),
+        seed: int = typer.Option(EVAL_SEED, "--seed", min=0, help="First evaluation seed S: episodes use S, S+1, …"),
         out: Path = typer.Option(Path("deploy_out"), "--out", help="Folder for results.json, rollouts/, videos/."),
         chunking: str = typer.Option(
             DEFAULT_CHUNKING,
             "--chunking",
             callback=checks.chunking,
+            metavar="MODE[:K]",
             help="replan:K (execute K actions, re-plan) | guided:K (re-plan inpainted around the rest) | ensemble[:DECAY] | async:K.",
         ),
         noise_scale: float = typer.Option(
@@ -61,7 +91,7 @@ def register(app: typer.Typer) -> None:
             help="A flow policy's start noise N(0, s^2 I): 1 as the paper samples, 0 deterministic (docs/policy.md).",
         ),
         flow_steps: int | None = typer.Option(
-            None, "--flow-steps", min=1, help="A flow policy's Euler steps per chunk. Default: the checkpoint's (10)."
+            None, "--flow-steps", min=1, show_default="the checkpoint's", help="A flow policy's Euler steps per chunk."
         ),
         engine: str = typer.Option(
             "eager",
@@ -71,12 +101,16 @@ def register(app: typer.Typer) -> None:
             "docs/policy.md).",
         ),
         perturb: str = typer.Option(
-            "", "--perturb", callback=checks.perturbations, help="Comma-separated perturbations (paper Table 3)."
+            "",
+            "--perturb",
+            callback=checks.perturbations,
+            metavar="NAME,...",
+            help="Comma-separated perturbations (paper Table 3).",
         ),
         realtime: bool = typer.Option(False, "--realtime", help="Pace the loop to the wall clock."),
         videos: int = typer.Option(3, "--videos", min=0, help="MP4 videos of the first N episodes."),
         video_height: int = typer.Option(
-            480, "--video-height", callback=_video_height, help="--backend sim: height of a filmed video [px] (4:3)."
+            480, "--video-height", min=120, max=2160, help="--backend sim: height of a filmed video [px] (4:3)."
         ),
         overwrite: bool = typer.Option(False, "--overwrite", help="Replace an earlier evaluation in --out."),
         interface: str | None = can_options.INTERFACE,
@@ -95,7 +129,7 @@ def register(app: typer.Typer) -> None:
             help="--backend can on real hardware: none (success not measured) | manual (ask y/n).",
         ),
     ) -> None:
-        from xr1cli.deploy.evaluate import DEFAULT_EVAL_SEED, DeployConfig, evaluate, success_summary
+        from xr1cli.deploy.evaluate import DeployConfig, evaluate, success_summary
         from xr1cli.deploy.sources import ExpertSource, PolicySource
         from xr1cli.deploy.targets import CanOptions, can_target, require_can_backend, reserve_core, sim_target
 
@@ -127,13 +161,12 @@ def register(app: typer.Typer) -> None:
             source, label = PolicySource(policy, robot, sampling), str(checkpoint)
             side = policy.model.cfg.image.image_size
             cameras, size = tuple(policy.robots[robot]["cameras"]), (side, side)
-        first = DEFAULT_EVAL_SEED if seed is None else seed
         if not expert:
-            _refuse_training_seeds(policy.config, robot, task, range(first, first + episodes))
+            _refuse_training_seeds(policy.config, robot, task, range(seed, seed + episodes))
         config = DeployConfig(
             task=task,
             episodes=episodes,
-            seed=first,
+            seed=seed,
             out=out,
             chunking=chunking,
             perturb=names,
@@ -197,19 +230,23 @@ def register(app: typer.Typer) -> None:
     @app.command(
         help="The paper's comparison in simulation: XR-1 vs the no-UVMC baseline (equal budgets, the same training "
         "and evaluation seeds) on a suite of robot x task pairs, with the paired difference and its 95 % interval. "
-        "Suites: --quick (smoke, ~30 min here), the standard one (~2 h: 2 training seeds x 50 eval seeds, all "
-        "ablations), --full (every pairing, ~9 h per seed here)."
+        "Suites: --quick (a smoke test), the standard one (2 training seeds x 50 eval seeds, all ablations), --full "
+        "(every pairing; docs/bench.md).",
+        epilog=BENCH_EXAMPLES,
     )
     def bench(
         out: Path = typer.Option(Path("bench_out"), "--out", help="Output folder (data, checkpoints, results)."),
-        quick: bool = typer.Option(False, "--quick", help="The smoke suite (~30 min here)."),
+        quick: bool = typer.Option(False, "--quick", help="The smoke suite."),
         full: bool = typer.Option(False, "--full", help="The full suite: every robot x task pairing."),
         ablations: bool = typer.Option(
             None,
             "--ablations/--no-ablations",
-            help="motion-only, vision-only, w/o alignment, DT (default: the suite's).",
+            show_default="the suite's",
+            help="Also train the ablations: motion-only, vision-only, w/o alignment, DT.",
         ),
-        seeds: int = typer.Option(None, "--seeds", min=1, help="Training seeds per method (default: the suite's)."),
+        seeds: int = typer.Option(
+            None, "--seeds", min=1, show_default="the suite's", help="Training seeds per method."
+        ),
         jobs: int = typer.Option(
             1,
             "--jobs",

@@ -9,13 +9,18 @@ from pathlib import Path
 import typer
 
 from xr1cli.cli.common import console, group, shared_options
+from xr1cli.cli.helptext import examples
 from xr1cli.errors import HardwareError, UsageError
 
 ROBOT = typer.Option(..., "--robot", "-r", help="Robot name (see `xr1 robots list`) or folder.")
-INTERFACE = typer.Option(None, "--interface", help="python-can interface: socketcan, pcan, slcan, serial, virtual, ...")
+INTERFACE = typer.Option(
+    None, "--interface", metavar="NAME", help="python-can interface: socketcan, pcan, slcan, serial, virtual, ..."
+)
 CHANNEL = typer.Option(None, "--channel", help="Bus channel: can0, /dev/ttyACM0, socket://127.0.0.1:PORT, ...")
-BITRATE = typer.Option(None, "--bitrate", help="[bit/s]; default from hardware.toml.")
-HARDWARE = typer.Option(None, "--hardware", help="A hardware.toml (default: the robot folder's).")
+BITRATE = typer.Option(None, "--bitrate", show_default="hardware.toml's", help="Bus bitrate [bit/s].")
+HARDWARE = typer.Option(None, "--hardware", show_default="the robot folder's", help="A hardware.toml.")
+EMULATED = "xr1 hw emulate --robot franka_dual --slcan-port 7000"  # the emulator the examples talk to
+ON_EMULATOR = "--interface slcan --channel socket://127.0.0.1:7000"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -107,7 +112,16 @@ def virtual_hint(robot: str, n: int, channel: str) -> str:
 def register(app: typer.Typer) -> None:
     hw = group("CAN motor tools: scan, check, zero, emulate, template.")
 
-    @hw.command(help="List which motors of the robot's hardware.toml answer on the bus.")
+    @hw.command(
+        help="List which motors of the robot's hardware.toml answer on the bus.",
+        epilog=examples(
+            (
+                "The motors on the CAN interface can0",
+                "xr1 hw scan --robot franka_dual --interface socketcan --channel can0",
+            ),
+            (f"The motors of `{EMULATED}`", f"xr1 hw scan --robot franka_dual {ON_EMULATOR}"),
+        ),
+    )
     @with_bus_options
     def scan(
         robot: str = ROBOT,
@@ -121,7 +135,11 @@ def register(app: typer.Typer) -> None:
 
     @hw.command(
         help="Check every motor: answers, position within limits, temperatures, faults, PMAX/VMAX/TMAX "
-        "(a Piper arm: its status, joints, temperatures, voltage and faults, listened to)."
+        "(a Piper arm: its status, joints, temperatures, voltage and faults, listened to).",
+        epilog=examples(
+            ("Before a first deploy: every motor of the robot's hardware.toml", "xr1 hw check --robot franka_dual"),
+            (f"The motors of `{EMULATED}`", f"xr1 hw check --robot franka_dual {ON_EMULATOR}"),
+        ),
     )
     @with_bus_options
     def check(
@@ -147,11 +165,22 @@ def register(app: typer.Typer) -> None:
             )
         console.print(f"all {' and '.join(checked)} OK")
 
-    @hw.command(help="Make the present position of motors their zero (motors are disabled first).")
+    @hw.command(
+        help="Make the present position of motors their zero (motors are disabled first).",
+        epilog=examples(
+            (
+                "Two joints, held at their zero pose",
+                "xr1 hw zero --robot ur5e --joint shoulder_pan --joint elbow --yes",
+            ),
+            ("Every motor", "xr1 hw zero --robot ur5e --all --yes"),
+        ),
+    )
     @with_bus_options
     def zero(
         robot: str = ROBOT,
-        joint: list[str] = typer.Option([], "--joint", "-j", help="Joint (or <arm>_gripper) to zero; repeatable."),
+        joint: list[str] = typer.Option(
+            [], "--joint", "-j", metavar="NAME", show_default=False, help="Joint (or ARM_gripper) to zero; repeatable."
+        ),
         all_motors: bool = typer.Option(False, "--all", help="Zero every motor."),
         yes: bool = typer.Option(False, "--yes", help="Confirm: zeroing changes every later position reading."),
         bus_options: BusOptions = BusOptions(),
@@ -166,20 +195,36 @@ def register(app: typer.Typer) -> None:
         for name, q in set_zero(hw_desc, bus, joints).items():
             console.print(f"{name}: zeroed (reads {q:+.4f} rad)")
 
-    @hw.command(help="Run emulated motors (MuJoCo behind them) on an emulated SLCAN adapter until Ctrl-C.")
+    @hw.command(
+        help="Run emulated motors (MuJoCo behind them) on an emulated SLCAN adapter until Ctrl-C.",
+        epilog=examples(
+            ("Motors for `xr1 hw scan|check` (it prints the --interface and --channel to pass)", EMULATED),
+            (
+                "A task's scene behind the motors, for `xr1 deploy --backend can` in another process",
+                "xr1 hw emulate --robot ur5e --task press_button --slcan-port 7000 --control-port 7001",
+            ),
+            ("Two emulated Piper arms for ten minutes", "xr1 hw emulate --robot agilex_dual --seconds 600"),
+        ),
+    )
     def emulate(
         robot: str = ROBOT,
-        slcan_port: int = typer.Option(0, "--slcan-port", help="Loopback TCP port; 0 picks a free one."),
+        slcan_port: int = typer.Option(
+            0, "--slcan-port", min=0, max=65535, help="Loopback TCP port; 0 picks a free one."
+        ),
         task: str | None = typer.Option(
             None, "--task", help="Emulate this task's scene behind the motors (for `xr1 deploy --backend can`)."
         ),
         control_port: int = typer.Option(
             0,
             "--control-port",
+            min=0,
+            max=65535,
             help="With --task: loopback port of the emulator-only side channel (reset to a seed, success, cameras); "
             "0 picks a free one.",
         ),
-        seconds: float | None = typer.Option(None, "--seconds", help="Stop after this long (default: until Ctrl-C)."),
+        seconds: float | None = typer.Option(
+            None, "--seconds", show_default="until Ctrl-C", help="Stop after this long [s]."
+        ),
         hardware: Path | None = HARDWARE,
     ) -> None:
         import contextlib
@@ -238,7 +283,10 @@ def register(app: typer.Typer) -> None:
             while deadline is None or time.monotonic() < deadline:
                 time.sleep(0.1)
 
-    @hw.command(help="Print a starting hardware.toml for a robot (one Damiao motor per joint and gripper).")
+    @hw.command(
+        help="Print a starting hardware.toml for a robot (one Damiao motor per joint and gripper).",
+        epilog=examples(("A file to edit for your motors' CAN ids", "xr1 hw template --robot ur5e > hardware.toml")),
+    )
     def template(robot: str = ROBOT) -> None:
         from xr1cli.hardware.config import hardware_template
         from xr1cli.robots.description import load_robot

@@ -16,6 +16,7 @@ from typer._click import exceptions as click_exc
 
 from xr1cli import __version__
 from xr1cli.cli.common import err_console
+from xr1cli.cli.helptext import HelpGroup
 from xr1cli.errors import STORAGE_ERRNOS, XR1Error, storage_error
 
 app = typer.Typer(
@@ -24,6 +25,7 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    cls=HelpGroup,
 )
 
 
@@ -49,10 +51,10 @@ def _register() -> None:
     if _registered:  # main() runs many times in one process (tests, pipelines): typer would list duplicates
         return
     from xr1cli.cli import registry
-    from xr1cli.cli.common import plain_help
+    from xr1cli.cli.helptext import house_help
 
     registry.register(app)
-    plain_help(app)
+    house_help(app)
     _registered = True
 
 

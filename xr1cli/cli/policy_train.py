@@ -8,7 +8,8 @@ from pathlib import Path
 import typer
 
 from xr1cli.cli import checks
-from xr1cli.cli.common import console
+from xr1cli.cli.common import PRESET_DEFAULT, console
+from xr1cli.cli.helptext import examples
 from xr1cli.cli.training_options import RunOptions, data_spec, with_run_options
 from xr1cli.errors import DataError, UsageError
 
@@ -19,6 +20,21 @@ from the stage-1 motion decoder and learns by flow matching. --uvmc none is the 
 tokens (a pi0-style baseline, no --codes needed). Runs under `torchrun --nproc-per-node N` unchanged.
 """
 
+PRETRAIN_EXAMPLES = examples(
+    (
+        "Stage 2 on the codes of stage 1",
+        "xr1 pretrain --codes runs/codes --data demos --out runs/pretrain --steps 2000",
+    ),
+    (
+        "Cross-embodiment: two robots' data in one run",
+        "xr1 pretrain --codes runs/codes --data demos-ur5e --data demos-franka --out runs/pretrain",
+    ),
+    (
+        "The baseline without UVMC (no stage-1 checkpoint needed)",
+        "xr1 pretrain --uvmc none --data demos --out runs/pretrain-nouvmc",
+    ),
+)
+
 FINETUNE_HELP = """Stage 3: task post-training, L_act only (--keep-uvmc keeps L_uvmc).
 
 --from is a stage-2/3 checkpoint (all weights), or a stage-1 checkpoint.
@@ -26,6 +42,25 @@ FINETUNE_HELP = """Stage 3: task post-training, L_act only (--keep-uvmc keeps L_
 From stage 1 it is the paper's "DT" rows (Table 5): a fresh --preset backbone, the expert from the motion decoder,
 trained on the task data with L_uvmc + L_act (--uvmc none: L_act only).
 """
+
+FINETUNE_EXAMPLES = examples(
+    (
+        "Fine-tune the shipped base model on your demonstrations (as `xr1 demo` does)",
+        (
+            "xr1 finetune --from checkpoints/xr1-sim-base --fresh-expert --data demos --out runs/finetune",
+            "--steps 1000",
+        ),
+    ),
+    (
+        "Stage 3 of your own stage-2 run",
+        "xr1 finetune --from runs/pretrain --data demos --out runs/finetune",
+    ),
+    (
+        "Stop at step 500 with a snapshot, later continue on the same schedule",
+        "xr1 finetune --from runs/pretrain --data demos --out runs/finetune --stop-at 500",
+    ),
+    ("Continue it (or any interrupted run) from its last snapshot", "xr1 finetune --resume --out runs/finetune"),
+)
 
 
 def _given(**options: object) -> dict[str, object]:
@@ -44,9 +79,13 @@ def _preset(preset: str, uvmc: str, language_model: Path | None, overrides: dict
 
 
 # Shared by both commands; finetuning a policy checkpoint keeps its values unless given.
-_DEFAULT = " Default: the preset's (finetune of a policy checkpoint: the source's)."
+_KEPT = " Finetuning a policy checkpoint keeps its value unless given."
 STATE_NOISE = typer.Option(
-    None, "--state-noise", min=0.0, help="Training noise on the normalized state (std)." + _DEFAULT
+    None,
+    "--state-noise",
+    min=0.0,
+    show_default=PRESET_DEFAULT,
+    help="Training noise on the normalized state (std)." + _KEPT,
 )
 ALLOW_INACTIVE = typer.Option(
     False, "--allow-inactive-codes", help="Accept a stage-1 checkpoint whose codebook never quantized (refused)."
@@ -54,7 +93,8 @@ ALLOW_INACTIVE = typer.Option(
 ACTION_HEAD = typer.Option(
     None,
     "--action-head",
-    help="flow (flow matching, the paper) | regression (one deterministic pass, L1; ACT-style)." + _DEFAULT,
+    help="flow (flow matching, the paper) | regression (one deterministic pass, L1; ACT-style)." + _KEPT,
+    show_default=PRESET_DEFAULT,
     callback=checks.action_head,
 )
 LANGUAGE_MODEL = typer.Option(None, "--language-model", help="Local transformers model (extra: hf).")
@@ -83,7 +123,7 @@ def _train(spec, out: Path, run: RunOptions):
 
 
 def register(app: typer.Typer) -> None:
-    @app.command(help=PRETRAIN_HELP)
+    @app.command(help=PRETRAIN_HELP, epilog=PRETRAIN_EXAMPLES)
     @with_run_options
     def pretrain(
         codes: Path = typer.Option(
@@ -93,7 +133,7 @@ def register(app: typer.Typer) -> None:
             None, "--data", help="Episode folder (repeat for a cross-embodiment mix).", callback=checks.existing_folders
         ),
         weight: list[float] = typer.Option(
-            None, "--weight", help="Mixture weight per --data (default 1 each).", callback=checks.weights
+            None, "--weight", help="Mixture weight per --data.", show_default="1 each", callback=checks.weights
         ),
         out: Path = typer.Option(Path("checkpoints/pretrain"), "--out", help="Checkpoint folder to write."),
         preset: str = typer.Option(
@@ -125,7 +165,7 @@ def register(app: typer.Typer) -> None:
         spec = pretrain_spec(cfg, spec_data, str(codes.resolve()) if codes else None, allow_inactive_codes)
         _report("stage 2", _train(spec, out, run))
 
-    @app.command(help=FINETUNE_HELP)
+    @app.command(help=FINETUNE_HELP, epilog=FINETUNE_EXAMPLES)
     @with_run_options
     def finetune(
         source: Path = typer.Option(
@@ -135,7 +175,7 @@ def register(app: typer.Typer) -> None:
             None, "--data", help="Episode folder (repeatable).", callback=checks.existing_folders
         ),
         weight: list[float] = typer.Option(
-            None, "--weight", help="Mixture weight per --data (default 1 each).", callback=checks.weights
+            None, "--weight", help="Mixture weight per --data.", show_default="1 each", callback=checks.weights
         ),
         out: Path = typer.Option(Path("checkpoints/finetune"), "--out", help="Checkpoint folder to write."),
         keep_uvmc: bool = typer.Option(False, "--keep-uvmc", help="Keep L_uvmc (needs the stage-1 checkpoint)."),
@@ -143,7 +183,7 @@ def register(app: typer.Typer) -> None:
             False,
             "--fresh-expert",
             help="Start the action expert from fresh weights, the rest from --from (a stage-2/3 checkpoint; "
-            "docs/base-model.md: 100 % vs 60 % from the shipped base).",
+            "docs/base-model.md).",
         ),
         freeze_stem: bool = typer.Option(
             False,

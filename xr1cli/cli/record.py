@@ -10,6 +10,7 @@ import typer
 
 from xr1cli.cli import can_options, checks
 from xr1cli.cli.common import console, err_console
+from xr1cli.cli.helptext import examples
 from xr1cli.errors import HardwareError
 from xr1cli.progress import TaskProgress
 
@@ -31,27 +32,56 @@ def _teleop(value: str) -> str:
     return checks.choice("teleop", TELEOPS)(value)  # type: ignore[return-value]
 
 
+EXAMPLES = examples(
+    (
+        "100 demonstrations of the task's scripted expert (successful trials are kept)",
+        "xr1 record --robot ur5e --task press_button --episodes 100 --out demos",
+    ),
+    (
+        "Teleoperate with the keyboard (works over SSH; the camera view: OUT/preview.png)",
+        "xr1 record --robot ur5e --task pick_place --teleop keyboard --episodes 5 --out demos-keyboard",
+    ),
+    (
+        "Leader arms replaying the expert on emulated buses: leader teleoperation without hardware",
+        ("xr1 record --robot agilex_dual --task handover --teleop leader --emulate", "--episodes 2 --out /tmp/try"),
+    ),
+)
+
+
 def register(app: typer.Typer) -> None:
-    @app.command(help="Record demonstrations: keyboard or leader-arm teleoperation, or scripted experts.")
+    @app.command(
+        help="Record demonstrations: keyboard or leader-arm teleoperation, or scripted experts.", epilog=EXAMPLES
+    )
     def record(
         robot: str = typer.Option(
             ..., "--robot", callback=checks.robot, help="Robot name (see `xr1 robots list`) or folder."
         ),
         task: str = typer.Option(..., "--task", callback=checks.task, help="Task name (see `xr1 tasks list`)."),
         teleop: str = typer.Option("scripted", "--teleop", callback=_teleop, help="keyboard | scripted | leader."),
-        episodes: int = typer.Option(1, "--episodes", help="Trials to run (scripted: successful ones are kept)."),
+        # The bounds of --episodes, --seed and --camera-size are checked by teleop.recorder.validate.
+        episodes: int = typer.Option(
+            1, "--episodes", metavar="INTEGER [x>=1]", help="Trials to run (scripted: successful ones are kept)."
+        ),
         out: Path = typer.Option(Path("episodes"), "--out", help="Folder the episodes (.mcap) are written to."),
-        seed: int = typer.Option(0, "--seed", help="Seed of the first trial; trial i uses seed + i."),
+        seed: int = typer.Option(
+            0, "--seed", metavar="INTEGER [x>=0]", help="Seed of the first trial; trial i uses seed + i."
+        ),
         keep_failed: bool = typer.Option(False, "--keep-failed", help="Scripted: keep unsuccessful episodes too."),
-        camera_size: int = typer.Option(96, "--camera-size", help="Square image size of every camera, in pixels."),
+        camera_size: int = typer.Option(
+            96, "--camera-size", metavar="INTEGER [16<=x<=1024]", help="Square image size of every camera [px]."
+        ),
         perturb: str = typer.Option(
             "",
             "--perturb",
             callback=checks.perturbations,
+            metavar="NAME,...",
             help="Comma-separated perturbations, e.g. lighting,distractors.",
         ),
         preview: Path | None = typer.Option(
-            None, "--preview", help="Keyboard: PNG of the external camera, refreshed live (default OUT/preview.png)."
+            None,
+            "--preview",
+            show_default="OUT/preview.png",
+            help="Keyboard: PNG of the external camera, refreshed live.",
         ),
         emulate: bool = typer.Option(
             False,

@@ -7,6 +7,7 @@ import json
 import typer
 
 from xr1cli.cli.common import console, err_console, group, plain_table
+from xr1cli.cli.helptext import examples
 from xr1cli.errors import XR1Error
 from xr1cli.robots.description import load_robot, robot_names
 
@@ -38,7 +39,13 @@ def register(app: typer.Typer) -> None:
         for line in broken:
             err_console.print(f"invalid robot: {line}", highlight=False, markup=False, soft_wrap=True)
 
-    @robots.command(help="Show one robot's description.")
+    @robots.command(
+        help="Show one robot's description.",
+        epilog=examples(
+            ("Joints, limits, cameras and sources of the UR5e", "xr1 robots show ur5e"),
+            ("A robot folder of your own, as JSON", "xr1 robots show ./my_robot --json"),
+        ),
+    )
     def show(
         name: str = typer.Argument(..., help="Robot name (see `xr1 robots list`) or a robot folder."),
         as_json: bool = typer.Option(False, "--json", help="Print machine-readable JSON."),

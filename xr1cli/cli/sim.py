@@ -7,22 +7,37 @@ from pathlib import Path
 import typer
 
 from xr1cli.cli.common import console, group
+from xr1cli.cli.helptext import examples
 
 
 def register(app: typer.Typer) -> None:
     sim = group("MuJoCo simulation tools.")
 
-    @sim.command(help="Render a robot in a task to a PNG.")
+    @sim.command(
+        help="Render a robot in a task to a PNG.",
+        epilog=examples(
+            ("The UR5e at the drawer, from its first camera", "xr1 sim snapshot --robot ur5e --task open_drawer"),
+            (
+                "The wrist camera under a lighting perturbation",
+                "xr1 sim snapshot --robot ur5e --camera wrist --perturb lighting --out wrist.png",
+            ),
+        ),
+    )
     def snapshot(
         robot: str = typer.Option(..., "--robot", help="Robot name (see `xr1 robots list`) or folder."),
         task: str = typer.Option("pick_place", "--task", help="Task name (see `xr1 tasks list`)."),
         seed: int = typer.Option(0, "--seed", help="Reset seed: object poses, instruction, perturbations."),
-        camera: str | None = typer.Option(None, "--camera", help="Camera name; default: the robot's first camera."),
+        camera: str | None = typer.Option(
+            None, "--camera", show_default="the robot's first", help="Camera name (see `xr1 robots show`)."
+        ),
         out: Path = typer.Option(Path("snapshot.png"), "--out", help="PNG file to write."),
         width: int = typer.Option(320, "--width", min=8, max=4096, help="Image width [px]."),
         height: int = typer.Option(240, "--height", min=8, max=4096, help="Image height [px]."),
         perturb: str = typer.Option(
-            "", "--perturb", help="Comma-separated perturbations: lighting, table, background, distractors, objects."
+            "",
+            "--perturb",
+            metavar="NAME,...",
+            help="Comma-separated perturbations: lighting, table, background, distractors, objects.",
         ),
     ) -> None:
         from xr1cli.robots.description import load_robot
@@ -42,10 +57,13 @@ def register(app: typer.Typer) -> None:
             f"wrote {out} ({width}x{height}, robot {description.name}, task {task}, camera {cam}, seed {seed})"
         )
 
-    @sim.command(help="Render every robot in a task (default pick_place) from every camera to PNGs.")
+    @sim.command(
+        help="Render every robot in a task from every camera to PNGs.",
+        epilog=examples(("Every robot at the handover", "xr1 sim gallery --task handover --out gallery")),
+    )
     def gallery(
         out: Path = typer.Option(Path("gallery"), "--out", help="Folder for the PNGs."),
-        task: str | None = typer.Option(None, "--task", help="Task; default: the default task."),
+        task: str | None = typer.Option(None, "--task", show_default="pick_place", help="Task name."),
         seed: int = typer.Option(0, "--seed", help="Reset seed."),
         width: int = typer.Option(320, "--width", min=8, max=4096, help="Image width [px]."),
         height: int = typer.Option(240, "--height", min=8, max=4096, help="Image height [px]."),

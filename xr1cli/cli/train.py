@@ -9,28 +9,41 @@ import typer
 from rich.table import Table
 
 from xr1cli.cli import checks
-from xr1cli.cli.common import console, group
+from xr1cli.cli.common import PRESET_DEFAULT, console, group
+from xr1cli.cli.helptext import examples
 from xr1cli.cli.training_options import RunOptions, data_spec, with_run_options
 from xr1cli.errors import DataError
 
 LEARN_HELP = """Stage 1: learn Unified Vision-Motion Codes with the dual-branch VQ-VAE.
 
 Trains on episode folders (--data, repeatable, mixed with --weight) into a checkpoint folder (--out). The same
-command runs under `torchrun --nproc-per-node N`. Alignment defaults to the `channel` posterior (softmax over
-each code's channels, as in the reference implementation); `--align-posterior distance` uses the softmax of
-negative squared distances to the codebook entries. The codebook defaults to one shared by both branches.
+command runs under `torchrun --nproc-per-node N`. The alignment's posterior is the softmax over each code's
+channels (`channel`, as in the reference implementation) or of the negative squared distances to the codebook
+entries (`distance`).
 """
+
+LEARN_EXAMPLES = examples(
+    (
+        "Stage 1 on one folder of demonstrations",
+        "xr1 learn-codes --data demos --out runs/codes --steps 2000",
+    ),
+    (
+        "A mixture of two robots' data, the first weighted twice",
+        "xr1 learn-codes --data demos-ur5e --data demos-franka --weight 2 --weight 1 --out runs/codes",
+    ),
+    ("Continue an interrupted run where its last snapshot left it", "xr1 learn-codes --resume --out runs/codes"),
+)
 
 
 def register(app: typer.Typer) -> None:
-    @app.command("learn-codes", help=LEARN_HELP)
+    @app.command("learn-codes", help=LEARN_HELP, epilog=LEARN_EXAMPLES)
     @with_run_options
     def learn_codes(
         data: list[Path] = typer.Option(
             None, "--data", help="Episode folder (repeat for a mixture).", callback=checks.existing_folders
         ),
         weight: list[float] = typer.Option(
-            None, "--weight", help="Mixture weight per --data (default 1 each).", callback=checks.weights
+            None, "--weight", help="Mixture weight per --data.", show_default="1 each", callback=checks.weights
         ),
         out: Path = typer.Option(Path("checkpoints/codes"), "--out", help="Checkpoint folder to write."),
         preset: str = typer.Option(
@@ -41,27 +54,32 @@ def register(app: typer.Typer) -> None:
         ),
         no_align: bool = typer.Option(False, "--no-align", help="Drop the alignment loss."),
         align_posterior: str = typer.Option(
-            "channel", "--align-posterior", help="channel (default) | distance.", callback=checks.align_posterior
+            "channel", "--align-posterior", help="channel | distance.", callback=checks.align_posterior
         ),
         align_gradient: str = typer.Option(
             None,
             "--align-gradient",
-            help="Branches the alignment trains: vision (tiny, cpu) | both (paper, xr1-light; as the paper). "
-            "Default: the preset's.",
+            help="Branches the alignment trains: vision (tiny, cpu) | both (paper, xr1-light; as the paper).",
+            show_default=PRESET_DEFAULT,
             callback=checks.choice("--align-gradient", ("vision", "both")),
         ),
         codebook: str = typer.Option(
-            "shared", "--codebook", help="shared (default) | separate (one per branch).", callback=checks.codebook
+            "shared", "--codebook", help="shared | separate (one per branch).", callback=checks.codebook
         ),
-        codebook_size: int = typer.Option(None, "--codebook-size", min=2, help="Codebook entries."),
-        code_dim: int = typer.Option(None, "--code-dim", min=1, help="Code (codebook entry) dimension."),
+        codebook_size: int = typer.Option(
+            None, "--codebook-size", min=2, help="Codebook entries.", show_default=PRESET_DEFAULT
+        ),
+        code_dim: int = typer.Option(
+            None, "--code-dim", min=1, help="Code (codebook entry) dimension.", show_default=PRESET_DEFAULT
+        ),
         reseed_dead: bool = typer.Option(False, "--reseed-dead-codes", help="Re-seed unused codebook entries."),
         codebook_warmup: int = typer.Option(
             None,
             "--codebook-warmup",
             min=0,
-            help="Steps the quantizer passes its input through before the codebook is seeded (small presets; "
-            "default: the preset's, at most a tenth of --steps). At least --steps: codes are never quantized.",
+            show_default=PRESET_DEFAULT,
+            help="Steps the quantizer passes its input through before the codebook is seeded (small presets; at "
+            "most a tenth of --steps). At least --steps: codes are never quantized.",
         ),
         pretrained_vision: Path = typer.Option(
             None, "--pretrained-vision", help="Local safetensors for the image encoder."
@@ -98,14 +116,22 @@ def register(app: typer.Typer) -> None:
 
     codes = group("Stage-1 codes of a dataset.")
 
-    @codes.command(help="Encode every window of a dataset with a stage-1 checkpoint (stage-2 targets).")
+    @codes.command(
+        help="Encode every window of a dataset with a stage-1 checkpoint (stage-2 targets).",
+        epilog=examples(
+            (
+                "The codes of a dataset, cached in the checkpoint folder",
+                "xr1 codes encode --checkpoint runs/codes --data demos",
+            )
+        ),
+    )
     def encode(
         checkpoint: Path = typer.Option(..., "--checkpoint", help="A stage-1 checkpoint folder."),
         data: Path = typer.Option(..., "--data", help="Episode folder."),
         out: Path = typer.Option(
-            None, "--out", help="File to write (default CHECKPOINT/codes/<data>-<hash>.safetensors)."
+            None, "--out", help="File to write.", show_default="CHECKPOINT/codes/DATA-HASH.safetensors"
         ),
-        batch_size: int = typer.Option(32, "--batch-size", min=1),
+        batch_size: int = typer.Option(32, "--batch-size", min=1, help="Windows per forward pass."),
     ) -> None:
         from xr1cli.train.codes import encode_dataset
 
@@ -117,13 +143,19 @@ def register(app: typer.Typer) -> None:
     @codes.command(
         "analyse",
         help="Nearest-neighbour statistics of the codes on phase-labelled episodes (paper Table 12); JSON with --out.",
+        epilog=examples(
+            (
+                "How well the codes of phase-labelled episodes match across tasks",
+                "xr1 codes analyse --checkpoint runs/codes --data demos-phases --out nn.json",
+            )
+        ),
     )
     def analyse(
         checkpoint: Path = typer.Option(..., "--checkpoint", help="A stage-1 checkpoint folder."),
         data: list[Path] = typer.Option(..., "--data", help="Episode folder with /phase labels (repeatable)."),
         out: Path = typer.Option(None, "--out", help="Write the full report as JSON here."),
         camera_slot: int = typer.Option(0, "--camera-slot", min=0, help="Camera slot of the vision codes."),
-        batch_size: int = typer.Option(32, "--batch-size", min=1),
+        batch_size: int = typer.Option(32, "--batch-size", min=1, help="Windows per forward pass."),
         refresh: bool = typer.Option(False, "--refresh", help="Re-encode even where cached codes are current."),
     ) -> None:
         from xr1cli.train.code_analysis import analyse_codes
@@ -141,6 +173,8 @@ def register(app: typer.Typer) -> None:
                 f"{u['perplexity']:.1f}, {u['distinct_sequences']} distinct code sequences",
                 highlight=False,
             )
+        for line in report["code_check_lines"]:
+            console.print(line, highlight=False)
         for note in report["notes"]:
             console.print(f"note: {note}", highlight=False)
         if out is not None:
