@@ -97,14 +97,41 @@ def _expect_safe(robot: CanRobot, station: PiperStation, inject: Callable[[], No
         (lambda f: setattr(f, "collision_joint", 2), "arm 'left' reports COLLISION on joint 2 ('left_joint2')"),
         (lambda f: f.limit_joints.add(5), "arm 'left': joint 5 ('left_joint5') beyond its limit"),
         (lambda f: f.driver_flags.update({4: pf.DriverFlag.OVER_CURRENT}), "joint 4 ('left_joint4') driver reports"),
+        (lambda f: f.unpowered.add(4), "arm 'left': joint 4 ('left_joint4') is disabled (power loss or reset?)"),
+        (lambda f: f.unpowered.add(7), "arm 'left': gripper ('left_gripper') is disabled (power loss or reset?)"),
+        (lambda f: setattr(f, "gripper_flags", pf.GripperFlag.OVER_CURRENT),
+         "arm 'left': gripper ('left_gripper') reports OVER_CURRENT"),
+        (lambda f: f.temperature.update({2: 85}), "arm 'left': joint 2 ('left_joint2') is hot (85 degC)"),
+        (lambda f: setattr(f, "raw_state", 0x10), "arm 'left' reports an undefined status (unknown arm state 0x10)"),
     ],
-    ids=["status-error", "communication-bit", "collision", "limit-bit", "driver-flag"],
-)
+    ids=["status-error", "communication-bit", "collision", "limit-bit", "driver-flag", "joint-enable-lost",
+         "gripper-enable-lost", "gripper-flag", "hot-driver", "undefined-state"],
+)  # fmt: skip
 def test_arm_fault_reaches_the_safe_state_within_100_ms(robot, station, inject, reason: str) -> None:
     _expect_safe(robot, station, lambda: inject(station.arms["left"].faults), reason)
     assert robot.last_trip is not None
     line = robot.last_trip.line("agilex_dual")
     assert "\n" not in line and reason in line and "safe state: disabled" in line
+
+
+def test_a_gripper_that_loses_enable_trips_within_the_feedback_timeout(magic, station, capfd) -> None:
+    hw = replace(station.hardware, feedback_timeout=load_hardware(magic).feedback_timeout)  # the shipped 50 ms
+    with CanRobot(magic, hw, emulator=station) as robot:
+        _drive(robot, station, 0.1)
+        assert robot.state is SafeState.RUNNING, robot.reason
+        capfd.readouterr()
+        first = robot.drivers[1].cycles
+        station.arms["right"].faults.unpowered.add(7)
+        wait_for(lambda: robot.state is SafeState.DISABLED)
+        cycles, bound = robot.tripped_cycle - first, round(hw.feedback_timeout * hw.servo_hz)
+        assert cycles <= bound, f"{cycles} servo cycles (> {bound} = the feedback timeout)"
+        assert robot.last_trip.motor == "right_gripper"
+        time.sleep(0.05)
+    lines = [ln for ln in capfd.readouterr().err.splitlines() if ln.strip()]
+    assert lines == [
+        "robot 'agilex_dual' tripped: arm 'right': gripper ('right_gripper') is disabled (power loss or reset?) — "
+        "motor 'right_gripper'; safe state: disabled (every motor disabled); re-arm with rearm() or reconnect"
+    ]
 
 
 @pytest.mark.parametrize(

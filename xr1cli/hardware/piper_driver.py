@@ -163,6 +163,10 @@ def describe_status(s: pf.ArmStatus, joint_names: tuple[str, ...], low: dict[int
     return Fault(f"reports {s.state.name}")
 
 
+def _off_mode(s: pf.ArmStatus) -> bool:
+    return s.ctrl_mode is not pp.CtrlMode.CAN_COMMAND or s.move_mode is not pp.MoveMode.JOINT
+
+
 class PiperDriver(ArmDriver):
     """One Piper arm: its six joints and gripper (``rows`` of the action vector), on its own bus."""
 
@@ -445,6 +449,14 @@ class PiperDriver(ArmDriver):
         if fb.status is not None and fb.status.is_fault and fb.prev_status is not None and fb.prev_status.is_fault:
             f = describe_status(fb.status, names, fb.low)
             return Fault(f"{arm} {f.reason}" if f.reason.startswith("reports") else f"{arm}: {f.reason}", f.joint)
+        off = self._running and fb.status is not None and fb.prev_status is not None
+        if off and _off_mode(fb.status) and _off_mode(fb.prev_status):  # type: ignore[arg-type]
+            # every cycle sends CAN command mode + joint moves: two reports of something else are another master
+            # (the teach button, another host): the arm no longer follows these targets
+            return Fault(
+                f"{arm} reports {fb.status.ctrl_mode.name} mode, move {fb.status.move_mode.name}: not following "  # type: ignore[union-attr]
+                "xr1's commands (CAN command mode, joint moves)"
+            )
         for m in range(1, pp.N_JOINTS + 1):
             cur, prev = fb.low.get(m), fb.prev_low.get(m)
             if cur is None or prev is None:
