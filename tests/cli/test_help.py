@@ -12,6 +12,7 @@ from rich.table import Table
 
 from tests.cli.helpers import fixed_terminal, run_cli
 from tests.cli.test_snapshots import command_paths
+from xr1cli.cli import checks
 from xr1cli.cli import main as cli_main
 from xr1cli.cli.common import MessageConsole
 from xr1cli.cli.helptext import EXAMPLES_TITLE, example_lines
@@ -30,6 +31,7 @@ WITH_EXAMPLES = [
     ("hw", "emulate"),
 ]
 # What typer shows by default instead of a metavar: a Python type in angle brackets.
+PATH_CHECKS = (checks.checkpoint, checks.existing_folders)  # the examples' folders are not in the repository
 PYTHON_TYPE = re.compile(r"<(bool|int|float|str|path|file|directory|list\[[^>]*\]|tuple\[[^>]*\]|[a-z]+ range)>")
 
 
@@ -103,15 +105,15 @@ def test_the_commands_a_user_meets_first_have_examples(path):
 
 
 def _examples() -> list[tuple[tuple[str, ...], str]]:
-    return [(p, line) for p in PATHS if p for line in example_lines(_click(p).epilog)]
+    return [(p, line) for p in PATHS for line in example_lines(_click(p).epilog)]
 
 
 def test_examples_are_found_and_fit_a_terminal():
     commands = {p for p, _ in _examples()}
-    assert set(WITH_EXAMPLES) <= commands
+    assert set(WITH_EXAMPLES) | {()} <= commands
     assert len(_examples()) >= 30
     for path in commands:
-        for line in _click(path).epilog.splitlines():
+        for line in (_click(path).epilog or "").splitlines():
             # inside the panel of a 100-column terminal: never wrapped where a shell would not join it again
             assert len(line) <= 94, f"{' '.join(path)}: {line}"
 
@@ -123,14 +125,22 @@ def test_every_example_is_a_command_line_of_its_command(path, line):
     if ">" in words:
         words = words[: words.index(">")]  # a shell redirection of the output
     assert words[: len(path) + 1] == ["xr1", *path], line
+    while len(words) > len(path) + 1 and words[len(path) + 1] in getattr(_click(path), "commands", {}):
+        path = (*path, words[len(path) + 1])  # the examples of `xr1` itself name a command
     command = _click(path)
-    ctx = command.make_context(" ".join(path), [], resilient_parsing=True)
+    ctx = command.make_context(" ".join(path), [], resilient_parsing=True)  # no words: nothing checked yet
+    ctx.resilient_parsing = False  # an unknown option is an error
     values, rest, _ = command.make_parser(ctx).parse_args(args=words[len(path) + 1 :])
-    params = {p.name: p for p in command.params}
+    params = {p.name: p for p in command.get_params(ctx)}
     arguments = [p for p in command.params if p.param_type_name == "argument"]
     assert not rest, f"unexpected words {rest}"
     for name, value in values.items():
-        params[name].get_runtime_param().coerce(value, param=params[name], ctx=ctx)  # the type and range
+        param = params[name]
+        value = param.get_runtime_param().coerce(value, param=param, ctx=ctx)  # the type and range
+        if param.is_eager:
+            continue  # --help
+        if param.callback is not None and param.type_descriptor.parameter_info.callback not in PATH_CHECKS:
+            param.callback(ctx, param, value)  # robot and task names, choices (folders need not exist here)
     missing = [p.name for p in command.params if p.required and p.name not in values]
     assert not missing, f"{line}: required {missing}"
     assert all(a.name in values for a in arguments if a.required)

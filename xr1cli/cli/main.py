@@ -16,7 +16,7 @@ from typer._click import exceptions as click_exc
 
 from xr1cli import __version__
 from xr1cli.cli.common import err_console
-from xr1cli.cli.helptext import HelpGroup
+from xr1cli.cli.helptext import HelpGroup, examples
 from xr1cli.errors import STORAGE_ERRNOS, XR1Error, storage_error
 
 app = typer.Typer(
@@ -26,6 +26,11 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
     cls=HelpGroup,
+    epilog=examples(
+        ("The whole system on one task: demonstrations, fine-tuning, deployment in simulation", "xr1 demo"),
+        ("The robots xr1 has, and its tasks", "xr1 robots list"),
+        ("What one command does, with examples", "xr1 finetune --help"),
+    ),
 )
 
 
