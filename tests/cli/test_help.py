@@ -118,6 +118,13 @@ def test_examples_are_found_and_fit_a_terminal():
             assert len(line) <= 94, f"{' '.join(path)}: {line}"
 
 
+def test_on_a_narrow_terminal_a_long_comment_stays_a_comment():
+    text = _help((), width=60)
+    panel = text[text.index(f"╭─ {EXAMPLES_TITLE}") :].splitlines()[1:-1]
+    inside = [line.strip("│").strip() for line in panel if line.startswith("│")]
+    assert len(inside) > 6 and all(line == "" or line.startswith(("# ", "xr1 ")) for line in inside), inside
+
+
 @pytest.mark.parametrize("path,line", _examples(), ids=lambda v: v if isinstance(v, str) else " ".join(v))
 def test_every_example_is_a_command_line_of_its_command(path, line):
     """Each example names its own command, only options it has, values of their types, and every required one."""

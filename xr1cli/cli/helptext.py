@@ -16,6 +16,7 @@ takes none) and keeps the line breaks of a docstring's later paragraphs. :class:
 
 from __future__ import annotations
 
+import textwrap
 from typing import Any, get_args
 
 import typer
@@ -74,7 +75,7 @@ def metavar(param: Any) -> str:
         label = param.metavar
     elif desc.is_path:
         label = desc.path_type.upper()
-    elif kind is str and param.name in NAMED:
+    elif kind is str and param.name in NAMED and not isinstance(param, TyperArgument):  # an argument: NAME TEXT
         label = "NAME"
     else:
         label = TYPE_METAVARS.get(kind, getattr(kind, "__name__", str(kind)).upper())
@@ -101,8 +102,17 @@ def _conventional(params: list[Any]) -> None:
 
 def _print_examples(epilog: str) -> None:
     console = rich_utils._get_rich_console()
+    inside = max(20, console.width - 4)  # the panel's borders and padding
+    lines: list[str] = []
+    for line in epilog.splitlines():
+        # a comment too long for the terminal is wrapped as comments: the block still pastes into a shell
+        lines += (
+            textwrap.wrap(line, inside, subsequent_indent="# ", break_on_hyphens=False)
+            if line.startswith("#")
+            else [line]
+        )
     text = Text()
-    for i, line in enumerate(epilog.splitlines()):
+    for i, line in enumerate(lines):
         if i:
             text.append("\n")
         text.append(line, style="dim" if line.startswith("#") else "")
