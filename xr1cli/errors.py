@@ -64,6 +64,12 @@ class RobotTripped(SafetyError):
         self.reason, self.record, self.log_line = reason, record, log_line
 
 
+class Interrupted(XR1Error):
+    """Ctrl-C stopped a long command; the message says what was kept and how to continue (exit code 130)."""
+
+    exit_code = 130
+
+
 class StorageError(XR1Error):
     """A file or folder could not be written: disk full, permission denied, read-only, a file in the way."""
 

@@ -77,7 +77,10 @@ def test_disk_full_at_the_first_snapshot_says_there_is_none(data, tmp_path, monk
     _saves_then_full(monkeypatch, ok=0)
     line = _one_error(_learn(data, out, "--steps", "2", "--save-every", "2"))
     assert "saving the training state (step 2)" in line and "no earlier snapshot to resume from" in line
-    assert _leftovers(out) == [] and not (out / "training_state").exists()
+    assert line.endswith(f"the unsaved run was removed from {out}: run the command again")
+    assert not out.exists()  # nothing to resume: the same command starts over
+    monkeypatch.undo()
+    assert _learn(data, out, "--steps", "2", "--save-every", "2").code == 0
 
 
 def test_metrics_that_cannot_be_appended(data, tmp_path, monkeypatch) -> None:
@@ -115,7 +118,7 @@ def test_a_real_small_disk_fills_while_training(data, tmp_path) -> None:
         out = disk / "run"
         line = _one_error(_learn(data, out, "--steps", "4", "--save-every", "1"))
         assert "no space left on the device (disk full)" in line
-        assert _leftovers(out) == []
+        assert not out.exists() or _leftovers(out) == []  # full before the first snapshot: the run is removed
 
 
 def test_disk_full_while_pretraining_and_finetuning(data, tmp_path, monkeypatch) -> None:
@@ -134,7 +137,7 @@ def test_disk_full_while_pretraining_and_finetuning(data, tmp_path, monkeypatch)
     r = run_cli(
         "finetune", "--from", str(run), "--data", str(data), "--out", str(fine), "--steps", "1", "--no-progress"
     )
-    assert "saving the training state (step 1)" in _one_error(r) and _leftovers(fine) == []
+    assert "saving the training state (step 1)" in _one_error(r) and not fine.exists()  # no snapshot: removed
 
 
 def test_deploy_rollouts_on_a_full_disk(tmp_path, monkeypatch) -> None:

@@ -17,7 +17,7 @@ from typer._click import exceptions as click_exc
 from xr1cli import __version__
 from xr1cli.cli.common import err_console
 from xr1cli.cli.helptext import HelpGroup, examples
-from xr1cli.errors import STORAGE_ERRNOS, XR1Error, storage_error
+from xr1cli.errors import STORAGE_ERRNOS, Interrupted, XR1Error, storage_error
 
 app = typer.Typer(
     name="xr1",
@@ -83,7 +83,8 @@ def main(argv: list[str] | None = None) -> int:
     except typer.Exit as e:
         return e.exit_code
     except XR1Error as e:
-        err_console.print(f"error: {e}", highlight=False, soft_wrap=True, markup=False)
+        prefix = "" if isinstance(e, Interrupted) else "error: "  # Ctrl-C is not an error: the line says what is kept
+        err_console.print(f"{prefix}{e}", highlight=False, soft_wrap=True, markup=False)
         return e.exit_code
     except KeyboardInterrupt:
         err_console.print("interrupted", highlight=False)
@@ -94,6 +95,8 @@ def main(argv: list[str] | None = None) -> int:
         err = storage_error(e, "cannot write", e.filename or "a file")
         err_console.print(f"error: {err}", highlight=False, soft_wrap=True, markup=False)
         return err.exit_code
+    if rv == 130:  # typer turns a KeyboardInterrupt inside a command into exit code 130, silently
+        err_console.print("interrupted", highlight=False)
     return rv if isinstance(rv, int) else 0
 
 

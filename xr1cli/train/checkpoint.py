@@ -130,6 +130,39 @@ def training_state_dir(run: Path) -> Path | None:
     return None
 
 
+def snapshot_step(run: Path) -> int | None:
+    """The step of the run's last complete snapshot; None if it has none."""
+    d = training_state_dir(run)
+    if d is None:
+        return None
+    try:
+        return int(json.loads((d / "state.json").read_text())["step"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def has_snapshot(run: Path) -> bool:
+    """Whether ``run`` holds something worth keeping: a training snapshot or weights (an exported checkpoint)."""
+    return training_state_dir(run) is not None or (run / "model.safetensors").exists()
+
+
+# What a run writes before its first snapshot (and the temporary files of those writes).
+UNSAVED_RUN_FILES = ("config.json", "stats.json", "metrics.jsonl", "summary.md", "tensorboard", f".{STATE_DIR}.tmp")
+
+
+def remove_unsaved_run(run: Path) -> None:
+    """Remove what a run that never saved a snapshot wrote, and the folder if that leaves it empty.
+
+    Such a run cannot be resumed; removing it lets the same command start over instead of refusing the folder.
+    Files the run did not write are left alone.
+    """
+    for name in UNSAVED_RUN_FILES:
+        _remove(run / name)
+        _remove(run / f".{name}.tmp")
+    with contextlib.suppress(OSError):
+        run.rmdir()  # only when empty
+
+
 def save_training_state(
     run: Path,
     model_state: dict[str, torch.Tensor],
@@ -206,7 +239,10 @@ def load_training_state(run: Path) -> tuple[dict[str, torch.Tensor], dict[str, A
     """
     d = training_state_dir(run)
     if d is None:
-        raise CheckpointError(f"no training state to resume in {run} (nothing was saved yet)")
+        raise CheckpointError(
+            f"no training state to resume in {run} (nothing was saved yet): run the command again without --resume"
+            " to start over"
+        )
     with loading(d, "training state"):
         state = torch.load(d / "state.pt", map_location="cpu", weights_only=True)
         info = json.loads((d / "state.json").read_text())

@@ -26,7 +26,7 @@ import torch
 from torch import nn
 
 from xr1cli.checkpoints import FORMAT, VERSION
-from xr1cli.errors import CheckpointError, NotAvailableError, UsageError
+from xr1cli.errors import CheckpointError, Interrupted, NotAvailableError, StorageError, UsageError
 from xr1cli.progress import TrainProgress as _Progress
 from xr1cli.train import checkpoint as ckpt
 from xr1cli.train.config import TrainConfig
@@ -35,6 +35,8 @@ from xr1cli.train.sampler import StepSampler
 
 Batch = dict[str, Any]
 T = TypeVar("T")
+
+COMMANDS = {"stage1": "learn-codes", "stage2": "pretrain", "stage3": "finetune"}  # stage -> the xr1 command
 
 
 @dataclass
@@ -210,7 +212,12 @@ def train(
     device = pick_device(info, cfg.device)
     out = Path(out)
     if not resume and (out / "config.json").exists():
-        raise UsageError(f"{out} already holds a training run; pass --resume to continue it or choose another --out")
+        if ckpt.has_snapshot(out):
+            raise UsageError(
+                f"{out} already holds a training run; pass --resume to continue it or choose another --out"
+            )
+        if info.is_main:  # stopped (kill -9) before its first snapshot: nothing to continue, so start over
+            ckpt.remove_unsaved_run(out)
     barrier()  # every rank checks before rank 0 writes config.json, or a slow rank sees it and refuses
     writer_cls = _tensorboard_writer_class() if cfg.tensorboard and info.is_main else None  # before any write
     model = stage.model.to(device)
@@ -234,89 +241,113 @@ def train(
             raise CheckpointError(f"{out}: resume with seed {cfg.seed}, but the run used {state['sampler']['seed']}")
     else:
         seed_everything(cfg.seed)
-    if not resume and info.is_main:
-        out.mkdir(parents=True, exist_ok=True)
-        ckpt.write_json(out / "config.json", full_config(stage, cfg))
-        ckpt.write_json(out / "stats.json", stage.stats)
-        (out / "metrics.jsonl").write_text("")
-    if info.is_main:
-        _truncate_metrics(out / "metrics.jsonl", start)
-        ckpt.drop_kept_after(out, start)
-    barrier()
-    step_fn = loss_step(model, stage.loss, info)
-    stop = cfg.steps if stop_at is None else min(stop_at, cfg.steps)
-    sampler = StepSampler(
-        len(stage.dataset), cfg.batch_size, cfg.seed, start, stop, stage.sample_weights, info.rank, info.world
-    )
-    loader = torch.utils.data.DataLoader(
-        stage.dataset,
-        batch_sampler=sampler,
-        collate_fn=stage.collate,
-        num_workers=cfg.num_workers,
-        generator=torch.Generator().manual_seed(cfg.seed),  # never touches the global RNG
-        persistent_workers=False,
-    )
-    writer = writer_cls(str(out / "tensorboard")) if writer_cls is not None else None
-    metrics: dict[str, float] = {}
     step = start
-    t_last, n_last = time.perf_counter(), 0
-
-    def save() -> None:
+    try:
+        if not resume and info.is_main:
+            out.mkdir(parents=True, exist_ok=True)
+            ckpt.write_json(out / "config.json", full_config(stage, cfg))
+            ckpt.write_json(out / "stats.json", stage.stats)
+            (out / "metrics.jsonl").write_text("")
         if info.is_main:
-            state = {
-                "optimizer": opt.state_dict(),
-                "scheduler": sched.state_dict(),
-                "rng": rng_state(),
-                "sampler": {"seed": cfg.seed, "step": step, "batch_size": cfg.batch_size},
-            }
-            when = {"step": step, "time": time.time()}
-            ckpt.save_training_state(out, model.state_dict(), state, when)
-            if stage.summary is not None:
-                ckpt.write_atomic(out / "summary.md", "\n".join(stage.summary(model, metrics)) + "\n")
+            _truncate_metrics(out / "metrics.jsonl", start)
+            ckpt.drop_kept_after(out, start)
         barrier()
+        step_fn = loss_step(model, stage.loss, info)
+        stop = cfg.steps if stop_at is None else min(stop_at, cfg.steps)
+        sampler = StepSampler(
+            len(stage.dataset), cfg.batch_size, cfg.seed, start, stop, stage.sample_weights, info.rank, info.world
+        )
+        loader = torch.utils.data.DataLoader(
+            stage.dataset,
+            batch_sampler=sampler,
+            collate_fn=stage.collate,
+            num_workers=cfg.num_workers,
+            generator=torch.Generator().manual_seed(cfg.seed),  # never touches the global RNG
+            persistent_workers=False,
+        )
+        writer = writer_cls(str(out / "tensorboard")) if writer_cls is not None else None
+        metrics: dict[str, float] = {}
+        t_last, n_last = time.perf_counter(), 0
 
-    bar = _Progress(
-        enabled=progress and info.is_main, total=cfg.steps, start=start, name=stage.name, batch_size=cfg.batch_size
-    )
-    with bar:
-        model.train()
-        for batch in loader:
-            ctx = StepContext(step, cfg.seed, cfg.batch_size, info, device)
-            loss, terms = step_fn(_to_device(batch, device), ctx)
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            grad_norm = torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
-            opt.step()
-            sched.step()
-            if stage.after_step is not None:
-                terms.update(stage.after_step(model, ctx))
-            step += 1
-            n_last += cfg.batch_size
-            if step % cfg.log_every == 0 or step == stop:
-                now = time.perf_counter()
-                metrics = {
-                    "step": step,
-                    "loss": float(loss.detach()),
-                    **terms,
-                    "lr": sched.get_last_lr()[0],
-                    "grad_norm": float(grad_norm),
-                    "samples_per_s": n_last / max(now - t_last, 1e-9),
+        def save() -> None:
+            if info.is_main:
+                state = {
+                    "optimizer": opt.state_dict(),
+                    "scheduler": sched.state_dict(),
+                    "rng": rng_state(),
+                    "sampler": {"seed": cfg.seed, "step": step, "batch_size": cfg.batch_size},
                 }
-                t_last, n_last = now, 0
-                if info.is_main:
-                    ckpt.append_jsonl(out / "metrics.jsonl", metrics)
-                    if writer is not None:
-                        for k, v in metrics.items():
-                            writer.add_scalar(k, v, step)
-            bar.update(step, float(loss.detach()), terms)
-            keep = cfg.keep_every > 0 and step % cfg.keep_every == 0
-            if step % cfg.save_every == 0 or step == stop or keep:
-                save()
-            if keep and info.is_main:
-                ckpt.keep_step(out, step)
+                when = {"step": step, "time": time.time()}
+                ckpt.save_training_state(out, model.state_dict(), state, when)
+                if stage.summary is not None:
+                    ckpt.write_atomic(out / "summary.md", "\n".join(stage.summary(model, metrics)) + "\n")
+            barrier()
+
+        bar = _Progress(
+            enabled=progress and info.is_main, total=cfg.steps, start=start, name=stage.name, batch_size=cfg.batch_size
+        )
+        with bar:
+            model.train()
+            for batch in loader:
+                ctx = StepContext(step, cfg.seed, cfg.batch_size, info, device)
+                loss, terms = step_fn(_to_device(batch, device), ctx)
+                opt.zero_grad(set_to_none=True)
+                loss.backward()
+                grad_norm = torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
+                opt.step()
+                sched.step()
+                if stage.after_step is not None:
+                    terms.update(stage.after_step(model, ctx))
+                step += 1
+                n_last += cfg.batch_size
+                if step % cfg.log_every == 0 or step == stop:
+                    now = time.perf_counter()
+                    metrics = {
+                        "step": step,
+                        "loss": float(loss.detach()),
+                        **terms,
+                        "lr": sched.get_last_lr()[0],
+                        "grad_norm": float(grad_norm),
+                        "samples_per_s": n_last / max(now - t_last, 1e-9),
+                    }
+                    t_last, n_last = now, 0
+                    if info.is_main:
+                        ckpt.append_jsonl(out / "metrics.jsonl", metrics)
+                        if writer is not None:
+                            for k, v in metrics.items():
+                                writer.add_scalar(k, v, step)
+                bar.update(step, float(loss.detach()), terms)
+                keep = cfg.keep_every > 0 and step % cfg.keep_every == 0
+                if step % cfg.save_every == 0 or step == stop or keep:
+                    save()
+                if keep and info.is_main:
+                    ckpt.keep_step(out, step)
+    except KeyboardInterrupt:
+        raise _interrupted(stage.name, cfg, out, step, fresh=not resume, main=info.is_main) from None
+    except StorageError as e:
+        if resume or not info.is_main or ckpt.has_snapshot(out):
+            raise
+        ckpt.remove_unsaved_run(out)
+        raise StorageError(f"{e}; the unsaved run was removed from {out}: run the command again") from None
     if writer is not None:
         writer.close()
     return TrainResult(out, step, metrics)
+
+
+def _interrupted(name: str, cfg: TrainConfig, out: Path, step: int, *, fresh: bool, main: bool) -> Interrupted:
+    """The one line of a Ctrl-C: where it stopped and how to continue; a run with no snapshot yet is removed."""
+    command = f"xr1 {COMMANDS.get(name, name)}"
+    snapshot = ckpt.snapshot_step(out)
+    if snapshot is not None:
+        return Interrupted(
+            f"interrupted at step {step}; last snapshot at step {snapshot}: `{command} --resume --out {out}`"
+        )
+    if fresh and main:
+        ckpt.remove_unsaved_run(out)
+    return Interrupted(
+        f"interrupted at step {step}, before the first snapshot (every {cfg.save_every} steps); nothing was kept"
+        f" in {out}: run the same `{command}` again to start over"
+    )
 
 
 def _truncate_metrics(path: Path, step: int) -> None:
