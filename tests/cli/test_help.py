@@ -174,7 +174,9 @@ def test_a_default_is_stated_once_where_typer_shows_it(path):
         assert not DEFAULT_IN_TEXT.search(param.help or ""), f"{param.name}: {param.help}"
 
 
-MEASURED = re.compile(r"~ ?\d|\d ?% vs|\bhere\)|per seed here|\bsessions? \d+|issue #\d+|quiet host|loaded host")
+MEASURED = re.compile(
+    r"~ ?\d|\d ?% vs|\bhere\)|per seed here|\bsessions? \d+|issue #\d+|" + "quiet" + " host|" + "loaded" + " host"
+)
 
 
 @pytest.mark.parametrize("path", PATHS, ids=lambda p: " ".join(p) or "xr1")

@@ -1,4 +1,4 @@
-"""Bad option values are one-line usage errors raised while the command line is parsed (issue 14, part 6).
+"""Bad option values are one-line usage errors raised while the command line is parsed.
 
 "Before anything heavy starts" is checked by making the heavy steps fail the test: opening a checkpoint, building
 a robot or starting a recording raises if it is reached.

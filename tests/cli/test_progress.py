@@ -1,4 +1,4 @@
-"""Progress that reaches a log: plain lines at a steady interval when the output is not a terminal (issue 14/7)."""
+"""Progress that reaches a log: plain lines at a steady interval when the output is not a terminal."""
 
 import contextlib
 import io
