@@ -15,7 +15,8 @@ looser floor ("at shapes").
 normalization, backbone once, 10 Euler steps with the cached prefix (``--action-head regression``: one pass),
 un-normalization) for a ur5e-shaped embodiment, per engine (``eager``: PyTorch; ``onnx``: ONNX Runtime,
 ``xr1cli/models/policy/engine.py``) and thread count, interleaved over ``--rounds`` so that a change in the
-machine's load hits every configuration alike; median and p99 over all rounds, beside LeRobot ACT's chunk time
+machine's load hits every configuration alike; median and p99 over all rounds, and the median CPU time of the
+process per chunk (every thread's; on one thread it is the chunk's cost whatever else runs), beside LeRobot ACT's chunk time
 on this machine type (quoted: LeRobot is not installed here). Training throughput is one optimizer step of
 pretraining (policy forward/backward + the frozen stage-1 target encoding of the matching stage-1 preset);
 ``--train-steps 0`` skips it. Weights are random: speed does not depend on them.
@@ -190,15 +191,17 @@ def main() -> None:
                 print(f"warning: {e} at {t} threads differs from eager by {diff:.2e}")
 
     times: dict[tuple[str, int], list[float]] = {k: [] for k in policies}
+    cpu: dict[tuple[str, int], list[float]] = {k: [] for k in policies}  # process CPU time, every thread
     for r in range(args.rounds):
         for (e, t), policy in policies.items():
             torch.set_num_threads(t)
             for i in range(3):
                 chunk(policy, i)
             for i in range(args.repeats):
-                start = time.perf_counter()
+                start, start_cpu = time.perf_counter(), time.process_time()
                 chunk(policy, r * args.repeats + i)
                 times[e, t].append(time.perf_counter() - start)
+                cpu[e, t].append(time.process_time() - start_cpu)
     load = os.getloadavg()[0]
     print(f"preset {cfg.name}: {n_params / 1e6:.2f}M parameters; load average {load:.1f} after the latency runs")
     passes = f"{cfg.expert.flow_steps} flow steps" if cfg.action_head == "flow" else "one regression pass"
@@ -214,13 +217,14 @@ def main() -> None:
     n = args.rounds * args.repeats
     print(f"chunk latency, {n} chunks per row ({args.rounds} interleaved rounds):")
     print(
-        f"  {'engine':<12} {'threads':>7} {'median':>9} {'p99':>9} {'x floor':>8} {'x at shapes':>12} {'actions/s':>10}"
+        f"  {'engine':<12} {'threads':>7} {'median':>9} {'p99':>9} {'x floor':>8} {'x at shapes':>12} "
+        f"{'actions/s':>10} {'CPU time':>9}"
     )
     for (e, t), ts in times.items():
         med, p99 = statistics.median(ts), float(np.percentile(ts, 99))
         print(
             f"  {e:<12} {t:>7} {med * 1e3:>7.1f}ms {p99 * 1e3:>7.1f}ms {med / floors[t]:>7.2f}x "
-            f"{med / shaped[t]:>11.2f}x {cfg.chunk / med:>10,.0f}"
+            f"{med / shaped[t]:>11.2f}x {cfg.chunk / med:>10,.0f} {statistics.median(cpu[e, t]) * 1e3:>7.1f}ms"
         )
     print(f"  {'LeRobot ACT':<12} {2:>7} {ACT_MS:>7.1f}ms {'-':>9} {'-':>8} {'-':>12} {'-':>10}  (quoted, not re-run)")
     if args.train_steps <= 0:
