@@ -30,6 +30,11 @@ from xr1cli.robots.scene import Episode, Scene
 # Evaluation seeds start here by default; `xr1 record` starts at 0. The two ranges never meet in normal use, and
 # deploy refuses seeds that a checkpoint's training data used (see xr1cli.cli.deploy).
 DEFAULT_EVAL_SEED = 100_000
+# Two blocks of evaluation seeds (docs/deploy.md, "Evaluation seeds"): defaults, budgets and recipes are chosen on
+# the choosing block (the default above, 100000..); results are reported on the reporting block, which nothing
+# is chosen on.
+CHOOSING_EVAL_SEED = DEFAULT_EVAL_SEED
+REPORTING_EVAL_SEED = 200_000
 
 
 @dataclass(frozen=True)
@@ -233,4 +238,11 @@ def success_summary(results: DeployResults) -> str:
     return f"{agg['successes']}/{agg['episodes']} = {100 * agg['success_rate']:.0f} % (95 % CI {100 * lo:.0f}–{100 * hi:.0f} %)"
 
 
-__all__ = ["DEFAULT_EVAL_SEED", "DeployConfig", "evaluate", "success_summary"]
+__all__ = [
+    "CHOOSING_EVAL_SEED",
+    "DEFAULT_EVAL_SEED",
+    "REPORTING_EVAL_SEED",
+    "DeployConfig",
+    "evaluate",
+    "success_summary",
+]

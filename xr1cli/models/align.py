@@ -1,12 +1,17 @@
-"""Cross-modality alignment: KL(q(z_mo) || q(z_vis)) between the quantized codes of the two branches.
+"""Cross-modality alignment: KL(q(z_mo) || q(z_vis)) between the codes of the two branches.
 
 The paper's text calls q "the posterior in codebook space"; two readings are offered:
 
-- ``channel`` (default, as in the reference implementation): q(z) = softmax over the C channels of each
-  quantized code; KL summed over codes and channels, divided by the batch size, weight 10.
-- ``distance``: q(z) = softmax(-||z - e_j||^2 / tau) over the codebook entries e_j (the motion codebook when the
-  branches have separate codebooks), the soft assignment of the quantized code to the codebook.
+- ``channel`` (the reference implementation): q(z) = softmax over the C channels of each *quantized* code.
+- ``distance``: q(z) = softmax(-||z - e_j||^2 / (C tau)) over the codebook entries e_j (the motion codebook when
+  the branches have separate codebooks), evaluated on each branch's *continuous* encoder output (as the quantizer
+  looks it up). On the quantized vector the soft assignment would sit at the chosen entry and change only when an
+  index flips; on the continuous output it says how close the code is to every entry, so its gradient pulls the
+  vision code towards the entry the motion branch chose. Distances are per channel (divided by C), so ``tau`` is
+  independent of the code size.
 
+Per (sample, camera) the KL over the N code positions is summed (``reduce = "sum"``, the reference) or averaged
+(``"mean"``: the term is O(1) whatever N and C, as the paper's unit-weight total L_vis + L_mo + L_align needs).
 Only robot samples (with actions) and valid cameras contribute.
 """
 
@@ -15,38 +20,47 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
+REDUCTIONS = ("sum", "mean")
+
 
 def log_posterior(
-    z_q: torch.Tensor, kind: str, codebook: torch.Tensor | None = None, temperature: float = 1.0
+    z: torch.Tensor, kind: str, codebook: torch.Tensor | None = None, temperature: float = 1.0
 ) -> torch.Tensor:
-    """log q(z) for quantized codes (..., C): over channels (..., C) or over codebook entries (..., entries)."""
+    """log q(z) for codes (..., C): over channels (..., C) or over codebook entries (..., entries).
+
+    ``channel`` expects quantized codes, ``distance`` continuous encoder outputs (see the module docstring)."""
     if kind == "channel":
-        return F.log_softmax(z_q, dim=-1)
+        return F.log_softmax(z, dim=-1)
     if kind == "distance":
         assert codebook is not None
-        d = z_q.pow(2).sum(-1, keepdim=True) - 2 * z_q @ codebook.t() + codebook.pow(2).sum(-1)
-        return F.log_softmax(-d / temperature, dim=-1)
+        d = z.pow(2).sum(-1, keepdim=True) - 2 * z @ codebook.t() + codebook.pow(2).sum(-1)
+        return F.log_softmax(-d / (z.shape[-1] * temperature), dim=-1)
     raise ValueError(f"unknown posterior {kind!r}")
 
 
 def alignment_kl(
-    motion_q: torch.Tensor,
-    vision_q: torch.Tensor,
+    motion: torch.Tensor,
+    vision: torch.Tensor,
     valid: torch.Tensor,
     kind: str = "channel",
     codebook: torch.Tensor | None = None,
     temperature: float = 1.0,
+    reduce: str = "sum",
 ) -> torch.Tensor:
-    """Summed KL per (sample, camera).
+    """KL per (sample, camera).
 
     Args:
-        motion_q: (B, N, C) quantized motion codes.
-        vision_q: (B, K, N, C) quantized vision codes per camera.
+        motion: (B, N, C) motion codes (quantized for ``channel``, continuous for ``distance``).
+        vision: (B, K, N, C) vision codes per camera, in the same form.
         valid: (B, K) bool, the pairs that count (robot sample and valid camera).
+        reduce: ``sum`` or ``mean`` over the N code positions.
     Returns:
-        (B, K) KL(q(z_mo) || q(z_vis)) summed over the N codes (zero where not valid).
+        (B, K) KL(q(z_mo) || q(z_vis)) over the N codes (zero where not valid).
     """
-    log_p = log_posterior(motion_q, kind, codebook, temperature)[:, None]  # (B, 1, N, E)
-    log_q = log_posterior(vision_q, kind, codebook, temperature)  # (B, K, N, E)
-    kl = (log_p.exp() * (log_p - log_q)).sum(dim=(-1, -2))
+    log_p = log_posterior(motion, kind, codebook, temperature)[:, None]  # (B, 1, N, E)
+    log_q = log_posterior(vision, kind, codebook, temperature)  # (B, K, N, E)
+    kl = (log_p.exp() * (log_p - log_q)).sum(-1)  # (B, K, N)
+    if reduce not in REDUCTIONS:
+        raise ValueError(f"unknown reduction {reduce!r}")
+    kl = kl.sum(-1) if reduce == "sum" else kl.mean(-1)
     return kl * valid.to(kl.dtype)

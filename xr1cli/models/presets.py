@@ -19,6 +19,7 @@ UVMC_MODES = ("both", "motion-only", "vision-only")
 CODEBOOK_MODES = ("shared", "separate")
 CODEBOOK_INITS = ("uniform", "data")
 ALIGN_POSTERIORS = ("channel", "distance")
+ALIGN_REDUCTIONS = ("sum", "mean")
 
 
 @dataclass(frozen=True)
@@ -87,10 +88,13 @@ class QuantizerConfig:
 
 @dataclass(frozen=True)
 class AlignConfig:
-    posterior: str = "channel"  # channel (reference code) | distance (softmax of -||z - e_j||^2)
+    # channel (reference code: softmax over the channels of the quantized codes) | distance (softmax of
+    # -||z - e_j||^2 / (C tau) over the entries, on the continuous encoder outputs); models/align.py
+    posterior: str = "channel"
     weight: float = 10.0
     enabled: bool = True
-    temperature: float = 1.0  # distance posterior only
+    temperature: float = 1.0  # distance posterior only: tau, in units of the squared distance per channel
+    reduce: str = "sum"  # over the code positions of a (sample, camera): sum (reference) | mean
     # True: the motion codes are a fixed target (no alignment gradient into the motion branch). The reference and the
     # paper let it reach both; the small presets detach, because with both branches the KL has a trivial minimum
     # (both encoders emit one input-independent code per position) that short runs fall into (docs/stage1.md)
@@ -148,7 +152,8 @@ class Stage1Config:
             motion=MotionConfig(**m),
             expert=ExpertConfig(**e),
             quantizer=QuantizerConfig(**checked_fields(QuantizerConfig, d["quantizer"], "model.quantizer")),
-            align=AlignConfig(**checked_fields(AlignConfig, d["align"], "model.align")),
+            # reduce came later; the runs before it summed over the code positions
+            align=AlignConfig(**checked_fields(AlignConfig, {"reduce": "sum", **d["align"]}, "model.align")),
         )
         return Stage1Config(**d)
 
@@ -161,6 +166,12 @@ class Stage1Config:
             raise unknown_choice("codebook init", self.quantizer.init, CODEBOOK_INITS)
         if self.align.posterior not in ALIGN_POSTERIORS:
             raise unknown_choice("--align-posterior", self.align.posterior, ALIGN_POSTERIORS)
+        if self.align.reduce not in ALIGN_REDUCTIONS:
+            raise unknown_choice("--align-reduce", self.align.reduce, ALIGN_REDUCTIONS)
+        if not (self.align.weight >= 0 and self.align.temperature > 0):
+            raise UsageError(
+                f"alignment weight {self.align.weight} must be >= 0 and temperature {self.align.temperature} > 0"
+            )
         if self.vision.image_size % self.vision.patch:
             raise UsageError(f"image size {self.vision.image_size} is not a multiple of the patch {self.vision.patch}")
         if self.quantizer.entries < 2 or self.quantizer.dim < 1:
@@ -255,6 +266,9 @@ def with_overrides(
     align: bool | None = None,
     align_posterior: str | None = None,
     align_detach_motion: bool | None = None,
+    align_weight: float | None = None,
+    align_reduce: str | None = None,
+    align_temperature: float | None = None,
     codebook_warmup: int | None = None,
     reseed_dead: bool | None = None,
     batch_size: int | None = None,
@@ -276,6 +290,9 @@ def with_overrides(
         enabled=a.enabled if align is None else align,
         posterior=align_posterior or a.posterior,
         detach_motion=a.detach_motion if align_detach_motion is None else align_detach_motion,
+        weight=a.weight if align_weight is None else align_weight,
+        reduce=align_reduce or a.reduce,
+        temperature=a.temperature if align_temperature is None else align_temperature,
     )
     v = cfg.vision if pretrained_vision is None else dataclasses.replace(cfg.vision, pretrained=pretrained_vision)
     steps = steps or cfg.steps

@@ -61,6 +61,10 @@ class VectorQuantizer(nn.Module):
         """With ``normalize``: project onto the sphere of radius sqrt(C), so channels are O(1)."""
         return F.normalize(x, dim=-1) * self.dim**0.5 if self.normalize else x
 
+    def lookup_space(self, z: torch.Tensor) -> torch.Tensor:
+        """Encoder outputs (..., C) as the lookup compares them with the entries (normalized with ``normalize``)."""
+        return self._norm(z)
+
     @property
     def entries_vectors(self) -> torch.Tensor:
         """(entries, C) the codebook as the quantizer uses it."""
@@ -69,7 +73,7 @@ class VectorQuantizer(nn.Module):
     def distances(self, z: torch.Tensor) -> torch.Tensor:
         """Squared distances (..., entries) between each input vector and every entry."""
         e = self.entries_vectors
-        z = self._norm(z)
+        z = self.lookup_space(z)
         return z.pow(2).sum(-1, keepdim=True) - 2 * z @ e.t() + e.pow(2).sum(-1)
 
     def forward(self, z: torch.Tensor, valid: torch.Tensor | None = None, passthrough: bool = False) -> Quantized:

@@ -186,22 +186,27 @@ class UVMCModel(nn.Module):
             usage, ppl = code_statistics(q_m.indices, rows, cfg.quantizer.entries)
             out.metrics.update(motion_usage=usage, motion_perplexity=ppl)
         if out.motion is not None and out.vision is not None and cfg.align.enabled:
-            pair = has_actions[:, None] & batch["camera_mask"]
-            target = out.motion.z_q.detach() if cfg.align.detach_motion else out.motion.z_q
-            kl = alignment_kl(
-                target,
-                out.vision.z_q,
-                pair,
-                cfg.align.posterior,
-                self.quantizer.entries_vectors,
-                cfg.align.temperature,
-            )
-            # As the reference: the mean over a row's valid cameras, then over the rows that have any (robot
-            # samples with a valid camera); human-video rows and masked cameras neither add nor dilute.
-            cams = pair.sum(1)
-            per_row = kl.sum(1) / cams.clamp_min(1)
-            out.terms["align"] = (per_row.sum(), (cams > 0).sum(), cfg.align.weight)
+            s, count, weight = self._alignment(out, batch)
+            # a distance posterior to entries the quantizer has not yet seeded means nothing: off in the warm-up
+            out.terms["align"] = (s, count, 0.0 if warm and cfg.align.posterior == "distance" else weight)
         return out
+
+    def _alignment(self, out: Stage1Output, batch: Batch) -> tuple[torch.Tensor, torch.Tensor, float]:
+        """The (sum, count, weight) of L_align over the robot samples with a valid camera."""
+        a = self.cfg.align
+        pair = batch["has_actions"][:, None] & batch["camera_mask"]
+        if a.posterior == "distance":  # on the continuous outputs, as the quantizer looks them up
+            motion, vision = self.quantizer.lookup_space(out.motion_z), self.vq_vision.lookup_space(out.vision_z)
+        else:
+            motion, vision = out.motion.z_q, out.vision.z_q
+        target = motion.detach() if a.detach_motion else motion
+        entries = self.quantizer.entries_vectors.detach()  # the alignment moves the encoders, not the codebook
+        kl = alignment_kl(target, vision, pair, a.posterior, entries, a.temperature, a.reduce)
+        # As the reference: the mean over a row's valid cameras, then over the rows that have any (robot
+        # samples with a valid camera); human-video rows and masked cameras neither add nor dilute.
+        cams = pair.sum(1)
+        per_row = kl.sum(1) / cams.clamp_min(1)
+        return per_row.sum(), (cams > 0).sum(), a.weight
 
     @torch.no_grad()
     def reseed_dead_codes(self, out: Stage1Output, batch: Batch, generator: torch.Generator) -> int:

@@ -31,6 +31,7 @@ def analyse_codes(
     """
     from xr1cli.errors import DataError, UsageError
     from xr1cli.models.analysis import neighbour_hits, task_pairs
+    from xr1cli.models.code_usage import code_check
     from xr1cli.models.quantizer import code_statistics
 
     model, ck = load_stage1_model(checkpoint)
@@ -93,6 +94,12 @@ def analyse_codes(
             idx = t[f"{branch}_index"]
             u, ppl = code_statistics(idx, torch.ones(idx.shape, dtype=torch.bool), entries)
             usage[branch] = {"usage": u, "perplexity": ppl, "distinct_sequences": len(torch.unique(idx, dim=0))}
+    check = code_check(
+        t.get("motion_index"),
+        t["vision_index"][:, None] if "vision_index" in t else None,
+        motion,
+        vision[:, None] if vision is not None else None,
+    )
     report: dict[str, Any] = {
         "checkpoint": str(Path(checkpoint).resolve()),
         "data": [str(Path(d).resolve()) for d in data_dirs],
@@ -106,6 +113,8 @@ def analyse_codes(
         "codebook_entries": entries,
         "codebook_active": _codebook(model.codebook_status()),
         "codes": usage,
+        "code_check": check.to_dict(),
+        "code_check_lines": check.lines(),
         "phases": {name: sorted(set(np.asarray(phases)[task_arr == name].tolist())) for name in per_task},
         "retrieval": {"overall": hits.summary().to_dict(), "per_task": per_task},
         "raw_actions": {

@@ -56,6 +56,7 @@ def require_active_codebook(checkpoint: str | Path, allow_inactive: bool = False
         )
     cfg = ck.config["model"]
     note = collapse_warning(Path(checkpoint) / "metrics.jsonl", cfg["quantizer"]["entries"], cfg["n_codes"])
+    note = "; ".join(filter(None, [note, checked_collapse(Path(checkpoint) / "code_check.json")]))
     if note:
         log.warning("%s: its codes %s; they are near-constant targets (docs/stage1.md, 'Collapse')", checkpoint, note)
     return status
@@ -76,6 +77,14 @@ def collapse_warning(metrics: Path, entries: int, n_codes: int) -> str:
         if (note := collapse_note(last.get(f"{branch}_usage", 0.0), entries, n_codes))
     ]
     return "; ".join(notes)
+
+
+def checked_collapse(path: Path) -> str:
+    """The branches a finished run's per-position check (``code_check.json``) found collapsed, or ""."""
+    if not path.is_file():
+        return ""
+    collapsed = json.loads(path.read_text()).get("collapsed", [])
+    return f"{', '.join(collapsed)}: COLLAPSED per code position (code_check.json)" if collapsed else ""
 
 
 def default_codes_path(checkpoint: str | Path, data_dir: str | Path) -> Path:

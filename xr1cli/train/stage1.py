@@ -17,6 +17,7 @@ from xr1cli.models.presets import Stage1Config
 from xr1cli.models.quantizer import collapse_note
 from xr1cli.models.uvmc import UVMCModel
 from xr1cli.train.config import TrainConfig
+from xr1cli.train.distributed import init_distributed
 from xr1cli.train.flow_stage import flow_draws, metrics_lines, weighted_total
 from xr1cli.train.loop import Batch, Stage, StepContext, TrainResult, seeded, train
 
@@ -25,11 +26,20 @@ def _unwrap(model: nn.Module) -> UVMCModel:
     return model.module if isinstance(model, nn.parallel.DistributedDataParallel) else model  # type: ignore[return-value]
 
 
-class Stage1Loss:
-    """L_vis + L_mo + L_align from the model's (sum, count) terms; keeps the last encoder outputs for re-seeding."""
+GRADIENT_EVERY = 100  # steps between the per-term gradient norms in metrics.jsonl (rounded to --log-every)
+CHECK_WINDOWS = 512  # windows of the end-of-run code check
 
-    def __init__(self) -> None:
+
+class Stage1Loss:
+    """L_vis + L_mo + L_align from the model's (sum, count) terms; keeps the last encoder outputs for re-seeding.
+
+    Every ``gradient_every`` steps it also logs each weighted term's gradient norm into each encoder
+    (``grad/TERM/ENCODER``): one term that swamps the others (the reference's alignment weight did, 10 x 13 x C
+    summed values against a mean reconstruction) shows there before it shows in the codes."""
+
+    def __init__(self, gradient_every: int = GRADIENT_EVERY) -> None:
         self.last: tuple[Any, Batch] | None = None
+        self.gradient_every = gradient_every
 
     def __call__(self, model: nn.Module, batch: Batch, ctx: StepContext) -> tuple[torch.Tensor, dict[str, float]]:
         cfg = _unwrap(model).cfg
@@ -37,6 +47,8 @@ class Stage1Loss:
         out = model(batch, noise, time)
         total, terms = weighted_total(out.terms, ctx)
         terms.update(out.metrics)
+        if self.gradient_every and (ctx.step + 1) % self.gradient_every == 0 and torch.is_grad_enabled():
+            terms.update(term_gradient_norms(_unwrap(model), out.terms, ctx))
         self.last = (out, batch) if cfg.quantizer.reseed_dead else None
         return total, terms
 
@@ -48,7 +60,49 @@ class Stage1Loss:
         return {"reseeded_codes": float(_unwrap(model).reseed_dead_codes(out, batch, ctx.generator))}
 
 
-def summary_lines(model: nn.Module, metrics: dict[str, float], config: dict[str, Any]) -> list[str]:
+def term_gradient_norms(model: UVMCModel, terms: dict[str, Any], ctx: StepContext) -> dict[str, float]:
+    """{"grad/TERM/ENCODER": norm} of each weighted mean term's gradient into each encoder's parameters."""
+    encoders = {"vision_encoder": model.vision_encoder, "motion_encoder": model.motion_encoder}
+    params = {name: [p for p in m.parameters() if p.requires_grad] for name, m in encoders.items() if m is not None}
+    norms: dict[str, float] = {}
+    for term, (s, count, weight) in terms.items():
+        value = weight * s / ctx.denominator(count)
+        if not value.requires_grad:
+            continue
+        for name, ps in params.items():
+            grads = torch.autograd.grad(value, ps, retain_graph=True, allow_unused=True)
+            sq = sum(float(g.pow(2).sum()) for g in grads if g is not None)
+            norms[f"grad/{term}/{name}"] = sq**0.5
+    return norms
+
+
+@torch.no_grad()
+def check_codes(model: UVMCModel, dataset: Any, collate: Any, windows: int = CHECK_WINDOWS) -> Any:
+    """The per-position code check (``models.code_usage``) over up to ``windows`` evenly spaced windows of
+    ``dataset``, in eval mode; robot windows only (human video has no motion code)."""
+    from xr1cli.models.code_usage import code_check
+
+    n = len(dataset)
+    picks = sorted({int(i * n / min(n, windows)) for i in range(min(n, windows))})
+    was_training = model.training
+    model.eval()
+    parts: dict[str, list[torch.Tensor]] = {}
+    device = next(model.parameters()).device
+    for s in range(0, len(picks), 32):
+        batch = collate([dataset[i] for i in picks[s : s + 32]])
+        batch = {k: v.to(device) if isinstance(v, torch.Tensor) else v for k, v in batch.items()}
+        codes = model.encode(batch)
+        keep = batch["has_actions"]
+        for k, v in {**codes, "camera_mask": batch["camera_mask"]}.items():
+            parts.setdefault(k, []).append(v[keep].cpu())
+    model.train(was_training)
+    t = {k: torch.cat(v) for k, v in parts.items()}
+    return code_check(
+        t.get("motion_index"), t.get("vision_index"), t.get("motion"), t.get("vision"), t.get("camera_mask")
+    )
+
+
+def summary_lines(model: nn.Module, metrics: dict[str, float], config: dict[str, Any], check: Any = None) -> list[str]:
     m = _unwrap(model)
     cfg = m.cfg
     n_params = sum(p.numel() for p in m.parameters())
@@ -62,14 +116,23 @@ def summary_lines(model: nn.Module, metrics: dict[str, float], config: dict[str,
         f"- data: {', '.join(config.get('data', {}).get('dirs', [])) or '(in-memory)'}",
         f"- codebook {_codebook_line(m, metrics)}",
     ]
+    if check is not None:
+        lines += [
+            "",
+            f"## Code check ({check.windows} training windows, eval mode; `code_check.json`)",
+            "",
+            *(f"- {line}" for line in check.lines()),
+        ]
     return lines + metrics_lines(metrics)
 
 
 def _align_line(cfg: Any) -> str:
     if not cfg.align.enabled:
         return "off"
-    into = "the vision branch (motion codes a fixed target)" if cfg.align.detach_motion else "both branches"
-    return f"{cfg.align.posterior} posterior, weight {cfg.align.weight:g}, gradient into {into}"
+    a = cfg.align
+    into = "the vision branch (motion codes a fixed target)" if a.detach_motion else "both branches"
+    tau = f" (tau {a.temperature:g})" if a.posterior == "distance" else ""
+    return f"{a.posterior} posterior{tau}, {a.reduce} over code positions, weight {a.weight:g}, gradient into {into}"
 
 
 def _codebook_line(model: UVMCModel, metrics: dict[str, float]) -> str:
@@ -95,10 +158,11 @@ def build_stage(
     sample_weights: Sequence[float] | None = None,
     model: UVMCModel | None = None,
     seed: int = 0,
+    gradient_every: int = GRADIENT_EVERY,
 ) -> Stage:
     """The stage-1 training stage; a fresh model's weights are drawn from ``seed`` (the run's training seed)."""
     config = {"model": cfg.to_dict(), "data": data_config, "robots": robots or {}}
-    loss = Stage1Loss()
+    loss = Stage1Loss(gradient_every)
     return Stage(
         name=STAGE1,
         model=model if model is not None else seeded(seed, lambda: UVMCModel(cfg)),
@@ -177,8 +241,25 @@ def learn_codes(
         window = window_config(cfg)
     dataset, weights, stats, robots = load_windows(data, window)
     data_config = {"dirs": list(data.dirs), "weights": list(data.weights), "window": asdict(window)}
-    stage = build_stage(cfg, dataset, collate_windows, data_config, stats, robots, weights, seed=train_cfg.seed)
-    return train(stage, train_cfg, out, resume=resume, progress=progress, stop_at=stop_at)
+    every = train_cfg.log_every * max(1, round(GRADIENT_EVERY / train_cfg.log_every))  # on a logged step
+    stage = build_stage(
+        cfg, dataset, collate_windows, data_config, stats, robots, weights, seed=train_cfg.seed, gradient_every=every
+    )
+    result = train(stage, train_cfg, out, resume=resume, progress=progress, stop_at=stop_at)
+    if result.step >= train_cfg.steps and init_distributed().is_main:  # a finished run: its codes checked once
+        write_code_check(stage, result)
+    return result
+
+
+def write_code_check(stage: Stage, result: TrainResult) -> Any:
+    """Run :func:`check_codes` on a finished run's model and data: ``code_check.json`` and summary.md's section."""
+    from xr1cli.train.checkpoint import write_atomic, write_json
+
+    check = check_codes(_unwrap(stage.model), stage.dataset, stage.collate)
+    write_json(result.out / "code_check.json", check.to_dict())
+    summary = summary_lines(stage.model, result.last_metrics, stage.config, check)
+    write_atomic(result.out / "summary.md", "\n".join(summary) + "\n")
+    return check
 
 
 def read_run_config(out: Path, stage: str = STAGE1) -> dict[str, Any]:

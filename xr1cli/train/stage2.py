@@ -16,7 +16,7 @@ import torch
 from torch import nn
 
 from xr1cli.checkpoints import FINETUNE, POLICY_STAGES, PRETRAIN, STAGE1, open_checkpoint
-from xr1cli.errors import CheckpointError, UsageError
+from xr1cli.errors import CheckpointError, UsageError, unknown_choice
 from xr1cli.models.policy.config import PolicyConfig
 from xr1cli.models.policy.expert import init_from_motion_decoder
 from xr1cli.models.policy.language import build_vocabulary
@@ -247,17 +247,35 @@ def data_instructions(spec: DataSpec) -> list[str]:
     return [e.meta.instruction for d in spec.dirs for e in index_dataset(d, warn=False).episodes]
 
 
-def pretrain_spec(cfg: PolicyConfig, data: DataSpec, codes: str | None, allow_inactive: bool = False) -> RunSpec:
-    """Stage 2: a fresh policy (expert from the stage-1 motion decoder when ``codes`` is given).
+EXPERT_INITS = ("stage1", "random")
 
-    ``allow_inactive``: accept a stage-1 checkpoint whose codebook never quantized (refused by default)."""
+
+def pretrain_spec(
+    cfg: PolicyConfig,
+    data: DataSpec,
+    codes: str | None,
+    allow_inactive: bool = False,
+    expert_init: str | None = None,
+) -> RunSpec:
+    """Stage 2: a fresh policy; its action expert from the stage-1 motion decoder or random.
+
+    ``expert_init``: ``stage1`` (the paper; the default when ``codes`` is given) or ``random`` (the default
+    without). With ``--uvmc none``, ``codes`` then only sizes the expert and initialises it: the two factors of a
+    base model, UVMC targets and the expert's start, can be set apart. ``allow_inactive``: accept a stage-1
+    checkpoint whose codebook never quantized (refused by default)."""
+    expert_init = expert_init or ("stage1" if codes is not None else "random")
+    if expert_init not in EXPERT_INITS:
+        raise unknown_choice("--expert-init", expert_init, EXPERT_INITS)
     if codes is None and cfg.uvmc != "none":
         raise UsageError(f"pretrain --uvmc {cfg.uvmc} needs the stage-1 checkpoint: --codes CKPT")
+    if codes is None and expert_init == "stage1":
+        raise UsageError("pretrain --expert-init stage1 needs the stage-1 checkpoint: --codes CKPT")
     if codes is not None:
         require_active_codebook(codes, allow_inactive)
         cfg = adopt_stage1(cfg, open_checkpoint(codes, STAGE1).config["model"])
     vocab = tuple(build_vocabulary(data_instructions(data)))
-    return RunSpec(PRETRAIN, cfg, vocab, data, cfg.uvmc != "none", codes, codes)
+    init_from = codes if expert_init == "stage1" else None
+    return RunSpec(PRETRAIN, cfg, vocab, data, cfg.uvmc != "none", codes, init_from)
 
 
 def finetune_spec(
