@@ -62,7 +62,10 @@ def register(app: typer.Typer) -> None:
     )
     def deploy(
         checkpoint: Path | None = typer.Option(
-            None, "--checkpoint", callback=checks.checkpoint, help="A stage-2 or stage-3 checkpoint folder."
+            None,
+            "--checkpoint",
+            callback=checks.checkpoint,
+            help="A stage-2 or stage-3 checkpoint folder; this or --expert is required.",
         ),
         expert: bool = typer.Option(False, "--expert", help="Run the task's scripted expert instead of a policy."),
         task: str = typer.Option(..., "--task", callback=checks.task, help="Task name (see `xr1 tasks list`)."),

@@ -130,7 +130,10 @@ def register(app: typer.Typer) -> None:
             None, "--codes", help="Stage-1 checkpoint (targets and expert initialisation).", callback=checks.checkpoint
         ),
         data: list[Path] = typer.Option(
-            None, "--data", help="Episode folder (repeat for a cross-embodiment mix).", callback=checks.existing_folders
+            None,
+            "--data",
+            help="Episode folder (repeat for a cross-embodiment mix); required unless --resume.",
+            callback=checks.existing_folders,
         ),
         weight: list[float] = typer.Option(
             None, "--weight", help="Mixture weight per --data.", show_default="1 each", callback=checks.weights
@@ -169,10 +172,16 @@ def register(app: typer.Typer) -> None:
     @with_run_options
     def finetune(
         source: Path = typer.Option(
-            None, "--from", help="Stage-2/3 checkpoint, or a stage-1 one (DT).", callback=checks.checkpoint
+            None,
+            "--from",
+            help="Stage-2/3 checkpoint, or a stage-1 one (DT); required unless --resume.",
+            callback=checks.checkpoint,
         ),
         data: list[Path] = typer.Option(
-            None, "--data", help="Episode folder (repeatable).", callback=checks.existing_folders
+            None,
+            "--data",
+            help="Episode folder (repeatable); required unless --resume.",
+            callback=checks.existing_folders,
         ),
         weight: list[float] = typer.Option(
             None, "--weight", help="Mixture weight per --data.", show_default="1 each", callback=checks.weights

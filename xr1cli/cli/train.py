@@ -40,7 +40,10 @@ def register(app: typer.Typer) -> None:
     @with_run_options
     def learn_codes(
         data: list[Path] = typer.Option(
-            None, "--data", help="Episode folder (repeat for a mixture).", callback=checks.existing_folders
+            None,
+            "--data",
+            help="Episode folder (repeat for a mixture); required unless --resume.",
+            callback=checks.existing_folders,
         ),
         weight: list[float] = typer.Option(
             None, "--weight", help="Mixture weight per --data.", show_default="1 each", callback=checks.weights
