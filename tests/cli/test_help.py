@@ -30,8 +30,8 @@ WITH_EXAMPLES = [
     ("data", "export"),
     ("hw", "emulate"),
 ]
-# What typer shows by default instead of a metavar: a Python type in angle brackets.
 PATH_CHECKS = (checks.checkpoint, checks.existing_folders)  # the examples' folders are not in the repository
+# What typer shows by default instead of a metavar: a Python type in angle brackets.
 PYTHON_TYPE = re.compile(r"<(bool|int|float|str|path|file|directory|list\[[^>]*\]|tuple\[[^>]*\]|[a-z]+ range)>")
 
 
