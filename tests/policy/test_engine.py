@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import torch
 
+import xr1cli.models.policy.engine  # noqa: F401  (imported before onnxruntime: its telemetry off)
 from xr1cli.errors import NotAvailableError, UsageError
 from xr1cli.policy import Policy, Sampling
 from xr1cli.robots.interface import Observation

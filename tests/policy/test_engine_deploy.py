@@ -5,6 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import xr1cli.models.policy.engine  # noqa: F401  (imported before onnxruntime: its telemetry off)
 from xr1cli.policy import Policy
 
 pytest.importorskip("onnxruntime")

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import os
 import warnings
 from collections.abc import Iterator
 from typing import Any
@@ -35,6 +36,10 @@ from xr1cli.errors import NotAvailableError, unknown_choice
 from xr1cli.models.flow import Guide
 from xr1cli.models.policy.backbone import GridPool
 from xr1cli.models.policy.model import Batch, XR1Policy
+
+# ONNX Runtime's Linux wheels start a telemetry session when imported (a `.ses` file in the temporary folder, events
+# queued for a server this robot may never reach): off unless the user asks for it.
+os.environ.setdefault("ORT_DISABLE_TELEMETRY", "1")
 
 ENGINES = ("eager", "onnx")
 _PREFIX_INPUTS = ["images", "camera_mask", "state", "lang", "lang_mask"]
