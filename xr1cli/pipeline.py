@@ -15,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from xr1cli.errors import XR1Error
+from xr1cli.errors import Interrupted, XR1Error
 
 
 @dataclass(frozen=True)
@@ -75,6 +75,8 @@ def run_steps(steps: list[Step], log: Callable[[str], None]) -> dict[str, float]
         start = time.perf_counter()
         code = main(argv)
         seconds[step.name] = time.perf_counter() - start
+        if code == 130:  # Ctrl-C: the step said what it kept; the pipeline continues from there when rerun
+            raise Interrupted(f"interrupted in step '{step.name}': rerun the same command to continue")
         if code != 0:
             raise XR1Error(f"step '{step.name}' failed (exit {code}); its output folder is kept — rerun to continue")
         if step.after is not None:

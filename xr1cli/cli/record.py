@@ -11,7 +11,7 @@ import typer
 from xr1cli.cli import can_options, checks
 from xr1cli.cli.common import console, err_console
 from xr1cli.cli.helptext import examples
-from xr1cli.errors import HardwareError
+from xr1cli.errors import HardwareError, Interrupted
 from xr1cli.progress import TaskProgress
 
 
@@ -136,7 +136,12 @@ def register(app: typer.Typer) -> None:
                 def progress(done: int, kept: int, total: int) -> None:
                     bar.update(done, kept=kept)
 
-                summary = record(config, progress=progress, on_interrupt=_ask_keep)
+                def ask_keep() -> bool:
+                    if bar.bar is not None:
+                        bar.bar.stop()  # a live bar keeps redrawing over the question: stop it first
+                    return _ask_keep()
+
+                summary = record(config, progress=progress, on_interrupt=ask_keep)
         console.print(
             f"kept {len(summary.kept)} episode(s) ({summary.succeeded} successful) of {summary.trials} trial(s)"
             f" in {out}" + (" — interrupted" if summary.interrupted else ""),
@@ -145,6 +150,7 @@ def register(app: typer.Typer) -> None:
         if summary.fault:
             raise HardwareError(summary.fault)
         if summary.interrupted:
-            # typer.Exit(130) (and KeyboardInterrupt, which typer maps to it) come back from the non-standalone
-            # app as a return value that main() drops (exit 0); Abort reaches main() and exits 130.
-            raise typer.Abort()
+            raise Interrupted(
+                f"interrupted: the episodes kept are complete in {out}; `--seed {seed + summary.trials}` records the"
+                " trials not run"
+            )

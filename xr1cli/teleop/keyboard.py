@@ -126,7 +126,7 @@ class KeyboardSession:
                 elif key in DISCARD:
                     return self._end(term, "discarded", keep=False)
                 elif key in QUIT:
-                    return self._end(term, "quit (episode discarded)", keep=False, quit=True)
+                    return self._end(term, "quit, discarded", keep=False, quit=True)
             for a in arms:
                 gripper[a] += float(np.clip(command[a] - gripper[a], -self._gripper_step, self._gripper_step))
             q = self.ik.solve(targets)

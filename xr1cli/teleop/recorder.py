@@ -173,6 +173,7 @@ def record(
                         outcome = trial(writer, episode)
                     except KeyboardInterrupt:
                         summary.interrupted = True
+                        summary.trials += 1  # it ran, and its episode may be kept: counted like the others
                         keep = on_interrupt() if on_interrupt is not None else True
                         _close(writer, summary, Outcome(bool(scene.success()), keep, quit=True, note="interrupted"))
                         break
