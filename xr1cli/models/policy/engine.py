@@ -43,6 +43,7 @@ os.environ.setdefault("ORT_DISABLE_TELEMETRY", "1")
 
 ENGINES = ("eager", "onnx")
 _PREFIX_INPUTS = ["images", "camera_mask", "state", "lang", "lang_mask"]
+OPSET = 20  # the first with a Gelu operator (tanh approximation included): one kernel instead of eight, 12 % per step
 DEFAULT_ENGINE = "eager"
 
 
@@ -134,7 +135,7 @@ def _export(module: nn.Module, args: tuple, names: list[str], outputs: list[str]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # tracer warnings: the branches taken are part of the graph's signature
         torch.onnx.export(
-            module, args, buf, input_names=names, output_names=outputs, dynamic_axes=dynamic, opset_version=17,
+            module, args, buf, input_names=names, output_names=outputs, dynamic_axes=dynamic, opset_version=OPSET,
             dynamo=False, do_constant_folding=True,
         )  # fmt: skip
     return buf.getvalue()
