@@ -111,6 +111,10 @@ class DamiaoDriver(ArmDriver):
         missing = [s.config for i, s in enumerate(self.bus.status) if i not in answered]
         if missing:
             ids = ", ".join(f"'{m.joint}' (0x{m.can_id:02X})" for m in missing)
+            odd = [s for i, s in enumerate(self.bus.status) if i not in answered and s.undefined_state]
+            if odd:  # it does answer, with a state nobody defined: say that, not "no answer"
+                s = odd[0]
+                raise HardwareError(f"motor '{s.config.joint}' reports an undefined state ({s.undefined_what})")
             health = self.transport.health if self.transport is not None else None
             last = f"; last bus error: {health.last_error}" if health is not None and health.last_error else ""
             raise HardwareError(

@@ -148,7 +148,7 @@ class MotorBus:
         self.transport.drain()
         for pending, s in zip(self._unanswered, self.status, strict=True):
             pending.clear()
-            s.resync, s.silent_cycles, s.quiet_cycles = False, 0, 0
+            s.resync, s.silent_cycles, s.quiet_cycles, s.undefined_state = False, 0, 0, 0
 
     # -- control frames ----------------------------------------------------------------------------
     def special_all(self, kind: dm.Special, timeout: float | None = None) -> set[int]:

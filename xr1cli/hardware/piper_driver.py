@@ -389,6 +389,8 @@ class PiperDriver(ArmDriver):
                 return f"{joint} driver reports {low.faults.name}"
             if pf.DriverFlag.ENABLED not in low.flags:
                 return f"{joint} did not enable"
+            if (hot := max(low.driver_temperature, low.motor_temperature)) >= MAX_TEMPERATURE:
+                return f"{joint} is hot ({hot} degC)"
         if fb.t_gripper <= since:
             return f"no fresh feedback from the gripper ('{grip}')"
         if bad := fb.gripper_flags & pf.GRIPPER_FAULTS:

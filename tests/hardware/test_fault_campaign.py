@@ -1,0 +1,50 @@
+"""The randomised fault campaign at a small size, on both robots: Piper arms (agilex_dual) and Damiao motors (ur5e).
+
+Every cycle injects a fault of a random kind on a random arm or motor at a random moment, trips, sometimes re-arms
+before clearing or presses the e-stop during the re-arm, clears and re-arms. A sniffer on every bus and a tee on
+stderr check the invariants (xr1cli/hardware/fault_campaign.py): no enable or target between a stop and the next
+resume, no unannounced stop, one line per trip, every re-arm runs or refuses with one line. The larger run is
+``benchmarks/fault_campaign.py``.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from xr1cli.hardware.fault_campaign import Campaign, campaign_hardware
+from xr1cli.hardware.sniffer import Sniffed, damiao_violations, piper_violations
+from xr1cli.robots.description import load_robot
+
+
+@pytest.mark.parametrize(("robot", "cycles", "seed"), [("agilex_dual", 10, 3), ("ur5e", 7, 1)])
+def test_a_small_fault_campaign_keeps_every_invariant(robot: str, cycles: int, seed: int) -> None:
+    description = load_robot(robot)
+    campaign = Campaign(description, campaign_hardware(description), seed=seed, rearm_before_clear=0.3,
+                        estop_during_rearm=0.2)  # fmt: skip
+    result = campaign.run(cycles)
+    assert result.violations == [], result.violations
+    assert len(result.cycles) == cycles and result.trips == cycles
+    assert all(c.trip_lines == 1 for c in result.cycles), [(c.kind, c.trip_lines) for c in result.cycles]
+    assert all(c.rearms and c.rearms[-1] == "ran" for c in result.cycles), [c.rearms for c in result.cycles]
+    assert result.count("refused") >= 1  # a re-arm before clearing was tried, and refused
+    assert all("\n" not in line and "it stays disabled" in line for line in result.rearm_lines)
+    # a starved host may trip its watchdog first (then the line names that, truthfully); most name the fault
+    assert sum(c.named for c in result.cycles) >= cycles - 2, [(c.kind, c.reason) for c in result.cycles]
+    assert len({c.kind for c in result.cycles}) >= 4
+    assert result.wire_frames > 100
+
+
+def _f(t: float, arb: int, *data: int) -> Sniffed:
+    return Sniffed(t, arb, bytes(data).ljust(8, b"\0"))
+
+
+def test_the_wire_checks_see_an_enable_after_a_stop() -> None:
+    stop, resume = _f(0.0, 0x150, 0x01), _f(0.2, 0x150, 0x02)
+    enable, target = _f(0.1, 0x471, 0x07, 0x02), _f(0.1, 0x155)
+    assert piper_violations([stop, enable]) == ["enable (0x471) 100.0 ms after a stop, no resume between"]
+    assert piper_violations([stop, target]) == ["joint target (0x155) 100.0 ms after a stop, no resume between"]
+    assert piper_violations([stop, _f(0.1, 0x159, 0, 0, 0, 0, 0, 0, 0x01)]) != []  # a gripper enable
+    assert piper_violations([stop, _f(0.1, 0x471, 0x07, 0x01), _f(0.1, 0x159), resume, _f(0.3, 0x151)]) == []
+    ff = [0xFF] * 7
+    assert damiao_violations([_f(0.0, 0x02, *ff, 0xFD), _f(0.01, 0x02, 1, 2, 3, 4, 5, 6, 7, 8)]) != []
+    assert damiao_violations([_f(0.0, 0x02, *ff, 0xFD), _f(0.01, 0x02, *ff, 0xFC), _f(0.02, 0x02, 1)]) == []
