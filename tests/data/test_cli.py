@@ -75,7 +75,8 @@ def test_recover_cli(tmp_path):
     ep = read_episode(tmp_path / "r.mcap")
     np.testing.assert_array_equal(ep.states[:, 0], np.arange(45))
     r = run_cli("data", "recover", str(tmp_path / "p.mcap.part"), "--out", str(tmp_path / "r.mcap"))
-    assert r.code == 1 and "exists already" in r.err
+    assert r.code == 1 and "recovered already" in r.err  # the original was moved aside
+    assert (tmp_path / "p.mcap.part.salvaged").is_file() and not (tmp_path / "p.mcap.part").exists()
 
 
 def test_video_export_and_import_round_trip(folder, tmp_path):

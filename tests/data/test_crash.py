@@ -57,7 +57,7 @@ def test_sigkill_during_multi_episode_recording(tmp_path):
     part_bytes = parts[0].read_bytes()
     rec = recover_episode(parts[0])
     ep = read_episode(rec.path)
-    assert parts[0].read_bytes() == part_bytes  # the original is left as it was
+    assert rec.original.read_bytes() == part_bytes and not parts[0].exists()  # moved aside, unchanged
     assert rec.path == tmp_path / "ep002.mcap"
     assert ep.meta.success is False and "recovered" in ep.meta.note
     written = last_step[1] + 1
@@ -81,7 +81,8 @@ def test_recover_truncated_file(tmp_path):
     np.testing.assert_array_equal(ep.states, full.states[:n])
     np.testing.assert_array_equal(ep.actions, full.actions[:n])
     assert ep.jpeg["front"] == full.jpeg["front"][:n]  # JPEG bytes copied, not re-encoded
-    with pytest.raises(DataError, match="exists already"):
+    assert rec.original == tmp_path / "cut.mcap.salvaged" and not cut.exists()
+    with pytest.raises(DataError, match="recovered already"):
         recover_episode(cut)
 
 

@@ -13,7 +13,7 @@ from torch.utils.data import DataLoader
 from tests.data.synth import human_meta, robot_meta, write_episode
 from xr1cli.data.dataset import index_dataset
 from xr1cli.data.episode import read_episode
-from xr1cli.data.stats import STATS_FILE, DatasetStats, dataset_stats
+from xr1cli.data.stats import CACHE_ENV, STATS_FILE, DatasetStats, dataset_stats, stats_cache_path
 from xr1cli.data.windows import MixedWindows, WindowConfig, WindowDataset, collate_windows, mix_datasets
 from xr1cli.errors import DataError
 
@@ -116,27 +116,41 @@ def test_the_default_gaps_are_the_reference_frames_at_the_robots_rate():
     assert (cfg.gap_frames(30.0), cfg.gap_frames(30.0, human_video=True)) == (75, 38)  # 37.5 rounds up
 
 
-def test_stats_stored_reloaded_and_recomputed(robot_dir):
+def test_stats_cached_outside_the_data_reloaded_and_recomputed(robot_dir, tmp_path, monkeypatch):
+    monkeypatch.setenv(CACHE_ENV, str(tmp_path / "cache"))
+    before = sorted(p.relative_to(robot_dir) for p in robot_dir.rglob("*"))
     index = index_dataset(robot_dir, embodiment_check=False)
     stats = dataset_stats(index)
-    stored = json.loads((robot_dir / STATS_FILE).read_text())
+    assert sorted(p.relative_to(robot_dir) for p in robot_dir.rglob("*")) == before  # nothing written into the data
+    cached = stats_cache_path(robot_dir)
+    assert cached.parent == tmp_path / "cache" / "stats"
+    stored = json.loads(cached.read_text())
     assert stored["embodiments"]["ur5e"]["state"]["count"] == 32
     both = np.concatenate([read_episode(p).states for p in (robot_dir / "a.mcap", robot_dir / "more" / "b.mcap")])
     np.testing.assert_allclose(stats.per_embodiment["ur5e"]["state"].mean, both.mean(0), atol=1e-12)
     np.testing.assert_allclose(stored["embodiments"]["ur5e"]["state"]["std"], np.maximum(both.std(0), 1e-2), atol=1e-12)
-    reloaded = DatasetStats.load(robot_dir / STATS_FILE)
+    reloaded = DatasetStats.load(cached)
     np.testing.assert_array_equal(
         reloaded.per_embodiment["ur5e"]["action"].var, stats.per_embodiment["ur5e"]["action"].var
     )
     x = np.random.default_rng(0).normal(size=(4, 7))
     np.testing.assert_allclose(reloaded.unnormalize("ur5e", "action", reloaded.normalize("ur5e", "action", x)), x)
-    mtime = (robot_dir / STATS_FILE).stat().st_mtime_ns
+    mtime = cached.stat().st_mtime_ns
     dataset_stats(index_dataset(robot_dir, embodiment_check=False))
-    assert (robot_dir / STATS_FILE).stat().st_mtime_ns == mtime  # unchanged episodes: reused
+    assert cached.stat().st_mtime_ns == mtime  # unchanged episodes: reused
     write_episode(robot_dir, robot_meta(), n=10, seed=9, name="c", offset=3.0)
     new = dataset_stats(index_dataset(robot_dir, embodiment_check=False))
     assert new.per_embodiment["ur5e"]["state"].count == 42  # a new episode: recomputed
-    assert json.loads((robot_dir / STATS_FILE).read_text())["embodiments"]["ur5e"]["state"]["count"] == 42
+    assert json.loads(cached.read_text())["embodiments"]["ur5e"]["state"]["count"] == 42
+    assert not (robot_dir / STATS_FILE).exists()
+
+
+def test_stats_of_a_read_only_dataset_with_an_unwritable_cache(robot_dir, tmp_path, monkeypatch):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    monkeypatch.setenv(CACHE_ENV, str(blocker / "cache"))  # cannot be created
+    stats = dataset_stats(index_dataset(robot_dir, embodiment_check=False))
+    assert stats.per_embodiment["ur5e"]["state"].count == 32
 
 
 def test_mixing_weights_respected(tmp_path):

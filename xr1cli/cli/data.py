@@ -138,7 +138,7 @@ def register(app: typer.Typer) -> None:
         rec = recover_episode(file, out)
         console.print(
             f"recovered {rec.n_frames} frames into {rec.path} ({rec.reason}); success recorded as false. "
-            f"The original {file} is unchanged: delete it once satisfied."
+            f"The original is kept as {rec.original}: delete it once satisfied."
         )
 
     @data.command(

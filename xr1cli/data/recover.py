@@ -3,6 +3,10 @@
 The file is read record by record, as far as it is intact; the frames complete at that point (every camera,
 and state/action/tf/phase where the episode has them) are rewritten as a new episode whose outcome is
 ``success = false`` with a note saying it was recovered. JPEG payloads are copied byte for byte.
+
+The original is then moved aside to ``<name>.salvaged`` (``x.mcap.part`` -> ``x.mcap.part.salvaged``): no longer
+an episode or an unfinished one, so ``xr1 data validate`` stops reporting a recovery already done, while its
+bytes are kept until the user deletes them.
 """
 
 from __future__ import annotations
@@ -28,6 +32,10 @@ class Recovery:
     path: Path  # the new, valid episode
     n_frames: int  # frames salvaged
     reason: str  # where reading stopped
+    original: Path  # where the damaged file was moved aside to
+
+
+SALVAGED_SUFFIX = ".salvaged"
 
 
 def default_output(path: Path) -> Path:
@@ -64,6 +72,9 @@ def _scan(path: Path) -> tuple[dict[str, dict[str, str]], dict[str, dict[int, by
 def recover_episode(path: str | Path, out: str | Path | None = None) -> Recovery:
     """Rewrite the readable part of ``path`` as a valid episode at ``out`` (default: :func:`default_output`)."""
     path = Path(path)
+    aside = path.with_name(path.name + SALVAGED_SUFFIX)
+    if not path.is_file() and aside.is_file():
+        raise DataError(f"{path}: recovered already (the original is kept as {aside})")
     if not path.is_file():
         raise DataError(f"{path}: no such file")
     out = Path(out) if out is not None else default_output(path)
@@ -112,7 +123,8 @@ def recover_episode(path: str | Path, out: str | Path | None = None) -> Recovery
             raise DataError(f"{path}: frame {i} cannot be salvaged ({e})") from None
         tmp = w.finish(success=False, note=note)
     os.replace(tmp, out)
-    return Recovery(out, n, reason)
+    os.replace(path, aside)  # after the recovered episode is in place: a crash in between keeps both
+    return Recovery(out, n, reason, aside)
 
 
 def _vector(messages: dict[str, dict[int, bytes]], topic: str, frame: int) -> np.ndarray | None:

@@ -1,12 +1,16 @@
 """Normalization statistics per embodiment: mean and std of state and action, std floored.
 
-Stored with the dataset as ``DIR/xr1_stats.json`` together with a fingerprint of the episode files (relative
-path, size, mtime); they are recomputed when the episodes change. Checkpoints copy the same JSON.
+Cached outside the dataset (no command writes into its input folder): ``CACHE/stats/<hash of the folder's
+absolute path>.json``, CACHE being ``$XR1_CACHE_DIR``, else ``$XDG_CACHE_HOME/xr1``, else ``~/.cache/xr1``,
+together with a fingerprint of the episode files (relative path, size, mtime); they are recomputed when the
+episodes change. A ``DIR/xr1_stats.json`` that an older version wrote is still read when it matches. Checkpoints
+copy the same JSON (``RUN/stats.json``).
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import os
 from dataclasses import dataclass, field
@@ -19,7 +23,8 @@ from xr1cli.data.dataset import DatasetIndex
 from xr1cli.data.reader import read_episode
 from xr1cli.errors import DataError
 
-STATS_FILE = "xr1_stats.json"
+STATS_FILE = "xr1_stats.json"  # beside the episodes: only read (written by versions before the cache)
+CACHE_ENV = "XR1_CACHE_DIR"
 STD_FLOOR = 1e-2  # [rad] or [normalized gripper]; a constant joint is not blown up by a tiny std
 
 
@@ -150,19 +155,44 @@ def compute_stats(index: DatasetIndex, std_floor: float = STD_FLOOR) -> DatasetS
     return DatasetStats(pooled, std_floor, fingerprint(index))
 
 
+def cache_dir() -> Path:
+    """Where xr1 caches what it derives from its inputs (``$XR1_CACHE_DIR``, ``$XDG_CACHE_HOME/xr1``, ``~/.cache/xr1``)."""
+    if os.environ.get(CACHE_ENV):
+        return Path(os.environ[CACHE_ENV])
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "xr1"
+
+
+def stats_cache_path(folder: Path) -> Path:
+    """The cached statistics of the dataset folder ``folder``."""
+    key = hashlib.sha256(str(folder.resolve()).encode()).hexdigest()[:24]
+    return cache_dir() / "stats" / f"{key}.json"
+
+
+def _matching(path: Path, fp: list[list[Any]], std_floor: float) -> DatasetStats | None:
+    if not path.is_file():
+        return None
+    try:
+        stored = DatasetStats.load(path)
+    except DataError:
+        return None  # unreadable: recompute
+    return stored if stored.fingerprint == fp and stored.std_floor == std_floor else None
+
+
 def dataset_stats(index: DatasetIndex, std_floor: float = STD_FLOOR) -> DatasetStats:
-    """The stored ``DIR/xr1_stats.json`` if it matches the episodes; else compute and store it."""
+    """The cached statistics of the episodes if they match them; else compute and cache them.
+
+    Never writes into the dataset folder: the cache is :func:`stats_cache_path`.
+    """
     folder = index.root if index.root.is_dir() else index.root.parent
-    path = folder / STATS_FILE
     fp = fingerprint(index)
-    if path.is_file():
-        try:
-            stored = DatasetStats.load(path)
-            if stored.fingerprint == fp and stored.std_floor == std_floor:
-                return stored
-        except DataError:
-            pass  # unreadable: recompute and overwrite
+    cached = stats_cache_path(folder)
+    for path in (cached, folder / STATS_FILE):
+        stored = _matching(path, fp, std_floor)
+        if stored is not None:
+            return stored
     stats = compute_stats(index, std_floor)
-    with contextlib.suppress(OSError):  # a read-only dataset still trains; the statistics are just not cached
-        stats.save(path)
+    with contextlib.suppress(OSError):  # an unwritable cache still trains; the statistics are just not cached
+        cached.parent.mkdir(parents=True, exist_ok=True)
+        stats.save(cached)
     return stats

@@ -35,7 +35,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from xr1cli.data.dataset import DatasetIndex, EpisodeInfo, index_dataset
+from xr1cli.data.dataset import DatasetIndex, EpisodeInfo, index_dataset, validate_episode
 from xr1cli.data.mixing import MixedWindows
 from xr1cli.data.preprocess import (
     InputLayout,
@@ -153,6 +153,27 @@ def embodiment_slots(infos: list[EpisodeInfo], max_cameras: int) -> dict[str, tu
     return out
 
 
+def no_valid_episodes(root: Path, reasons: list[str], of: str = "") -> DataError:
+    """One line for a folder with nothing to train on: each invalid file with the validator's reason (first 3)."""
+    what = f"no valid episode{' of ' + of if of else ''} to train on"
+    if not reasons:
+        return DataError(f"{root}: {what}")
+    more = f"; and {len(reasons) - 3} more (`xr1 data validate {root}`)" if len(reasons) > 3 else ""
+    n = len(reasons)
+    return DataError(f"{root}: {what}: {n} invalid episode file{'' if n == 1 else 's'}: {'; '.join(reasons[:3])}{more}")
+
+
+def _invalid_reasons(paths: list[Path], embodiment_check: bool) -> list[str]:
+    """The validator's reason for each of ``paths`` that is invalid."""
+    reasons = []
+    for path in paths:
+        try:
+            validate_episode(path, embodiment_check=embodiment_check, decode_images=False)
+        except DataError as e:
+            reasons.append(str(e))
+    return reasons
+
+
 class WindowDataset(Dataset):
     """Every (episode, t) of one dataset folder (or index) as a training window."""
 
@@ -171,11 +192,16 @@ class WindowDataset(Dataset):
             source if isinstance(source, DatasetIndex) else index_dataset(source, embodiment_check=embodiment_check)
         )
         if not self.index.episodes:
-            raise DataError(f"{self.index.root}: no valid episodes")
+            raise no_valid_episodes(self.index.root, self.index.errors)
         if stats is not None:  # e.g. from a checkpoint: it must cover every embodiment here
             missing = {e.meta.embodiment for e in self.index.episodes if not e.meta.is_human_video}
             missing -= set(stats.per_embodiment)
             if missing:
+                # the statistics skip episodes whose streams are invalid: if that is why, say which and why
+                paths = [e.path for e in self.index.episodes if e.meta.embodiment in missing]
+                reasons = _invalid_reasons(paths, embodiment_check)
+                if len(reasons) == len(paths):
+                    raise no_valid_episodes(self.index.root, reasons, f"embodiment(s) {', '.join(sorted(missing))}")
                 have = ", ".join(sorted(stats.per_embodiment)) or "(none)"
                 raise DataError(
                     f"{self.index.root}: no statistics for embodiment(s) {', '.join(sorted(missing))}; have {have}"
@@ -198,7 +224,7 @@ class WindowDataset(Dataset):
             self.index.errors.extend(bad)
             log.warning("skipped %d invalid episode file(s):\n  %s", len(bad), "\n  ".join(bad))
         if not self.episodes:
-            raise DataError(f"{self.index.root}: no valid episodes")
+            raise no_valid_episodes(self.index.root, bad)
         lengths = [e.info.n_frames for e in self.episodes]
         # (N, 2) int: sample i is (episode index, frame t)
         self.samples = np.concatenate([np.stack([np.full(n, i), np.arange(n)], 1) for i, n in enumerate(lengths)])
@@ -353,10 +379,20 @@ def mix_datasets(
     roots: list[str | Path], weights: list[float], config: WindowConfig | None = None, *, embodiment_check: bool = True
 ) -> MixedWindows:
     """Window datasets for several folders, normalized with their pooled per-embodiment statistics."""
-    indexes = [index_dataset(r, embodiment_check=embodiment_check) for r in roots]
+    indexes = [index_dataset(r, embodiment_check=embodiment_check, warn=False) for r in roots]
+    for ix in indexes:
+        if not ix.episodes:  # one line naming every invalid file, not a warning listing them and then an error
+            raise no_valid_episodes(ix.root, ix.errors)
+        if ix.errors:
+            log.warning("skipped %d invalid episode file(s):\n  %s", len(ix.errors), "\n  ".join(ix.errors))
+        if ix.partial:
+            log.warning("ignored %d unfinished *.part file(s) (see `xr1 data recover`)", len(ix.partial))
     stats = DatasetStats.merge([dataset_stats(ix) for ix in indexes if ix.episodes])
     cache = FrameCache((config or WindowConfig()).cache_bytes)  # one per process, shared by the folders
-    return MixedWindows([WindowDataset(ix, config, stats=stats, cache=cache) for ix in indexes], weights)
+    datasets = [
+        WindowDataset(ix, config, stats=stats, cache=cache, embodiment_check=embodiment_check) for ix in indexes
+    ]
+    return MixedWindows(datasets, weights)
 
 
 __all__ = [
