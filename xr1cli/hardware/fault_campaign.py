@@ -123,15 +123,15 @@ class CampaignResult:
             "seconds": round(self.seconds, 1),
         }
 
-    def by_kind(self) -> dict[str, dict[str, float]]:
-        """Per fault kind: cycles, and the worst injection -> trip / wire / safe [ms]."""
-        out: dict[str, dict[str, float]] = {}
+    def by_kind(self) -> dict[str, dict[str, float | None]]:
+        """Per fault kind: cycles, and the worst injection -> trip / wire / safe [ms] (None: never seen)."""
+        out: dict[str, dict[str, float | None]] = {}
         for c in self.cycles:
-            row = out.setdefault(c.kind, {"cycles": 0, "to_trip_ms": 0.0, "to_wire_ms": 0.0, "to_safe_ms": 0.0})
-            row["cycles"] += 1
+            row = out.setdefault(c.kind, {"cycles": 0, "to_trip_ms": None, "to_wire_ms": None, "to_safe_ms": None})
+            row["cycles"] += 1  # type: ignore[operator]
             for attr in ("to_trip", "to_wire", "to_safe"):
                 if np.isfinite(v := getattr(c, attr)):
-                    row[f"{attr}_ms"] = round(max(row[f"{attr}_ms"], v * 1000), 1)
+                    row[f"{attr}_ms"] = round(max(row[f"{attr}_ms"] or 0.0, v * 1000), 1)
         return out
 
 
@@ -434,7 +434,11 @@ class Campaign:
             rec.to_safe = t_safe - t_inject
         if trip is not None:
             rec.to_trip = trip.time - t_inject
-        wire = self.sniffer.first_after(t_inject, piper_is_stop if self.piper else damiao_is_disable)
+        is_safe_frame = piper_is_stop if self.piper else damiao_is_disable
+        wire, until = None, time.monotonic() + 0.5
+        while wire is None and time.monotonic() < until:  # the servo sends the safe state in its next cycle
+            wire = self.sniffer.first_after(t_inject, is_safe_frame)
+            time.sleep(0.005)
         if wire is not None:
             rec.to_wire = max(wire.t - t_inject, 0.0)
         time.sleep(0.05)  # a second trip line, if any, comes now
