@@ -114,6 +114,25 @@ class Policy:
                 self._layouts[embodiment] = InputLayout.from_config(embodiment, self._robot(embodiment))
         return self._layouts[embodiment]
 
+    def prepare(self, embodiment: str) -> None:
+        """Do an engine's one-off work for ``embodiment`` now: predict one chunk of a blank observation.
+
+        ``onnx`` exports and optimises its graphs here (~2-3 s of CPU and of the interpreter lock): done while a
+        robot runs, it starved an emulated CAN bus's threads until the motors reported a lost link. Deploy calls
+        it before the robot connects; eager has nothing to prepare."""
+        if self.engine.name == "eager":
+            return
+        robot = self._robot(embodiment)
+        size = self.model.cfg.image.image_size
+        dofs = robot.get("arm_dofs") or []
+        blank = Observation(
+            {c: np.zeros((size, size, 3), np.uint8) for c in robot["cameras"]},
+            np.zeros(sum(dofs)),
+            np.zeros(len(dofs)),
+            0.0,
+        )
+        self.predict_chunk(blank, "", embodiment, seed=0)
+
     def batch(self, observation: Observation, instruction: str, embodiment: str) -> dict[str, Any]:
         """The one-sample network input for an observation (exposed for tests and analysis)."""
         cfg = self.model.cfg

@@ -67,7 +67,8 @@ def test_onnx_equals_eager_with_a_guide_fewer_steps_a_missing_camera_and_other_i
     for kw in cases:
         eager, onnx = _chunks(policy, "ur5e", seed=3, **dict(kw))
         assert _max_abs(eager, onnx) < TOLERANCE, kw
-    assert len(policy.engine._prefix) == 2  # both cameras / the wrist missing; instructions did not re-export
+    prefixes = [k for k in policy.engine._graphs if k[0] == "prefix"]
+    assert len(prefixes) == 2  # both cameras / the wrist missing; the instructions did not export again
 
 
 def test_predict_chunk_with_onnx_matches_eager_in_robot_units():
@@ -130,3 +131,24 @@ def test_an_unknown_engine_or_a_missing_extra_is_one_line(finetuned, monkeypatch
     monkeypatch.setitem(sys.modules, "onnxruntime", None)  # as if the extra were not installed
     with pytest.raises(NotAvailableError, match=r"xr1cli\[onnx\]"):
         Policy.from_checkpoint(finetuned, engine="onnx")
+
+
+def test_deploy_s_source_builds_the_graphs_before_a_robot_runs_and_threads_reuse_them(monkeypatch):
+    """Exporting holds Python's lock for seconds: done mid-episode, it starved an emulated CAN bus's threads."""
+    from xr1cli.deploy.sources import PolicySource
+    from xr1cli.models.policy import engine
+
+    policy = Policy.from_checkpoint(REPO / "checkpoints" / BASES[0], engine="onnx")
+    exports = []
+    real = engine._export
+    monkeypatch.setattr(engine, "_export", lambda *a: exports.append(a[2]) or real(*a))
+    PolicySource(policy, "ur5e")  # built before the target connects
+    assert len(exports) == 2  # the prefix and the velocity graph
+    threads = torch.get_num_threads()
+    try:
+        torch.set_num_threads(threads + 1)  # deploy's reserve_core changes the count after the source exists
+        eager, onnx = _chunks(policy, "ur5e", seed=4)
+    finally:
+        torch.set_num_threads(threads)
+    assert len(exports) == 2 and len(policy.engine._sessions) == 4  # new sessions, the same graphs
+    assert _max_abs(eager, onnx) < TOLERANCE

@@ -41,6 +41,9 @@ class PolicySource:
         self._seed = 0
         self._calls = 0
         self._warm = False
+        prepare = getattr(policy, "prepare", None)
+        if prepare is not None:  # an engine's graphs are built now, before a robot connects and runs its threads
+            prepare(embodiment)
 
     def start(self, robot: Robot, scene: Scene, episode: Episode, observation: Observation) -> None:
         self._instruction = episode.instruction

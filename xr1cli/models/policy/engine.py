@@ -25,7 +25,7 @@ import contextlib
 import io
 import os
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import torch
@@ -154,14 +154,25 @@ class OnnxEngine:
             raise NotAvailableError("--engine onnx needs the optional extra: pip install 'xr1cli[onnx]'") from None
         self.model, self._ort = model, ort
         self.threads = threads
-        self._prefix: dict[tuple, Any] = {}  # camera-slot signature -> session
-        self._velocity: Any = None
+        self._graphs: dict[tuple, bytes] = {}  # ("prefix", camera-slot signature) | ("velocity",) -> ONNX graph
+        self._sessions: dict[tuple, Any] = {}  # (graph key, threads) -> session
         self._language: dict[str, tuple[torch.Tensor, torch.Tensor]] = {}
 
-    def _session(self, graph: bytes) -> Any:
+    def _session(self, key: tuple, export: Callable[[], bytes]) -> Any:
+        """The session of graph ``key`` at the current thread count (the graph is exported once: a thread count
+        set after it, as deploy's ``reserve_core``, builds only a new session, which ONNX Runtime does without
+        Python's lock)."""
+        if key not in self._graphs:
+            self._graphs[key] = export()
+        threads = self.threads or torch.get_num_threads()
+        if (key, threads) not in self._sessions:
+            self._sessions[key, threads] = self._new_session(self._graphs[key], threads)
+        return self._sessions[key, threads]
+
+    def _new_session(self, graph: bytes, threads: int) -> Any:
         opts = self._ort.SessionOptions()
         opts.graph_optimization_level = self._ort.GraphOptimizationLevel.ORT_ENABLE_ALL
-        opts.intra_op_num_threads = self.threads or torch.get_num_threads()
+        opts.intra_op_num_threads = threads
         opts.inter_op_num_threads = 1
         opts.execution_mode = self._ort.ExecutionMode.ORT_SEQUENTIAL
         # Beside another busy process a spinning worker thread steals the core the work needs (docs/policy.md).
@@ -179,23 +190,23 @@ class OnnxEngine:
         return self._language[instruction]
 
     def _prefix_session(self, key: tuple, args: tuple) -> Any:
-        if key not in self._prefix:
+        def export() -> bytes:
             outputs = ["valid", *_kv_names(len(self.model.layer_map))]
             dynamic = {"lang": {1: "L"}, "lang_mask": {1: "L"}, **{o: {1: "Np"} for o in outputs}}
             stand_in = _GivenLanguage()
             with _traceable(self.model, stand_in), torch.no_grad():
-                graph = _export(_PrefixGraph(self.model, stand_in), args, _PREFIX_INPUTS, outputs, dynamic)
-            self._prefix[key] = self._session(graph)
-        return self._prefix[key]
+                return _export(_PrefixGraph(self.model, stand_in), args, _PREFIX_INPUTS, outputs, dynamic)
+
+        return self._session(("prefix", key), export)
 
     def _velocity_session(self, args: tuple) -> Any:
-        if self._velocity is None:
+        def export() -> bytes:
             kv = _kv_names(len(self.model.layer_map))
             dynamic = {"mask": {2: "Nk"}, **{n: {1: "Np"} for n in kv}}
             with torch.no_grad():
-                graph = _export(_VelocityGraph(self.model), args, ["x", "t", "state", "mask", *kv], ["v"], dynamic)
-            self._velocity = self._session(graph)
-        return self._velocity
+                return _export(_VelocityGraph(self.model), args, ["x", "t", "state", "mask", *kv], ["v"], dynamic)
+
+        return self._session(("velocity",), export)
 
     def sample(
         self, batch: Batch, noise: torch.Tensor, steps: int | None = None, guide: Guide | None = None
