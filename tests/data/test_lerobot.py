@@ -120,10 +120,11 @@ def test_v21_layout_imports_like_v30(tmp_path):
         assert np.abs(x.frames("front").astype(int) - y.frames("front")).mean() < 8
 
 
-def _round_trip(src: Path, tmp_path: Path, codec: str) -> list[tuple]:
+def _round_trip(src: Path, tmp_path: Path, codec: str, *import_args: str) -> list[tuple]:
     r = run_cli("data", "export", str(src), "--format", "lerobot", "--out", str(tmp_path / "lr"), "--codec", codec)
     assert r.code == 0, r.err
-    r = run_cli("data", "import", str(tmp_path / "lr"), "--format", "lerobot", "--out", str(tmp_path / "back"))
+    back = str(tmp_path / "back")
+    r = run_cli("data", "import", str(tmp_path / "lr"), "--format", "lerobot", "--out", back, *import_args)
     assert r.code == 0, r.err
     assert "not imported" not in r.out  # every column an export writes is read back
     before = sorted((read_episode(p) for p in src.glob("*.mcap")), key=lambda e: e.path.name)
@@ -137,7 +138,7 @@ def test_golden_episode_round_trips(tmp_path, codec):
     src = tmp_path / "src"
     src.mkdir()
     shutil.copy(GOLDEN, src)
-    ((a, b),) = _round_trip(src, tmp_path, codec)
+    ((a, b),) = _round_trip(src, tmp_path, codec, "--gripper", "g")  # golden_arm's values: a, b, c, g
     # float32 on the LeRobot side: equal after rounding to float32, within float32 precision of the original
     np.testing.assert_array_equal(b.states, a.states.astype(np.float32))
     np.testing.assert_array_equal(b.actions, a.actions.astype(np.float32))
@@ -222,12 +223,8 @@ def test_bad_lerobot_input_is_one_line(tmp_path, case):
     assert r.code == 1 and "Traceback" not in r.err, r.err
     line = r.err.strip()
     assert "\n" not in line and line.startswith("error: ") and reason in line, line
-    # nothing half-written: complete episodes only (episode 0 where the problem is in episode 1)
-    assert not list(out.glob("*.part")) if out.exists() else True
-    for path in out.glob("*.mcap") if out.exists() else []:
-        validate_episode(path, embodiment_check=False)
-    if case in ("nan", "lengths"):
-        assert [p.name for p in out.glob("*.mcap")] == ["ds-ep000000.mcap"]
+    # an import completes or leaves --out as it was: not even episode 0 where the problem is in episode 1
+    assert not out.exists() and not list(tmp_path.glob(".out.*")), list(tmp_path.iterdir())
 
 
 def test_export_refuses_mixed_layouts_and_leaves_nothing(tmp_path):

@@ -222,14 +222,24 @@ def register(app: typer.Typer) -> None:
             help="What the actions are, for a new robot folder: joint_positions | joint_deltas | ee_deltas | "
             "ee_poses | unknown.",
         ),
+        gripper: list[str] = typer.Option(
+            None,
+            "--gripper",
+            show_default="the values named like a gripper",
+            help="A gripper value of a new robot folder (repeat per arm; each closes an arm's values).",
+        ),
+        no_gripper: bool = typer.Option(False, "--no-gripper", help="A new robot folder has no gripper."),
     ) -> None:
         _check_format(fmt)
         from xr1cli.data.lerobot.importer import import_lerobot
-        from xr1cli.robots.description import ACTION_SPACES, ROBOT_PATH_HINT
+        from xr1cli.robots.description import ACTION_SPACES
 
         if action_space not in ACTION_SPACES:
             raise unknown_choice("action space", action_space, ACTION_SPACES)
-        rep = import_lerobot(src, out, embodiment=embodiment, task=task, action_space=action_space)
+        if gripper and no_gripper:
+            raise UsageError("--gripper and --no-gripper: choose one")
+        grippers = () if no_gripper else tuple(gripper) if gripper else None
+        rep = import_lerobot(src, out, embodiment=embodiment, task=task, action_space=action_space, grippers=grippers)
         console.print(
             f"imported {len(rep.episodes)} episodes, {rep.frames} frames into {out} "
             f"(embodiment '{rep.embodiment}', cameras {', '.join(rep.cameras)})"
@@ -237,15 +247,11 @@ def register(app: typer.Typer) -> None:
         if rep.dropped:
             console.print(f"not imported (no place in an xr1 episode): {', '.join(rep.dropped)}")
         if rep.robot_folder is not None:
+            grips = f"gripper values {', '.join(rep.grippers)}" if rep.grippers else "no gripper"
             console.print(
                 f"'{rep.embodiment}' is not a robot xr1 knows: wrote the data-only robot folder {rep.robot_folder} "
-                f"(action space '{action_space}'; check it). Use it with: "
+                f"(action space '{action_space}', {grips}; check it). Use it with: "
                 f"export XR1_ROBOT_PATH={rep.robot_folder.parent.resolve()}"
-            )
-        elif rep.robot_problem:
-            console.print(
-                f"'{rep.embodiment}' is not a robot xr1 knows ({ROBOT_PATH_HINT}) and no robot folder was written: "
-                f"{rep.robot_problem}. `xr1 data validate {out} --no-robot-check` checks the episodes without one"
             )
 
     @data.command(

@@ -325,14 +325,15 @@ def _parse_data_only(top: Fields, folder: Path, toml_path: Path) -> RobotDescrip
         raise RobotDescriptionError(f"{act.where}: units needs one unit per value ({len(names)}), has {len(units)}")
     if unknown := [g for g in grippers if g not in names]:
         raise RobotDescriptionError(f"{act.where}: grippers {unknown} are not among the names")
-    # xr1's layout: per arm its values, then its gripper. Each gripper value closes an arm.
+    # xr1's layout: per arm its values, then its gripper. Each gripper value closes an arm. A robot without a
+    # gripper (grippers = []: a pusher, a point) has no arms, only its values.
     arms: list[Arm] = []
     start = 0
     for i, name in enumerate(names):
         if name in grippers:
             arms.append(_data_arm(f"arm{len(arms)}" if len(grippers) > 1 else "arm", names[start:i], name))
             start = i + 1
-    if start != len(names):
+    if grippers and start != len(names):
         raise RobotDescriptionError(
             f"{act.where}: values {list(names[start:])} follow the last gripper; xr1 lays out each arm as its "
             "values, then its gripper (list the gripper value last in grippers)"

@@ -6,13 +6,19 @@ instruction, ``fps``, ``next.success`` (any frame true) as the outcome, ``source
 naming the folder and episode. xr1's own extra columns (``observation.ee_pose.<arm>``, ``xr1.phase``, the
 ``xr1/...`` episode fields an export writes) come back as they were. Every other feature is listed as dropped.
 
-Each episode is written through :class:`EpisodeWriter` (``.part``, renamed when complete); a problem in episode
-k discards its ``.part`` and stops, so the episodes before k stay complete and nothing half-written is left.
+An import completes or leaves ``out`` as it was: everything (the episodes, and the data-only robot folder of an
+embodiment xr1 does not know, checked before the first episode) is written into a temporary folder beside
+``out`` (``.<out>.importing-<id>``), which becomes ``out`` at the end; a problem, Ctrl-C or a full disk removes
+it. ``out`` must not exist or be empty. The gripper values of a new robot are ``grippers`` (``--gripper``), none
+(``--no-gripper``: ``grippers=()``), or else the values whose name contains "gripper".
 """
 
 from __future__ import annotations
 
+import os
 import re
+import shutil
+import uuid
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -23,7 +29,7 @@ from xr1cli.data.lerobot.mp4 import FrameCursor
 from xr1cli.data.lerobot.rows import DataFile, EpisodeRows, camera_frames, episode_rows
 from xr1cli.data.meta import EpisodeMeta
 from xr1cli.data.writer import EpisodeWriter, encode_jpeg
-from xr1cli.errors import DataError
+from xr1cli.errors import DataError, UsageError, unknown_choice, writing
 
 IMPORTED = "imported"
 
@@ -36,7 +42,7 @@ class ImportReport:
     cameras: tuple[str, ...]
     dropped: tuple[str, ...]  # LeRobot features that have no place in an xr1 episode
     robot_folder: Path | None = None  # the data-only robot folder written for an unknown embodiment
-    robot_problem: str = ""  # why none was written where the embodiment is unknown
+    grippers: tuple[str, ...] = ()  # that folder's gripper values
 
 
 def _slug(text: str) -> str:
@@ -59,6 +65,7 @@ def import_lerobot(
     embodiment: str | None = None,
     task: str | None = None,
     action_space: str = "unknown",
+    grippers: tuple[str, ...] | None = None,
 ) -> ImportReport:
     """Import every episode of the dataset at ``src`` into the folder ``out``.
 
@@ -69,6 +76,12 @@ def import_lerobot(
         task: The xr1 task name [default: the folder name].
         action_space: Declared in the data-only robot folder written for an unknown embodiment
             (``out/robots/<embodiment>``); LeRobot datasets do not say what their actions mean.
+        grippers: That folder's gripper values (``()``: a robot without a gripper) [default: the values whose
+            name contains "gripper"; none found is an error naming the options].
+
+    Raises:
+        UsageError: ``out`` holds files, or the gripper values are not action values.
+        DataError: the dataset is not readable or not consistent (info.json's counts included); ``out`` unchanged.
     """
     require()
     src = Path(src)
@@ -89,8 +102,14 @@ def import_lerobot(
     dropped = tuple(k for k in ds.features if k not in used and k not in layout.BOOKKEEPING)
     columns = [k for k in ds.features if k in used and ds.features[k].dtype != "video"]
     columns += [k for k in ("timestamp", "frame_index", "episode_index", "task_index") if k in ds.features]
+    _check_totals(ds, tasks)
     embodiment = embodiment or _slug(ds.robot_type or src.resolve().name)
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out} exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()):
+        raise UsageError(f"--out {out} is not empty: an import writes a new folder (choose another --out)")
+    grippers = _grippers(names, grippers, embodiment)
     meta = EpisodeMeta(
         embodiment=embodiment,
         task=task or _slug(src.resolve().name),
@@ -102,6 +121,42 @@ def import_lerobot(
         state_names=names,
         action_names=names,
     )
+    tmp = out.parent / f".{out.name}.importing-{uuid.uuid4().hex[:8]}"
+    with writing("creating", tmp):
+        tmp.mkdir(parents=True)
+    try:
+        robot_folder = _robot_folder(embodiment, tmp, names, grippers, tuple(cams.values()), ds, action_space)
+        written = _import_episodes(ds, src, tmp, meta, cams, columns, tasks, ee_keys)
+        with writing("moving the imported episodes to", out):
+            if out.is_dir():
+                out.rmdir()  # empty (checked above)
+            os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    frames = sum(ep.length for ep in ds.episodes)
+    return ImportReport(
+        tuple(out / p.name for p in written),
+        frames,
+        embodiment,
+        tuple(cams.values()),
+        dropped,
+        robot_folder=None if robot_folder is None else out / "robots" / robot_folder.name,
+        grippers=grippers,
+    )
+
+
+def _import_episodes(
+    ds: Dataset,
+    src: Path,
+    out: Path,
+    meta: EpisodeMeta,
+    cams: dict[str, str],
+    columns: list[str],
+    tasks: dict[int, str],
+    ee_keys: list[str],
+) -> list[Path]:
+    """Write every episode into ``out``; the first problem stops (the caller removes ``out``)."""
     rows: DataFile | None = None
     cursors: dict[Path, FrameCursor] = {}
     written: list[Path] = []
@@ -139,35 +194,79 @@ def import_lerobot(
     finally:
         for pool in threads.values():
             pool.shutdown(cancel_futures=True)
-    frames = sum(ep.length for ep in ds.episodes[: len(written)])
-    report = ImportReport(tuple(written), frames, embodiment, tuple(cams.values()), dropped)
-    return _robot_folder(report, out, names, ds, action_space) if written else report
+    return written
 
 
-def _robot_folder(report: ImportReport, out: Path, names: tuple[str, ...], ds: Dataset, space: str) -> ImportReport:
-    """An embodiment xr1 does not know gets a data-only robot folder beside the episodes (out/robots/<name>)."""
+def _check_totals(ds: Dataset, tasks: dict[int, str]) -> None:
+    """info.json's counts against the episode table and the task list (a count it does not give is not checked)."""
+    counts = {
+        "total_episodes": len(ds.episodes),
+        "total_frames": sum(ep.length for ep in ds.episodes),
+        "total_tasks": len(tasks),
+    }
+    for key, found in counts.items():
+        stated = ds.totals.get(key)
+        if stated is not None and stated != found:
+            where = "the task list" if key == "total_tasks" else "the episode table"
+            raise DataError(f"{ds.info_path}: {key} is {stated}, {where} has {found}")
+
+
+def _grippers(names: tuple[str, ...], grippers: tuple[str, ...] | None, embodiment: str) -> tuple[str, ...]:
+    """The gripper values asked for (checked), or those named like a gripper; none found for a robot xr1 does not
+    know is a UsageError (its robot folder must say whether it has a gripper)."""
+    from xr1cli.robots.description import robot_names
+
+    if grippers is None:
+        guessed = tuple(n for n in names if "gripper" in n.lower())
+        if not guessed and embodiment not in robot_names():
+            raise UsageError(
+                f"no action value of '{embodiment}' is named like a gripper ({', '.join(names)}): name its gripper "
+                "values with --gripper NAME (repeat per arm), or pass --no-gripper for a robot without one"
+            )
+        return guessed
+    for g in grippers:
+        if g not in names:
+            raise unknown_choice("gripper value (--gripper)", g, names)
+    return tuple(n for n in names if n in grippers)  # in the action's order
+
+
+def _robot_folder(
+    embodiment: str,
+    out: Path,
+    names: tuple[str, ...],
+    grippers: tuple[str, ...],
+    cameras: tuple[str, ...],
+    ds: Dataset,
+    space: str,
+) -> Path | None:
+    """An embodiment xr1 does not know gets a data-only robot folder beside the episodes (out/robots/<name>).
+
+    Raises:
+        RobotDescriptionError: it cannot be described (e.g. values after the last gripper), naming the options.
+    """
     from xr1cli.data.meta import default_camera_roles
     from xr1cli.errors import RobotDescriptionError
     from xr1cli.robots.description import Camera, robot_names, write_data_only
 
-    if report.embodiment in robot_names():
-        return report
-    grippers = tuple(n for n in names if "gripper" in n.lower())
-    roles = default_camera_roles(report.embodiment, report.cameras)
+    if embodiment in robot_names():
+        return None
+    roles = default_camera_roles(embodiment, cameras)
     try:
-        folder = write_data_only(
+        return write_data_only(
             out / "robots",
-            report.embodiment,
+            embodiment,
             names=names,
             grippers=grippers,
-            cameras=tuple(Camera(c, r) for c, r in zip(report.cameras, roles, strict=True)),
+            cameras=tuple(Camera(c, r) for c, r in zip(cameras, roles, strict=True)),
             control_hz=float(ds.fps),
             action_space=space,
-            title=f"{report.embodiment}, imported from the LeRobot dataset {ds.root.resolve().name}",
+            title=f"{embodiment}, imported from the LeRobot dataset {ds.root.resolve().name}",
         )
     except RobotDescriptionError as e:
-        return replace(report, robot_problem=str(e))
-    return replace(report, robot_folder=folder)
+        raise RobotDescriptionError(
+            f"no robot folder can describe '{embodiment}': {e}; name its gripper values with --gripper NAME, or "
+            "--no-gripper for a robot without one (nothing was imported)"
+        ) from None
 
 
 @dataclass

@@ -61,6 +61,7 @@ class Dataset:
     robot_type: str
     features: dict[str, Feature]
     episodes: tuple[Episode, ...]
+    totals: dict[str, int] = field(default_factory=dict)  # info.json's total_episodes, total_frames, total_tasks
 
     @property
     def camera_keys(self) -> tuple[str, ...]:
@@ -146,7 +147,14 @@ def open_dataset(root: str | Path) -> Dataset:
         episodes = _episodes_v3(root, data_path, video_path, [k for k in cams if features[k].dtype == "video"])
     else:
         episodes = _episodes_v2(root, data_path, video_path, cams, features, chunks_size)
-    return Dataset(root, str(version), fps, str(info.get("robot_type") or ""), features, tuple(episodes))
+    totals = {}
+    for key in ("total_episodes", "total_frames", "total_tasks"):
+        if key in info:
+            if not isinstance(info[key], int) or isinstance(info[key], bool) or info[key] < 0:
+                raise DataError(f"{info_path}: {key} {info[key]!r} is not a count")
+            totals[key] = info[key]
+    robot_type = str(info.get("robot_type") or "")
+    return Dataset(root, str(version), fps, robot_type, features, tuple(episodes), totals)
 
 
 def _episodes_v3(root: Path, data_path: str, video_path: str | None, video_keys: list[str]) -> list[Episode]:
