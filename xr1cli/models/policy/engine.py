@@ -16,7 +16,9 @@ episode re-plans with one instruction). The Euler loop, the guide and the padded
 (``tests/policy/test_engine.py``: the same chunk within 1e-4 normalised units on every shipped base).
 
 A graph is exported per input signature (which camera slots are filled: the image encoder encodes present cameras
-only); the instruction length and the prefix length are dynamic axes. Export takes ~1-2 s, once per policy.
+only); the instruction length and the prefix length are dynamic axes. Export takes ~2-3 s on the 2-core machine,
+once per policy and signature, holding Python's lock: :meth:`xr1cli.policy.Policy.prepare` does it before a robot
+runs. A session is made per graph and thread count.
 """
 
 from __future__ import annotations
@@ -44,7 +46,6 @@ os.environ.setdefault("ORT_DISABLE_TELEMETRY", "1")
 ENGINES = ("eager", "onnx")
 _PREFIX_INPUTS = ["images", "camera_mask", "state", "lang", "lang_mask"]
 OPSET = 20  # the first with a Gelu operator (tanh approximation included): one kernel instead of eight, 12 % per step
-DEFAULT_ENGINE = "eager"
 
 
 def check_engine(name: str) -> str:
