@@ -1,7 +1,7 @@
 """The demo's stage-3 training throughput of code trees side by side, on the same episodes, interleaved.
 
 Each tree runs stage 3 exactly as its own ``xr1 demo`` does: the command comes from that tree's ``demo_steps`` and
-the torch threads from its ``share_cores`` (at d2c9ca4, the commit issue #12 measured: ``finetune --from`` a
+the torch threads from its ``share_cores`` (at d2c9ca4, 2026-12-12, the baseline of docs/policy.md "Training speed": ``finetune --from`` a
 stage-2 run, one thread; now ``finetune --fresh-expert --from`` the shipped base, ``--freeze-stem`` where the
 task's budget says so, every core). The stages before it run at a few steps each: they only make the checkpoint
 stage 3 starts from. Each round runs every tree once, in turn, so a change of load on this shared machine hits

@@ -32,7 +32,7 @@ METHODS = {  # name -> (policy --uvmc, stage-1 run or None, has a stage 2)
     "XR-1": ("both", "codes", True),
     BASELINE: ("none", None, True),
     # the baseline with XR-1's one other advantage, its action expert initialised from the stage-1 motion decoder,
-    # and no L_uvmc: XR-1 minus this row is what the UVMC loss itself adds (session 7: this row beat XR-1)
+    # and no L_uvmc: XR-1 minus this row is what the UVMC loss itself adds (on the standard bench this row beat XR-1: docs/bench.md)
     "baseline + stage-1 expert": ("none", "codes", True),
 }
 ABLATIONS = {

@@ -101,7 +101,7 @@ def share_cores() -> None:
     """Give torch's intra-op threads every core (``OMP_NUM_THREADS`` set by the user wins).
 
     Why all: on an idle 2-core machine two threads make a stage-3 step 1.45x faster than one. Why this was one
-    thread until session 11: OpenMP threads spin while they wait for each other, so beside another busy process
+    thread before 0.2.0: OpenMP threads spin while they wait for each other, so beside another busy process
     two threads were 2-3x *slower* than one; the CLI now caps that spin (``xr1cli.cli.OMP_SPIN``), which
     keeps the idle speed and bounds the loss under load (docs/policy.md, "Training speed"). On a machine shared
     with other heavy jobs, ``OMP_NUM_THREADS=1`` is still the faster choice.

@@ -68,7 +68,7 @@ def test_demo_refuses_a_base_model_of_the_other_method(tmp_path):
 
 
 def test_the_shipped_codes_are_active_and_not_collapsed(caplog, tmp_path):
-    """The shipped xr1-sim-codes (session 8, alignment detached from the motion branch) quantize and do not collapse;
+    """The shipped xr1-sim-codes (alignment detached from the motion branch) quantize and do not collapse;
     a stage-1 run whose last batch used one entry per code position is named in one warning line."""
     import logging
     import shutil

@@ -75,7 +75,7 @@ def test_resnet_stem_gives_one_token_per_32_px_cell_and_needs_that_patch():
 
 
 def _base_config() -> dict:
-    """The shipped base model's config.json: written before session 8, it holds the removed options' fields."""
+    """The shipped base model's config.json: written by 0.1.0, it holds the removed options' fields."""
     from xr1cli.cli.demo import BASE_MODELS
 
     return json.loads((BASE_MODELS["both"] / "config.json").read_text())

@@ -120,7 +120,7 @@ def test_two_arms_switch_grip_and_discard(tmp_path: Path) -> None:
     term.type("\t")  # to the right arm
     term.wait_for("[right]")
     term.type("rrrr ")  # up 4 steps, close its gripper
-    term.wait_for("grip closed")  # the gripper command ramps in real time: on a loaded host it takes longer
+    term.wait_for("grip closed")  # the gripper command ramps in real time: on a busy machine it takes longer
     term.pump(SETTLE)
     term.type("\r")  # save episode 1
     term.wait_for("episode seed 1")

@@ -59,7 +59,7 @@ class LossWeights:
     action: float = 1.0
 
 
-# Options that were tried, did not help and were removed in session 8 (docs/demo.md runs B-D, docs/policy.md):
+# Options that were tried, did not help and were removed in December 2026 (CHANGELOG.md, 0.1.0, "Tried and removed"; docs/policy.md):
 # (table, field, the value that meant "off", how it was turned on). Older checkpoints hold these fields: with the
 # "off" value they load as before; with any other they need code that no longer exists.
 REMOVED_OPTIONS: tuple[tuple[str | None, str, object, str], ...] = (
