@@ -101,8 +101,19 @@ def test_padded_action_dims_and_times_receive_no_loss():
 def test_alignment_kl_is_zero_for_equal_codes_and_masked_pairs():
     m = torch.randn(2, 13, 8)
     v = torch.stack([m, torch.randn(2, 13, 8)], dim=1)  # camera 0 = motion codes, camera 1 different
+    kl = alignment_kl(m, v, torch.ones(2, 2, dtype=torch.bool), "channel")
+    assert torch.allclose(kl[:, 0], torch.zeros(2), atol=1e-5) and (kl[:, 1] > 0).all()
     for kind in ("channel", "distance"):
-        kl = alignment_kl(m, v, torch.ones(2, 2, dtype=torch.bool), kind, torch.randn(16, 8))
-        assert torch.allclose(kl[:, 0], torch.zeros(2), atol=1e-5) and (kl[:, 1] > 0).all()
         kl = alignment_kl(m, v, torch.tensor([[True, False], [True, False]]), kind, torch.randn(16, 8))
         assert (kl[:, 1] == 0).all()
+
+
+def test_the_distance_alignment_is_the_cross_entropy_of_the_motion_entry():
+    """The target is the entry the motion code was quantized to (one-hot), not its soft posterior."""
+    g = torch.Generator().manual_seed(0)
+    m, v, book = torch.randn(2, 13, 8, generator=g), torch.randn(2, 1, 13, 8, generator=g), torch.randn(16, 8)
+    kl = alignment_kl(m, v, torch.ones(2, 1, dtype=torch.bool), "distance", book, temperature=0.5)
+    entry = torch.cdist(m, book).argmin(-1)  # (2, 13)
+    log_q = torch.log_softmax(-torch.cdist(v[:, 0], book).pow(2) / (8 * 0.5), -1)
+    expected = -log_q.gather(-1, entry[..., None])[..., 0].sum(-1)
+    torch.testing.assert_close(kl[:, 0], expected, rtol=1e-4, atol=1e-4)

@@ -3,12 +3,15 @@
 The paper's text calls q "the posterior in codebook space"; two readings are offered:
 
 - ``channel`` (the reference implementation): q(z) = softmax over the C channels of each *quantized* code.
-- ``distance``: q(z) = softmax(-||z - e_j||^2 / (C tau)) over the codebook entries e_j (the motion codebook when
-  the branches have separate codebooks), evaluated on each branch's *continuous* encoder output (as the quantizer
-  looks it up). On the quantized vector the soft assignment would sit at the chosen entry and change only when an
-  index flips; on the continuous output it says how close the code is to every entry, so its gradient pulls the
-  vision code towards the entry the motion branch chose. Distances are per channel (divided by C), so ``tau`` is
-  independent of the code size.
+- ``distance``: q(z_vis) = softmax(-||z - e_j||^2 / (C tau)) over the codebook entries e_j (the motion codebook
+  when the branches have separate codebooks), evaluated on the vision branch's *continuous* encoder output (as the
+  quantizer looks it up); the target is the motion branch's assignment, the entry its code was quantized to
+  (a one-hot q(z_mo)), so the KL is the cross-entropy -log q(z_vis)[motion entry]. On the quantized vector the
+  soft assignment would sit at the chosen entry and change only when an index flips; on the continuous output it
+  says how close the code is to every entry, so its gradient pulls the vision code towards the entry the motion
+  branch chose *for this sample*. A soft motion target would instead reward matching the shape of a posterior
+  that is much the same for every sample (a prior), which a constant vision code does well. Distances are per
+  channel (divided by C), so ``tau`` does not depend on the code size. No gradient reaches the motion branch.
 
 Per (sample, camera) the KL over the N code positions is summed (``reduce = "sum"``, the reference) or averaged
 (``"mean"``: the term is O(1) whatever N and C, as the paper's unit-weight total L_vis + L_mo + L_align needs).
@@ -57,9 +60,15 @@ def alignment_kl(
     Returns:
         (B, K) KL(q(z_mo) || q(z_vis)) over the N codes (zero where not valid).
     """
-    log_p = log_posterior(motion, kind, codebook, temperature)[:, None]  # (B, 1, N, E)
     log_q = log_posterior(vision, kind, codebook, temperature)  # (B, K, N, E)
-    kl = (log_p.exp() * (log_p - log_q)).sum(-1)  # (B, K, N)
+    if kind == "distance":  # one-hot target: the motion entry; KL = cross-entropy
+        assert codebook is not None
+        d = motion.pow(2).sum(-1, keepdim=True) - 2 * motion @ codebook.t() + codebook.pow(2).sum(-1)
+        entry = d.argmin(-1)[:, None].expand(log_q.shape[:-1])  # (B, K, N)
+        kl = -log_q.gather(-1, entry[..., None])[..., 0]
+    else:
+        log_p = log_posterior(motion, kind, codebook, temperature)[:, None]  # (B, 1, N, E)
+        kl = (log_p.exp() * (log_p - log_q)).sum(-1)  # (B, K, N)
     if reduce not in REDUCTIONS:
         raise ValueError(f"unknown reduction {reduce!r}")
     kl = kl.sum(-1) if reduce == "sum" else kl.mean(-1)
