@@ -14,10 +14,11 @@ looser floor ("at shapes").
 **Latency** is the full ``Policy.predict_chunk`` path (two 96 x 96 cameras resized to the trained size, state
 normalization, backbone once, 10 Euler steps with the cached prefix (``--action-head regression``: one pass),
 un-normalization) for a ur5e-shaped embodiment, per engine (``eager``: PyTorch; ``onnx``: ONNX Runtime,
-``xr1cli/models/policy/engine.py``) and thread count, interleaved over ``--rounds`` so that a change in the
-machine's load hits every configuration alike; median and p99 over all rounds, and the median CPU time of the
-process per chunk (every thread's; on one thread it is the chunk's cost whatever else runs), beside LeRobot ACT's chunk time
-on this machine type (quoted: LeRobot is not installed here). Training throughput is one optimizer step of
+``xr1cli/models/policy/engine.py``; ``onnx+spin``: the same with its idle worker threads spinning, at two threads
+and more) and thread count, interleaved over ``--rounds`` so that a change in the machine's load hits every
+configuration alike; median and p99 over all rounds, and the median CPU time of the process per chunk (every
+thread's; on one thread it is the chunk's cost whatever else runs), beside LeRobot ACT's chunk time on this
+machine type (quoted: LeRobot is not installed here). Training throughput is one optimizer step of
 pretraining (policy forward/backward + the frozen stage-1 target encoding of the matching stage-1 preset);
 ``--train-steps 0`` skips it. Weights are random: speed does not depend on them.
 
@@ -179,16 +180,18 @@ def main() -> None:
     gflop = fc.get_total_flops() / 1e9
     calls = dense_calls(lambda: chunk(eager))
     policies: dict[tuple[str, int], Policy] = {}
-    for e in engines:
-        for t in thread_counts:
-            policy = Policy(model, {"robots": robots}, stats, device, None, engine=e)
-            if e == "onnx":
-                policy.engine = OnnxEngine(model, threads=t)
-            torch.set_num_threads(t)
-            diff = float(np.abs(chunk(policy) - reference).max())  # builds an engine's graphs: not timed
-            policies[e, t] = policy
-            if diff > 1e-4:
-                print(f"warning: {e} at {t} threads differs from eager by {diff:.2e}")
+    configs = [(e, t) for e in engines for t in thread_counts]
+    if "onnx" in engines:  # idle worker threads spinning: matters with two threads only
+        configs += [("onnx+spin", t) for t in thread_counts if t > 1]
+    for e, t in configs:
+        policy = Policy(model, {"robots": robots}, stats, device, None, engine=e.split("+")[0])
+        if e.startswith("onnx"):
+            policy.engine = OnnxEngine(model, threads=t, spin=e.endswith("+spin"))
+        torch.set_num_threads(t)
+        diff = float(np.abs(chunk(policy) - reference).max())  # builds an engine's graphs: not timed
+        policies[e, t] = policy
+        if diff > 1e-4:
+            print(f"warning: {e} at {t} threads differs from eager by {diff:.2e}")
 
     times: dict[tuple[str, int], list[float]] = {k: [] for k in policies}
     cpu: dict[tuple[str, int], list[float]] = {k: [] for k in policies}  # process CPU time, every thread

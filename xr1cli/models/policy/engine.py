@@ -147,14 +147,16 @@ class OnnxEngine:
 
     name = "onnx"
 
-    def __init__(self, model: XR1Policy, threads: int | None = None) -> None:
-        """``threads``: ONNX Runtime's intra-op threads; None: torch's thread count when a graph is built."""
+    def __init__(self, model: XR1Policy, threads: int | None = None, spin: bool = False) -> None:
+        """``threads``: ONNX Runtime's intra-op threads; None: torch's thread count when a session is made.
+        ``spin``: idle worker threads spin instead of sleeping (faster on an idle machine, slower beside other
+        busy processes: docs/policy.md, "Speed"; irrelevant on one thread)."""
         try:
             import onnxruntime as ort
         except ImportError:
             raise NotAvailableError("--engine onnx needs the optional extra: pip install 'xr1cli[onnx]'") from None
         self.model, self._ort = model, ort
-        self.threads = threads
+        self.threads, self.spin = threads, spin
         self._graphs: dict[tuple, bytes] = {}  # ("prefix", camera-slot signature) | ("velocity",) -> ONNX graph
         self._sessions: dict[tuple, Any] = {}  # (graph key, threads) -> session
         self._language: dict[str, tuple[torch.Tensor, torch.Tensor]] = {}
@@ -177,7 +179,7 @@ class OnnxEngine:
         opts.inter_op_num_threads = 1
         opts.execution_mode = self._ort.ExecutionMode.ORT_SEQUENTIAL
         # Beside another busy process a spinning worker thread steals the core the work needs (docs/policy.md).
-        opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
+        opts.add_session_config_entry("session.intra_op.allow_spinning", "1" if self.spin else "0")
         return self._ort.InferenceSession(graph, opts, providers=["CPUExecutionProvider"])
 
     def language(self, instruction: str) -> tuple[torch.Tensor, torch.Tensor]:
