@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -111,12 +112,12 @@ def test_interrupt_in_the_middle_of_a_snapshot_keeps_the_previous_one(data, tmp_
 def test_a_run_killed_before_its_first_snapshot_is_taken_over_by_a_rerun(data, tmp_path) -> None:
     """kill -9 leaves config.json without a snapshot: --resume says what to do, a plain re-run starts over."""
     out = tmp_path / "run"
-    out.mkdir()
-    for name in ("config.json", "stats.json"):
-        (out / name).write_text("{}\n")
-    (out / "metrics.jsonl").write_text("")
+    assert _learn(data, out, "--steps", "2").code == 0
+    shutil.rmtree(out / "training_state")  # as if killed before its first snapshot: config.json, stats, metrics
+    (out / "model.safetensors").unlink()
     r = run_cli("learn-codes", "--resume", "--out", str(out), "--no-progress")
     assert r.code == 1 and "Traceback" not in r.err
+    assert "nothing was saved yet): run the command again without --resume to start over" in r.err
     r = _learn(data, out, "--steps", "2")
     assert r.code == 0, r.err
     assert checkpoint.snapshot_step(out) == 2

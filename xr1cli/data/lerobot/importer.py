@@ -263,9 +263,10 @@ def _robot_folder(
             title=f"{embodiment}, imported from the LeRobot dataset {ds.root.resolve().name}",
         )
     except RobotDescriptionError as e:
+        problem = str(e).split(" action: ", 1)[-1]  # without the temporary robot.toml's path: it is gone
         raise RobotDescriptionError(
-            f"no robot folder can describe '{embodiment}': {e}; name its gripper values with --gripper NAME, or "
-            "--no-gripper for a robot without one (nothing was imported)"
+            f"no robot folder can describe '{embodiment}': {problem}; name its gripper values with --gripper NAME, "
+            "or --no-gripper for a robot without one (nothing was imported)"
         ) from None
 
 
