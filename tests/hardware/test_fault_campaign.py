@@ -3,8 +3,11 @@
 Every cycle injects a fault of a random kind on a random arm or motor at a random moment, trips, sometimes re-arms
 before clearing or presses the e-stop during the re-arm, clears and re-arms. A sniffer on every bus and a tee on
 stderr check the invariants (xr1cli/hardware/fault_campaign.py): no enable or target between a stop and the next
-resume, no unannounced stop, one line per trip, every re-arm runs or refuses with one line. The larger run is
-``benchmarks/fault_campaign.py``.
+resume, no unannounced stop, one line per trip, every re-arm runs or refuses with one line. The Piper campaign
+also runs against a second emulated controller with another state machine (``StrictPiperController``: targets
+and enables in standby dropped, the gripper enabled separately, every frame after a stop but a resume or a
+disable refused and counted), so xr1 is not only checked against its own reading of the protocol. The larger run
+is ``benchmarks/fault_campaign.py``.
 """
 
 from __future__ import annotations
@@ -12,15 +15,20 @@ from __future__ import annotations
 import pytest
 
 from xr1cli.hardware.fault_campaign import Campaign, campaign_hardware
+from xr1cli.hardware.piper_sdk_emulator import StrictPiperController
 from xr1cli.hardware.sniffer import Sniffed, damiao_violations, piper_violations
 from xr1cli.robots.description import load_robot
 
 
-@pytest.mark.parametrize(("robot", "cycles", "seed"), [("agilex_dual", 10, 3), ("ur5e", 7, 1)])
-def test_a_small_fault_campaign_keeps_every_invariant(robot: str, cycles: int, seed: int) -> None:
+@pytest.mark.parametrize(
+    ("robot", "cycles", "seed", "controller"),
+    [("agilex_dual", 10, 3, None), ("agilex_dual", 8, 5, StrictPiperController), ("ur5e", 7, 1, None)],
+    ids=["piper", "piper-strict-controller", "damiao"],
+)
+def test_a_small_fault_campaign_keeps_every_invariant(robot: str, cycles: int, seed: int, controller) -> None:
     description = load_robot(robot)
     campaign = Campaign(description, campaign_hardware(description), seed=seed, rearm_before_clear=0.3,
-                        estop_during_rearm=0.2)  # fmt: skip
+                        estop_during_rearm=0.2, controller=controller)  # fmt: skip
     result = campaign.run(cycles)
     assert result.violations == [], result.violations
     assert len(result.cycles) == cycles and result.trips == cycles
@@ -48,3 +56,28 @@ def test_the_wire_checks_see_an_enable_after_a_stop() -> None:
     ff = [0xFF] * 7
     assert damiao_violations([_f(0.0, 0x02, *ff, 0xFD), _f(0.01, 0x02, 1, 2, 3, 4, 5, 6, 7, 8)]) != []
     assert damiao_violations([_f(0.0, 0x02, *ff, 0xFD), _f(0.01, 0x02, *ff, 0xFC), _f(0.02, 0x02, 1)]) == []
+
+
+def test_the_strict_controller_refuses_and_counts_what_follows_a_stop() -> None:
+    from xr1cli.hardware import piper as pp
+
+    c = StrictPiperController()
+    c._command(*pp.encode_enable(pp.ALL_MOTORS, True))  # standby: nothing enables
+    for frame in pp.encode_joint_targets([0.3, 0.5, -0.5, 0, 0, 0]):
+        c._command(*frame)  # standby: dropped, not kept
+    assert not any(c.enabled) and c.target[0] == 0.0
+    c._command(*pp.encode_mode(pp.ModeCommand()))
+    c._command(*pp.encode_enable(pp.ALL_MOTORS, True))
+    assert all(c.enabled[:6]) and not c.enabled[6]  # the gripper is enabled separately
+    c._command(*pp.encode_gripper(pp.GripperCommand(0.02)))
+    assert c.enabled[6]
+    c._command(*pp.encode_emergency(pp.Emergency.STOP))
+    c._command(*pp.encode_enable(pp.ALL_MOTORS, False))
+    c._command(*pp.encode_gripper(pp.GripperCommand(0.02, 0.0, pp.GripperCode.DISABLE)))
+    assert c.after_stop == [] and not any(c.enabled)
+    c._command(*pp.encode_enable(pp.ALL_MOTORS, True))
+    c._command(*pp.encode_mode(pp.ModeCommand()))
+    assert c.after_stop == ["enable (0x471) after a stop", "control mode (0x151) after a stop"]
+    assert not any(c.enabled)
+    c._command(*pp.encode_emergency(pp.Emergency.RESUME))
+    assert not c.stopped and c.mode.ctrl_mode is pp.CtrlMode.STANDBY

@@ -278,10 +278,12 @@ def emulate_robot(
     hardware: HardwareDescription,
     channels: dict[str, str],
     plant: MujocoPlant | None = None,
+    piper_controller: Any = None,
 ) -> Any:
     """The emulator of a robot's drivers, started on the in-process virtual ``channels`` (by driver bus key:
     ``damiao``, or a Piper arm's name): Damiao motors (:class:`Emulator`) or Piper arm controllers
-    (:class:`~xr1cli.hardware.piper_station.PiperStation`), physics in ``plant`` (default: the robot alone).
+    (:class:`~xr1cli.hardware.piper_station.PiperStation`), physics in ``plant`` (default: the robot alone);
+    ``piper_controller``: the emulated Piper controller class (default: PiperStation's).
 
     Raises:
         HardwareError: a robot that mixes drivers (no emulator serves both yet).
@@ -291,7 +293,8 @@ def emulate_robot(
     if hardware.piper_arms:
         from xr1cli.hardware.piper_station import PiperStation
 
-        station = PiperStation(description, hardware, plant=plant)
+        extra = {"controller": piper_controller} if piper_controller is not None else {}
+        station = PiperStation(description, hardware, plant=plant, **extra)
         station.start_virtual({p.arm: channels[p.arm] for p in hardware.piper_arms})
         return station
     emulator = Emulator(description, hardware, plant=plant)

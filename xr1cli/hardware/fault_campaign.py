@@ -200,7 +200,7 @@ class Campaign:
     bus sniffed. ``stall`` [s]: how long a host stall hangs the servo thread (default: past the host watchdog or
     the motors' own timeout); the ``rearm_before_clear`` and ``estop_during_rearm`` probabilities per cycle; each
     cycle drives for a time in ``drive`` [s]; after a re-arm the joints must get within ``track_tolerance`` [rad]
-    of a target."""
+    of a target; ``controller``: the emulated Piper controller class (default: the first emulator's)."""
 
     def __init__(
         self,
@@ -212,6 +212,7 @@ class Campaign:
         estop_during_rearm: float = 0.15,
         drive: tuple[float, float] = (0.05, 0.25),
         track_tolerance: float = 0.05,
+        controller: Any = None,
     ) -> None:
         self.description = description
         self.hardware = hardware or load_hardware(description)
@@ -223,6 +224,7 @@ class Campaign:
         self.seed = seed
         self.p_early, self.p_estop, self.drive_range = rearm_before_clear, estop_during_rearm, drive
         self.track_tolerance = track_tolerance
+        self.controller = controller  # the emulated Piper controller class (None: the default one)
         self.estop = threading.Event()
         self._tried = {"early": False, "estop": False}
 
@@ -361,7 +363,7 @@ class Campaign:
         keys = [p.arm for p in hw.piper_arms] or ["damiao"]
         channels = {k: f"campaign-{n}-{k}" for k in keys}
         start = time.monotonic()
-        self.emulator = emulate_robot(self.description, hw, channels)
+        self.emulator = emulate_robot(self.description, hw, channels, piper_controller=self.controller)
         try:
             with Sniffer(list(channels.values())) as sniffer, _tee_stderr() as tee:
                 self.sniffer, self.tee, self._closed_at = sniffer, tee, []
@@ -379,6 +381,8 @@ class Campaign:
                 time.sleep(0.05)
                 frames = sniffer.snapshot()
             self._check_wire(frames, result)
+            for name, arm in getattr(self.emulator, "arms", {}).items():  # a controller that checks the order itself
+                result.violations += [f"arm '{name}' controller: {v}" for v in getattr(arm, "after_stop", [])]
         finally:
             self.emulator.stop()
         result.seconds = time.monotonic() - start
@@ -517,9 +521,11 @@ class Campaign:
         return outcome
 
     def _all_off(self) -> bool:
+        """Every motor without torque: Piper motors disabled; Damiao motors not driving (a motor that hears
+        nothing, a silent one, stops by its own CAN timeout)."""
         if self.piper:
             return all(not any(e.enabled) for e in self.emulator.arms.values())
-        return all(not m.enabled for m in self.emulator.motors)
+        return all(not m.driving for m in self.emulator.motors)
 
     def _acts(self) -> bool:
         """After a re-arm: the robot follows a target (every joint gets within the tolerance, or within a quarter

@@ -58,6 +58,8 @@ class PiperStation:
         hardware: Its hardware description (every arm a Piper one; default: its ``hardware.toml``).
         plant: The physics (default: the robot's MJCF alone, at its home keyframe).
         faults: Per arm name, the fault table of its controller (default: none).
+        controller: The emulated controller of each arm (default: :class:`PiperArmEmulator`; another reading of
+            the protocol: :class:`~xr1cli.hardware.piper_sdk_emulator.StrictPiperController`).
     """
 
     def __init__(
@@ -66,6 +68,7 @@ class PiperStation:
         hardware: HardwareDescription | None = None,
         plant: MujocoPlant | None = None,
         faults: dict[str, PiperFaults] | None = None,
+        controller: type[PiperArmEmulator] = PiperArmEmulator,
     ) -> None:
         self.description = description
         self.hardware = hardware or load_hardware(description)
@@ -81,7 +84,7 @@ class PiperStation:
         self.arms: dict[str, PiperArmEmulator] = {}
         for name in self._bindings:
             q, stroke = self._latest[name]
-            emu = PiperArmEmulator(
+            emu = controller(
                 q0=tuple(q),
                 faults=faults.get(name),
                 tau=SETPOINT_TAU,
