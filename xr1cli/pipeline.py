@@ -69,7 +69,7 @@ def run_steps(steps: list[Step], log: Callable[[str], None]) -> dict[str, float]
             log(f"[dim]✓ {step.name}: already done (delete its folder to redo it)[/dim]")
             seconds[step.name] = 0.0
             continue
-        if step.resumable is not None and (step.resumable / "config.json").is_file():
+        if step.resumable is not None and _resumable(step.resumable):
             argv = _resume_argv(argv, step.resumable)
         log(f"[bold]▶ {step.name}[/bold]: xr1 {shlex.join(argv)}")
         start = time.perf_counter()
@@ -82,6 +82,13 @@ def run_steps(steps: list[Step], log: Callable[[str], None]) -> dict[str, float]
         if step.after is not None:
             step.after()
     return seconds
+
+
+def _resumable(run: Path) -> bool:
+    """A run folder with a snapshot; one stopped before its first (no snapshot) is started over by the same command."""
+    from xr1cli.train.checkpoint import has_snapshot
+
+    return (run / "config.json").is_file() and has_snapshot(run)
 
 
 def _resume_argv(argv: list[str], out: Path) -> list[str]:

@@ -39,3 +39,21 @@ def test_ctrl_c_inside_a_demo_step_names_the_step(tmp_path, monkeypatch) -> None
     monkeypatch.setattr("xr1cli.cli.main.main", lambda argv: 130)
     with pytest.raises(pipeline.Interrupted, match="interrupted in step 'record': rerun the same command"):
         pipeline.run_steps([pipeline.Step("record", ("record",))], log=lambda line: None)
+
+
+def test_a_demo_step_stopped_before_its_first_snapshot_starts_over(tmp_path, monkeypatch) -> None:
+    """kill -9 before the first snapshot leaves config.json only: the rerun repeats the command, not --resume."""
+    from xr1cli import pipeline
+
+    seen: list[list[str]] = []
+    monkeypatch.setattr("xr1cli.cli.main.main", lambda argv: seen.append(argv) or 0)
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.json").write_text("{}")
+    argv = ("finetune", "--out", str(run), "--steps", "4")
+    pipeline.run_steps([pipeline.Step("finetune", argv, resumable=run)], log=lambda line: None)
+    assert seen == [list(argv)]
+    (run / "training_state").mkdir()
+    (run / "training_state" / "state.json").write_text('{"step": 2}')
+    pipeline.run_steps([pipeline.Step("finetune", argv, resumable=run)], log=lambda line: None)
+    assert seen[-1] == ["finetune", "--out", str(run), "--resume", "--no-progress"]
