@@ -7,8 +7,8 @@ fusion, constant folding, no per-operator Python dispatch):
 - **prefix**, once per chunk: (images of the filled camera slots (1, k, 3, S, S), camera mask (1, k), state
   (1, D), language tokens (1, L, W) and their mask (1, L)) -> the backbone-token validity (1, Np) and the expert's
   per-layer prefix keys/values (1, Np, W) — the KV cache;
-- **velocity**, once per Euler step: (x_t (1, T, D), t (1,), state (1, D), attention mask (1, n, Np + n), the
-  keys/values) -> v (1, T, D).
+- **velocity**, once per Euler step: (x_t (1, T, D), t (1,), state (1, D), attention bias (1, n, Np + n): 0 or
+  -inf, the keys/values) -> v (1, T, D).
 
 The language encoder runs in PyTorch and its output is kept per instruction (it depends on the text alone; an
 episode re-plans with one instruction). The Euler loop, the guide and the padded dims are
@@ -229,7 +229,10 @@ class OnnxEngine:
         session = self._prefix_session(key, args)
         outs = session.run(None, {n: a.numpy() for n, a in zip(_PREFIX_INPUTS, args, strict=True)})
         valid = torch.from_numpy(outs[0])
-        mask = self.model.expert.attention_mask(valid)
+        # The attention mask as an additive bias (0 where seen, -inf where not): the softmax of a boolean mask, without
+        # converting it in every layer of every step (12 % of a step)
+        allowed = self.model.expert.attention_mask(valid)
+        mask = torch.zeros(allowed.shape).masked_fill_(~allowed, float("-inf"))
         kv = outs[1:]  # the KV cache: computed once, an input of every Euler step
         feeds = {"state": args[2].numpy(), "mask": mask.numpy(), **dict(zip(_kv_names(len(kv) // 2), kv, strict=True))}
         velocity = None
