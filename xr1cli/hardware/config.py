@@ -16,6 +16,7 @@ bus of its own: xr1 only listens to them (:mod:`xr1cli.hardware.leader`); ``foll
 
 from __future__ import annotations
 
+import difflib
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -29,6 +30,16 @@ from xr1cli.tomlfields import Fields, read_toml
 FEEDFORWARD = ("gravity", "bias", "none")  # [control] feedforward: xr1cli.hardware.feedforward
 DRIVERS = ("damiao", "piper")  # an arm's `driver`: xr1cli.hardware.driver
 PIPER_BITRATE = 1_000_000  # [bit/s] a Piper controller's bus
+# every key each table may hold: anything else is refused (a misspelt gain must never fall back to a default)
+BUS_KEYS = ("interface", "channel", "bitrate", "send_timeout", "reply_timeout")
+CONTROL_KEYS = ("servo_hz", "max_step", "feedback_timeout", "command_timeout", "stream_timeout", "feedforward")
+MOTOR_KEYS = ("joint", "can_id", "master_id", "motor_type", "direction", "zero_offset", "kp", "kd", "torque_limit",
+              "can_timeout", "gripper_open", "gripper_closed")  # fmt: skip
+PIPER_ARM_KEYS = ("name", "driver", "bus", "speed_percent", "collision_levels", "gripper_open", "gripper_closed",
+                  "gripper_effort", "joint_limits")  # fmt: skip
+LEADER_KEYS = ("name", "follows", "bus", "timeout", "gripper_open", "gripper_closed")
+CAMERA_KEYS = ("name", "source")
+TOP_KEYS = ("bus", "control", "defaults", "motors", "arms", "cameras", "leaders")
 INTERFACES = ("socketcan", "pcan", "slcan", "serial", "virtual", "kvaser", "vector", "ixxat", "gs_usb", "udp_multicast")
 
 
@@ -186,11 +197,27 @@ def load_hardware(description: RobotDescription, path: Path | None = None) -> Ha
     return parse_hardware(raw, description, path)
 
 
+def _strict(table: Any, allowed: tuple[str, ...], where: str) -> None:
+    """Refuse a key ``table`` may not hold: one line naming the file and table, the key, and the closest valid one.
+
+    Raises:
+        HardwareError: an unknown key (or ``table`` is not a table).
+    """
+    if not isinstance(table, dict):
+        raise HardwareError(f"{where}: must be a table, got {type(table).__name__}")
+    for key in table:
+        if key not in allowed:
+            close = difflib.get_close_matches(key, allowed, n=1)
+            hint = f"did you mean '{close[0]}'? " if close else ""
+            raise HardwareError(f"{where}: unknown key '{key}' ({hint}valid: {', '.join(allowed)})")
+
+
 def _get(table: dict[str, Any], key: str, kind: type | tuple[type, ...], where: str, default: Any = ...) -> Any:
     return Fields(table, where, HardwareError).get(key, kind, default)
 
 
 def _bus(b: dict[str, Any], where: str) -> BusConfig:
+    _strict(b, BUS_KEYS, where)
     interface = _get(b, "interface", str, where)
     if interface not in INTERFACES:
         raise HardwareError(f"{where}: interface '{interface}' is not one of {', '.join(INTERFACES)}")
@@ -204,11 +231,19 @@ def _bus(b: dict[str, Any], where: str) -> BusConfig:
 
 
 def parse_hardware(raw: dict[str, Any], description: RobotDescription, path: Path) -> HardwareDescription:
+    """Validate a parsed hardware.toml: every table and key known (one line naming the closest valid name
+    otherwise), every value in range, no two motors sharing an id, no two arms (followers or leaders) on one bus.
+
+    Raises:
+        HardwareError: one line naming the file, the table, the key or the motors.
+    """
     where = str(path)
+    _strict(raw, TOP_KEYS, where)
     arm_names = [a.name for a in description.arms]
     piper_arms = []
     for i, a in enumerate(_get(raw, "arms", list, where, [])):
         w = f"{where} arms[{i}]"
+        _strict(a, PIPER_ARM_KEYS if a.get("driver") == "piper" else ("name", "driver"), w)
         name = _get(a, "name", str, w)
         if name not in arm_names:
             raise HardwareError(
@@ -221,12 +256,22 @@ def parse_hardware(raw: dict[str, Any], description: RobotDescription, path: Pat
             piper_arms.append(_piper_arm(a, description.arm(name), w))
     if len({p.arm for p in piper_arms}) != len(piper_arms):
         raise HardwareError(f"{where}: an arm is described more than once")
+    on_bus: dict[tuple[str, str], str] = {}
+    for p in piper_arms:
+        key = (p.bus.interface, p.bus.channel)
+        if key in on_bus:
+            raise HardwareError(
+                f"{where}: arms '{on_bus[key]}' and '{p.arm}' are both on bus {key[0]}:{key[1]}; each Piper arm "
+                "needs a bus of its own"
+            )
+        on_bus[key] = p.arm
     piper_names = {p.arm for p in piper_arms}
     piper_arms.sort(key=lambda p: arm_names.index(p.arm))
     damiao_arms = [a for a in description.arms if a.name not in piper_names]
 
     bus = _bus(_get(raw, "bus", dict, where), f"{where} [bus]") if damiao_arms or "bus" in raw else None
     defaults = _get(raw, "defaults", dict, where, {})
+    _strict(defaults, tuple(k for k in MOTOR_KEYS if k not in ("joint", "can_id", "master_id")), f"{where} [defaults]")
     motors = [_motor(m, defaults, f"{where} motors[{i}]") for i, m in enumerate(_get(raw, "motors", list, where, []))]
 
     expected = [j for a in damiao_arms for j in (*a.joints, f"{a.name}_gripper")]
@@ -250,18 +295,28 @@ def parse_hardware(raw: dict[str, Any], description: RobotDescription, path: Pat
             raise HardwareError(
                 f"{where}: the range of '{m.joint}' maps outside ±PMAX ({pmax:g} rad) of its {m.motor_type}"
             )
-    ids = [m.can_id for m in motors] + [m.master_id for m in motors]
-    if len(set(ids)) != len(ids):
-        raise HardwareError(f"{where}: CAN ids and master ids must all be distinct")
+    owner: dict[int, str] = {}
+    for m in motors:
+        for kind, value in (("CAN id", m.can_id), ("master id", m.master_id)):
+            if value in owner:
+                raise HardwareError(f"{where}: motors '{owner[value]}' and '{m.joint}' share id 0x{value:02X} "
+                                    f"('{m.joint}''s {kind}); CAN ids and master ids must all be distinct")  # fmt: skip
+            owner[value] = m.joint
+    if bus is not None and (bus.interface, bus.channel) in on_bus:
+        arm = on_bus[(bus.interface, bus.channel)]
+        raise HardwareError(f"{where}: arm '{arm}' is on the Damiao motors' bus {bus.interface}:{bus.channel}; a Piper "
+                            "arm needs a bus of its own")  # fmt: skip
 
     cameras = []
     for i, c in enumerate(_get(raw, "cameras", list, where, [])):
+        _strict(c, CAMERA_KEYS, f"{where} cameras[{i}]")
         name = _get(c, "name", str, f"{where} cameras[{i}]")
         if name not in description.camera_names:
             raise HardwareError(f"{where} cameras[{i}]: '{name}' is not a camera of robot '{description.name}'")
         cameras.append(CameraConfig(name, _get(c, "source", (int, str), f"{where} cameras[{i}]")))
     s = _get(raw, "control", dict, where, {})
     sw = f"{where} [control]"
+    _strict(s, CONTROL_KEYS, sw)
     feedforward = _get(s, "feedforward", str, sw, "gravity")
     if feedforward not in FEEDFORWARD:
         raise HardwareError(f"{sw}: feedforward '{feedforward}' is not one of {', '.join(FEEDFORWARD)}")
@@ -297,6 +352,7 @@ def _leaders(
     leaders: list[LeaderConfig] = []
     for i, t in enumerate(_get(raw, "leaders", list, where, [])):
         w = f"{where} leaders[{i}]"
+        _strict(t, LEADER_KEYS, w)
         name = _get(t, "name", str, w)
         follows = _get(t, "follows", str, w)
         if follows not in arm_names:
@@ -377,6 +433,9 @@ def _joint_limits(description: RobotDescription) -> dict[str, tuple[float, float
 
 
 def _motor(raw: dict[str, Any], defaults: dict[str, Any], where: str) -> MotorConfig:
+    if isinstance(raw, dict) and isinstance(raw.get("joint"), str):
+        where = f"{where} ('{raw['joint']}')"
+    _strict(raw, MOTOR_KEYS, where)
     merged = {**defaults, **raw}
 
     def opt_float(key: str) -> float | None:
