@@ -102,7 +102,7 @@ def test_every_arm_state(piper, state: pf.ArmState, expected: str | None) -> Non
 @pytest.mark.parametrize(
     ("byte", "field", "expected"),
     [
-        (1, 0x10, "unknown arm state 0x10"),  # the first undefined state (the case)
+        (1, 0x10, "unknown arm state 0x10"),  # the first state past the defined ones
         (1, 0x80, "unknown arm state 0x80"),
         (1, 0xFF, "unknown arm state 0xFF"),
         (0, 0x08, "unknown control mode 0x08"),
