@@ -121,3 +121,14 @@ def test_in_a_terminal_the_question_is_the_last_thing_on_screen(tmp_path) -> Non
     (summary,) = [ln for ln in screen.splitlines() if ln.startswith("kept ")]
     kept, trials = int(summary.split()[1]), int(summary.split(" of ")[1].split()[0])
     assert kept == len(list(tmp_path.glob("*.mcap"))) and kept < trials  # the discarded one is a trial, not kept
+
+
+def test_the_keyboard_quit_line_has_one_pair_of_parentheses(tmp_path) -> None:
+    term = Pty("record", "--robot", "ur5e", "--task", "press_button", "--teleop", "keyboard", "--episodes", "2",
+               "--out", str(tmp_path), "--camera-size", "16")  # fmt: skip
+    term.wait_for("[arm]")
+    term.type("q")
+    assert term.finish() == 0
+    shown = ANSI.sub("", term.screen.decode(errors="replace"))
+    assert "episode quit, discarded (task not solved)" in shown, shown[-600:]
+    assert "kept 0 episode(s) (0 successful) of 1 trial(s)" in shown
