@@ -152,3 +152,24 @@ def test_deploy_s_source_builds_the_graphs_before_a_robot_runs_and_threads_reuse
         torch.set_num_threads(threads)
     assert len(exports) == 2 and len(policy.engine._sessions) == 4  # new sessions, the same graphs
     assert _max_abs(eager, onnx) < TOLERANCE
+
+
+def test_xr1_deploy_engine_reaches_the_policy_and_an_unknown_one_is_one_line(tmp_path, monkeypatch):
+    from tests.cli.helpers import run_cli
+
+    base = str(REPO / "checkpoints" / BASES[0])
+    r = run_cli("deploy", "--checkpoint", base, "--task", "press_button", "--engine", "tensorrt")
+    assert r.code == 2 and "unknown inference engine 'tensorrt'" in r.err and "Traceback" not in r.err
+    engines = []
+    load = Policy.from_checkpoint.__func__
+
+    def spy(cls, path, device="cpu", engine="eager"):
+        engines.append(engine)
+        return load(cls, path, device, engine)
+
+    monkeypatch.setattr(Policy, "from_checkpoint", classmethod(spy))
+    monkeypatch.setenv("MUJOCO_GL", "egl")
+    r = run_cli("deploy", "--checkpoint", base, "--robot", "ur5e", "--task", "press_button", "--episodes", "1",
+                "--videos", "0", "--out", str(tmp_path / "out"), "--engine", "onnx")  # fmt: skip
+    assert r.code == 0, r.err
+    assert engines == ["onnx"] and (tmp_path / "out" / "results.json").is_file()
