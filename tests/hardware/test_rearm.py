@@ -115,7 +115,7 @@ def test_a_slow_rearm_is_not_a_stalled_stream_and_ends_running(magic, rig, monke
         assert robot.state is SafeState.RUNNING, robot.reason
         assert np.abs(robot.observe().state(magic) - target)[:6].max() < 0.02  # the arms act
     lines = _trip_lines(capfd.readouterr().err)
-    assert len(lines) == 1 and "arm 'left' reports JOINT_STATUS_ERROR" in lines[0], lines
+    assert len(lines) == 1 and "arm 'left' reports JOINT_STATUS_ERROR — arm 'left'; safe state" in lines[0], lines
     _no_violations(sniffer)
     stops = [f for f in sniffer.snapshot()[next(iter(sniffer.channels))] if piper_is_stop(f)]
     assert stops and stops[0].t < t0  # the trip's stop; none during the re-arm (the close sends the last)
@@ -216,7 +216,8 @@ def test_after_a_stop_the_driver_sends_nothing_that_moves_until_a_resume(magic, 
 
 def test_a_host_stall_then_a_rearm_runs(magic, rig, monkeypatch, capfd) -> None:
     station, sniffer = rig
-    with CanRobot(magic, station.hardware, emulator=station) as robot:
+    hw = replace(station.hardware, stream_timeout=0.2)  # the stall is the subject: no other stall may count
+    with CanRobot(magic, hw, emulator=station) as robot:
         _drive(robot, station)
         command = robot.drivers[0].command
         stalled = threading.Event()
@@ -224,14 +225,14 @@ def test_a_host_stall_then_a_rearm_runs(magic, rig, monkeypatch, capfd) -> None:
         def stall(q, dq) -> None:  # noqa: ANN001
             if not stalled.is_set():
                 stalled.set()
-                time.sleep(0.3)  # the servo thread hangs once: the watchdog stops both arms
+                time.sleep(0.5)  # the servo thread hangs once: the watchdog stops both arms
             command(q, dq)
 
         monkeypatch.setattr(robot.drivers[0], "command", stall)
         wait_for(lambda: robot.state is SafeState.DISABLED)
         assert "command stream stopped" in robot.reason and robot._watchdog.fired
         wait_for(lambda: _safe_arms(station))
-        time.sleep(0.35)  # the stalled cycle ends (and sends nothing after the stop)
+        time.sleep(0.55)  # the stalled cycle ends (and sends nothing after the stop)
         robot.rearm()
         assert robot.state is SafeState.HOLD and not robot._watchdog.fired and _running_arms(station)
         _drive(robot, station)

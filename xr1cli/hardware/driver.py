@@ -44,6 +44,7 @@ class Fault:
 
     reason: str
     joint: str | None = None
+    arm: str | None = None  # the arm it concerns, where no one joint is to blame (a Piper arm's state)
 
 
 class ArmDriver(abc.ABC):

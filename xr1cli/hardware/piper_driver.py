@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -437,6 +437,12 @@ class PiperDriver(ArmDriver):
         return np.append(self.fb.q, self.config.from_stroke(self.fb.stroke))
 
     def check(self, now: float, silent_cycles: int) -> Fault | None:
+        fault = self._check(now, silent_cycles)
+        if fault is not None and fault.joint is None:  # the arm's own state, its silence: the line names the arm
+            fault = replace(fault, arm=self.config.arm)
+        return fault
+
+    def _check(self, now: float, silent_cycles: int) -> Fault | None:
         fb, arm, names = self.fb, f"arm '{self.config.arm}'", self.joint_names
         grip = f"{self.config.arm}_gripper"
         timeout = self.hardware.feedback_timeout

@@ -37,9 +37,10 @@ class Trip:
     safe_state: str  # a SafeState value: "disabled"
     cycle: int  # bus cycle count when it happened
     time: float  # [s] time.monotonic()
+    arm: str | None = None  # the arm, when the fault is the arm's rather than one motor's
 
     def line(self, robot: str) -> str:
-        who = f"motor '{self.motor}'" if self.motor is not None else "the robot"
+        who = f"motor '{self.motor}'" if self.motor else f"arm '{self.arm}'" if self.arm else "the robot"
         return (
             f"robot '{robot}' tripped: {self.reason} — {who}; safe state: {self.safe_state} (every motor disabled); "
             "re-arm with rearm() or reconnect"
@@ -67,7 +68,7 @@ class ServoMixin:
     """Safe-state transitions and the servo thread of a CanRobot."""
 
     # -- safe states -----------------------------------------------------------------------------
-    def trip(self, reason: str, motor: str | None = None) -> None:
+    def trip(self, reason: str, motor: str | None = None, arm: str | None = None) -> None:
         """Enter the latched ``disabled`` state (the servo thread sends the disable frames) and say so: one line on
         stderr and on this module's logger (a deploy log), kept in :attr:`last_trip`. Left only by ``rearm()``."""
         with self._lock:
@@ -78,7 +79,7 @@ class ServoMixin:
                 return
             self.state, self.reason, self._disables_left = SafeState.DISABLED, reason, 3
             self.tripped_cycle = max((d.cycles for d in self.drivers), default=-1)
-            self.last_trip = Trip(reason, motor, SafeState.DISABLED.value, self.tripped_cycle, time.monotonic())
+            self.last_trip = Trip(reason, motor, SafeState.DISABLED.value, self.tripped_cycle, time.monotonic(), arm)
         line = self.last_trip.line(self.description.name)
         with contextlib.suppress(Exception):  # a closed stderr must not keep the robot from its safe state
             print(line, file=sys.stderr, flush=True)
@@ -247,4 +248,4 @@ class ServoMixin:
         now = time.monotonic()
         for d in self.drivers:
             if (fault := d.check(now, self._silent_cycles)) is not None:
-                self.trip(fault.reason, fault.joint)
+                self.trip(fault.reason, fault.joint, fault.arm)
