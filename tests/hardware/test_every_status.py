@@ -289,3 +289,16 @@ def test_one_undefined_damiao_reply_is_not_a_fault(damiao) -> None:
     assert damiao_reaction(damiao, 0, 0x5, times=1) is None
     assert damiao.bus.status[0].undefined_state == 1
     assert np.isfinite(damiao.bus.status[0].feedback.q)
+
+
+def test_hw_check_names_an_undefined_status(piper_setup) -> None:
+    from xr1cli.hardware.piper_arm_emulator import PiperArmEmulator, PiperFaults
+    from xr1cli.hardware.tools import piper_check
+
+    magic, hw = piper_setup
+    arm = hw.piper_arms[0]
+    bus = arm.bus.with_overrides(interface="virtual", channel="every-status-check")
+    with PiperArmEmulator(q0=(0.0, 0.5, -0.5, 0.0, 0.0, 0.0), faults=PiperFaults(raw_state=0x10)) as emu:
+        emu.start_virtual("every-status-check")
+        report = piper_check(magic, arm, bus)
+    assert report.answered and report.problems == ("reports an undefined status (unknown arm state 0x10)",)

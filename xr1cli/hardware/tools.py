@@ -144,8 +144,9 @@ def piper_check(description: RobotDescription, arm: PiperArmConfig, bus: BusConf
                 fb.take(msg.arbitration_id, bytes(msg.data), time.monotonic())
     finally:
         transport.close()
-    if fb.status is None:
-        return PiperReport(arm, False, problems=("no status feedback",))
+    if fb.status is None or fb.undefined_status >= 2:  # named, not read as silence
+        what = f"reports an undefined status ({fb.undefined_what})" if fb.undefined_status else "no status feedback"
+        return PiperReport(arm, fb.status is not None or fb.undefined_status > 0, problems=(what,))
     problems = []
     if fb.status.is_fault:
         problems.append(describe_status(fb.status, tuple(joints), fb.low).reason)
