@@ -20,6 +20,7 @@ from xr1cli.hardware.sniffer import Sniffed, damiao_violations, piper_violations
 from xr1cli.robots.description import load_robot
 
 
+@pytest.mark.slow  # ~8 s per robot: `make test` runs it, `make test-fast` leaves it out
 @pytest.mark.parametrize(
     ("robot", "cycles", "seed", "controller"),
     [("agilex_dual", 10, 3, None), ("agilex_dual", 8, 5, StrictPiperController), ("ur5e", 7, 1, None)],
