@@ -263,6 +263,14 @@ def _check_pairing(robot: str, task: str) -> None:
     require_supported(load_robot(robot), get_task(task))
 
 
+def code_check_lines(codes: Path) -> list[str]:
+    """The per-position code check a finished stage-1 run wrote (``code_check.json``), as lines; [] without it."""
+    from xr1cli.models.code_usage import CodeCheck
+
+    path = codes / "code_check.json"
+    return CodeCheck.from_dict(json.loads(path.read_text())).lines() if path.is_file() else []
+
+
 def _codebook_lines(codes: Path) -> list[str]:
     """Stage 1's codebook: from which step it quantized, and its usage and perplexity at the last logged step."""
     from xr1cli.models.quantizer import collapse_note
@@ -279,4 +287,4 @@ def _codebook_lines(codes: Path) -> list[str]:
                 f"{branch} codes at step {last['step']}: {100 * last[f'{branch}_usage']:.0f} % of the entries used, "
                 f"perplexity {last[f'{branch}_perplexity']:.1f} {note}".rstrip()
             )
-    return lines
+    return lines + code_check_lines(codes)

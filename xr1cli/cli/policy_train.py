@@ -148,6 +148,14 @@ def register(app: typer.Typer) -> None:
             help="Latent tokens: both | none | motion-only | vision-only.",
             callback=checks.policy_uvmc,
         ),
+        expert_init: str = typer.Option(
+            None,
+            "--expert-init",
+            metavar="stage1|random",
+            help="The action expert's start: stage1 (the --codes motion decoder, as the paper) | random.",
+            show_default="stage1 with --codes, else random",
+            callback=checks.choice("--expert-init", ("stage1", "random")),
+        ),
         state_noise: float = STATE_NOISE,
         action_head: str = ACTION_HEAD,
         allow_inactive_codes: bool = ALLOW_INACTIVE,
@@ -165,7 +173,7 @@ def register(app: typer.Typer) -> None:
             raise DataError(f"stage-1 checkpoint not found: {codes}")
         given = _given(state_noise=state_noise, action_head=action_head)
         cfg = _preset(preset, uvmc, language_model, given)
-        spec = pretrain_spec(cfg, spec_data, str(codes.resolve()) if codes else None, allow_inactive_codes)
+        spec = pretrain_spec(cfg, spec_data, str(codes.resolve()) if codes else None, allow_inactive_codes, expert_init)
         _report("stage 2", _train(spec, out, run))
 
     @app.command(help=FINETUNE_HELP, epilog=FINETUNE_EXAMPLES)

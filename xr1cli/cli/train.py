@@ -57,7 +57,29 @@ def register(app: typer.Typer) -> None:
         ),
         no_align: bool = typer.Option(False, "--no-align", help="Drop the alignment loss."),
         align_posterior: str = typer.Option(
-            "channel", "--align-posterior", help="channel | distance.", callback=checks.align_posterior
+            None,
+            "--align-posterior",
+            help="distance (soft assignment to the codebook entries, on the encoder outputs) | channel (softmax "
+            "over the channels of the quantized codes, as the reference code).",
+            show_default=PRESET_DEFAULT,
+            callback=checks.align_posterior,
+        ),
+        align_weight: float = typer.Option(
+            None, "--align-weight", min=0.0, help="Weight of L_align in the total loss.", show_default=PRESET_DEFAULT
+        ),
+        align_reduce: str = typer.Option(
+            None,
+            "--align-reduce",
+            help="L_align over a sample's code positions: mean | sum (the reference).",
+            show_default=PRESET_DEFAULT,
+            callback=checks.choice("--align-reduce", ("mean", "sum")),
+        ),
+        align_temperature: float = typer.Option(
+            None,
+            "--align-temperature",
+            callback=checks.positive,
+            help="The distance posterior's temperature, per channel of squared distance.",
+            show_default=PRESET_DEFAULT,
         ),
         align_gradient: str = typer.Option(
             None,
@@ -105,6 +127,9 @@ def register(app: typer.Typer) -> None:
                 code_dim=code_dim,
                 align=not no_align,
                 align_posterior=align_posterior,
+                align_weight=align_weight,
+                align_reduce=align_reduce,
+                align_temperature=align_temperature,
                 align_detach_motion=None if align_gradient is None else align_gradient == "vision",
                 codebook_warmup=codebook_warmup,
                 reseed_dead=reseed_dead,

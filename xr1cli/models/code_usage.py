@@ -8,7 +8,9 @@ position on its own over many windows:
   window);
 - distinct whole code sequences;
 - motion -> vision top-1 retrieval per window: is the vision code nearest (cosine) to window i's motion code
-  window i's own? Chance is 1/N; it does not saturate as the max over ~150 frames of Table 12 does.
+  window i's own? Over at most 512 evenly spaced windows (neighbouring windows of an episode are near-identical);
+  chance is 1/N. It does not saturate as the max over ~150 frames of Table 12 does. `xr1 codes analyse` also
+  reports the label-based retrieval (the nearest vision code in another episode has the same task and phase).
 
 A branch is ``COLLAPSED`` when at least half of its positions are constant or its mean per-position perplexity
 (exp of the entropy) is below 2: its codes carry (almost) nothing about the input.
@@ -23,6 +25,7 @@ import torch
 from xr1cli.models.analysis import nearest_neighbours
 
 COLLAPSE_PERPLEXITY = 2.0  # mean per-position exp(entropy) below this: one entry per position, give or take
+RETRIEVAL_WINDOWS = 512  # the retrieval's windows, evenly spaced over the ones given
 
 
 @dataclass(frozen=True)
@@ -135,7 +138,10 @@ def code_check(
         slots = [k for k in range(vision_index.shape[1]) if int(mask[:, k].sum()) >= 2]
         branches += [branch_usage(vision_index[mask[:, k], k], f"vision[{k}]") for k in slots]
         if motion is not None and vision is not None and slots:
-            rows = mask[:, slots[0]]
+            rows = torch.nonzero(mask[:, slots[0]])[:, 0]
+            # evenly spaced windows: neighbouring windows of one episode are near-identical, and among them the
+            # window's own code is found only by luck
+            rows = rows[torch.linspace(0, len(rows) - 1, min(len(rows), RETRIEVAL_WINDOWS)).long().unique()]
             m, v = motion[rows], vision[rows, slots[0]]
             hit = nearest_neighbours(m, v, seed=seed) == torch.arange(len(m))
             retrieval, chance = float(hit.float().mean()), 1.0 / len(m)
