@@ -119,3 +119,27 @@ def test_stage2_refuses_a_codebook_that_never_quantized(tmp_path, single):
     r = run_cli("finetune", "--from", str(codes), "--data", str(single), "--out", str(tmp_path / "dt"), "--preset",
                 "tiny", "--steps", "2", "--no-progress")  # fmt: skip
     assert r.code == 1 and "never active" in r.err
+
+
+def test_the_stage2_expert_starts_from_stage1_unless_told_random(stage1, single):
+    """`pretrain --expert-init`: stage1 (the paper's default with --codes) or random; either with or without L_uvmc,
+    so the two factors of a base model can be set apart (docs/bench.md, the 2 x 2)."""
+    from xr1cli.errors import UsageError
+    from xr1cli.train.stage1 import DataSpec
+    from xr1cli.train.stage2 import initial_model, pretrain_spec
+
+    data = DataSpec((str(single),), (1.0,))
+    tiny = get_policy_preset("tiny")
+    experts = {}
+    for uvmc, init in (("both", None), ("both", "random"), ("none", "stage1"), ("none", "random")):
+        spec = pretrain_spec(dataclasses.replace(tiny, uvmc=uvmc), data, str(stage1), expert_init=init)
+        assert spec.stage1 == str(stage1) and spec.uvmc_loss is (uvmc == "both")
+        model, parts = initial_model(spec, seed=0)
+        assert (spec.init_from is not None) is (init != "random") and bool(parts) is (init != "random")
+        experts[(uvmc, init)] = torch.cat([p.flatten() for p in model.expert.parameters()])
+    assert all(len(e) == len(experts[("both", None)]) for e in experts.values())  # one architecture in every cell
+    for uvmc, stage1_init in (("both", None), ("none", "stage1")):
+        assert not torch.equal(experts[(uvmc, stage1_init)], experts[(uvmc, "random")])
+    with pytest.raises(UsageError, match="--expert-init stage1 needs"):
+        pretrain_spec(dataclasses.replace(tiny, uvmc="none"), data, None, expert_init="stage1")
+    assert pretrain_spec(dataclasses.replace(tiny, uvmc="none"), data, None).init_from is None
