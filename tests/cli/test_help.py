@@ -186,10 +186,12 @@ def test_no_measurement_of_one_machine_in_the_help(path):
 
 
 def test_the_shown_evaluation_seed_is_the_one_used():
+    from xr1cli.cli.demo import DemoPlan
     from xr1cli.cli.deploy import EVAL_SEED
-    from xr1cli.deploy.evaluate import DEFAULT_EVAL_SEED
+    from xr1cli.deploy.evaluate import DEFAULT_EVAL_SEED, REPORTING_EVAL_SEED
 
     assert EVAL_SEED == DEFAULT_EVAL_SEED
+    assert DemoPlan.eval_seed == REPORTING_EVAL_SEED  # the demo reports on the block nothing was chosen on
 
 
 LONG = "error: " + " ".join(f"word{i}" for i in range(60))  # one message of ~400 characters

@@ -12,29 +12,11 @@ import dataclasses
 import pytest
 import torch
 
+from tests.models.uvmc_helpers import seeded_forward, tiny_model
 from xr1cli.models.align import alignment_kl
-from xr1cli.models.flow import sample_time
 from xr1cli.models.presets import get_preset, with_overrides
-from xr1cli.models.uvmc import UVMCModel
 from xr1cli.models.vision import reconstruction_loss
 from xr1cli.train.synthetic import synthetic_batch
-
-
-def _model(**kw) -> UVMCModel:
-    torch.manual_seed(0)
-    cfg = with_overrides(get_preset("tiny"), steps=100, **kw)
-    cfg = dataclasses.replace(cfg, quantizer=dataclasses.replace(cfg.quantizer, warmup_steps=0))
-    return UVMCModel(cfg)
-
-
-def _forward(model: UVMCModel, batch: dict):
-    g = torch.Generator().manual_seed(1)
-    b = len(batch["has_actions"])
-    noise = torch.randn(batch["actions"].shape, generator=g)
-    with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(2)
-        time = sample_time(b)
-    return model(batch, noise, time)
 
 
 def _mean(term) -> torch.Tensor:
@@ -55,25 +37,27 @@ def test_alignment_is_kl_of_motion_against_vision_not_the_reverse():
 
 
 def test_alignment_is_the_mean_over_valid_rows_and_camera_pairs():
-    model = _model()
+    model = tiny_model()
     batch = synthetic_batch(6, human_fraction=0.0, missing_camera_fraction=0.0)
-    base = _forward(model, batch)
-    kl = alignment_kl(base.motion.z_q, base.vision.z_q, torch.ones(6, 2, dtype=torch.bool))
+    base = seeded_forward(model, batch)
+    kl = alignment_kl(
+        base.motion.z_q, base.vision.z_q, torch.ones(6, 2, dtype=torch.bool), reduce=model.cfg.align.reduce
+    )
     torch.testing.assert_close(_mean(base.terms["align"]), kl.mean(), rtol=1e-5, atol=1e-6)
     # a human-video row and a masked camera neither add to the mean nor dilute it
     more = {k: v.clone() if isinstance(v, torch.Tensor) else list(v) for k, v in batch.items()}
     more["has_actions"][5] = False
     more["camera_mask"][4, 1] = False
-    out = _forward(model, more)
+    out = seeded_forward(model, more)
     expected = (kl[:4].mean(1).sum() + kl[4, 0]) / 5
     torch.testing.assert_close(_mean(out.terms["align"]), expected, rtol=1e-5, atol=1e-6)
 
 
 @pytest.mark.parametrize("detach", [False, True])
 def test_alignment_gradient_reaches_both_branches_unless_detached(detach):
-    model = _model(align_detach_motion=detach)
+    model = tiny_model(align_detach_motion=detach)
     assert model.cfg.align.detach_motion is detach
-    out = _forward(model, synthetic_batch(4, human_fraction=0.0))
+    out = seeded_forward(model, synthetic_batch(4, human_fraction=0.0))
     _mean(out.terms["align"]).backward()
     motion = sum(p.grad.abs().sum() for p in model.motion_encoder.parameters() if p.grad is not None)
     vision = sum(p.grad.abs().sum() for p in model.vision_encoder.parameters() if p.grad is not None)
@@ -82,11 +66,12 @@ def test_alignment_gradient_reaches_both_branches_unless_detached(detach):
 
 
 def test_alignment_is_the_papers_with_the_motion_branch_detached_at_the_small_presets():
-    """Weight 10 and the channel posterior everywhere; the gradient reaches both branches at the paper's sizes, the
-    vision branch only at tiny and cpu (with both, 300-step cpu runs collapsed to one code per position, KL 0)."""
+    """The paper's unit weight on the mean over code positions and the channel posterior everywhere; the gradient
+    reaches both branches at the paper's sizes, the vision branch only at tiny and cpu (with both, 300-step cpu
+    runs collapsed to one code per position, KL 0)."""
     for name in ("paper", "xr1-light", "cpu", "tiny"):
         cfg = get_preset(name)
-        assert (cfg.align.weight, cfg.align.posterior) == (10.0, "channel")
+        assert (cfg.align.weight, cfg.align.reduce, cfg.align.posterior) == (1.0, "mean", "channel")
         assert cfg.align.detach_motion is (name in ("cpu", "tiny"))
     assert with_overrides(get_preset("cpu"), align_detach_motion=False).align.detach_motion is False
 
@@ -95,9 +80,9 @@ def test_beta_weights_both_vq_terms():
     batch = synthetic_batch(4)
     terms = {}
     for beta in (0.25, 0.5):
-        model = _model()
+        model = tiny_model()
         model.cfg = dataclasses.replace(model.cfg, quantizer=dataclasses.replace(model.cfg.quantizer, beta=beta))
-        out = _forward(model, batch)
+        out = seeded_forward(model, batch)
         # the codebook and commitment terms have the same value ||z - e||^2: the paper's beta * (both)
         commit = out.motion.commit_loss[batch["has_actions"]].sum(-1).mean() / model.cfg.n_codes
         terms[beta] = _mean(out.terms["motion_vq"])
@@ -120,7 +105,7 @@ def test_external_cameras_weigh_the_motion_mask_nine_to_one_and_wrist_cameras_no
 
 
 def test_decode_actions_ignores_padded_noise():
-    model = _model().eval()
+    model = tiny_model().eval()
     batch = synthetic_batch(3)
     with torch.no_grad():
         codes = model.encode(batch)["motion"]

@@ -44,7 +44,9 @@ class DemoPlan:
     finetune_lr: float | None = None  # None: the preset's
     chunking: str = DEFAULT_CHUNKING
     eval_episodes: int = 50
-    eval_seed: int = 100_000
+    # the reporting block (xr1cli.deploy.evaluate.REPORTING_EVAL_SEED, not imported here: a test keeps them equal):
+    # the demo's budgets were chosen on the choosing block, so the figure it prints is measured on the other one
+    eval_seed: int = 200_000
     train_seed: int = 0  # every training stage's --seed: the run is a function of it (recording and eval seeds fixed)
     uvmc: str = "both"  # none: the same policy without latent tokens and without stage 1 (the baseline)
     action_head: str | None = None  # None: the preset's (flow or regression, docs/policy.md)

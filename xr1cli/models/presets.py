@@ -91,10 +91,12 @@ class AlignConfig:
     # channel (reference code: softmax over the channels of the quantized codes) | distance (softmax of
     # -||z - e_j||^2 / (C tau) over the entries, on the continuous encoder outputs); models/align.py
     posterior: str = "channel"
-    weight: float = 10.0
+    # the paper's total loss L_vis + L_mo + L_align has unit weights; the reference weighs the sum over the 13 code
+    # positions 10 (130 x this), which sent ~2,600 x the reconstruction's gradient into the vision encoder
+    weight: float = 1.0
     enabled: bool = True
     temperature: float = 1.0  # distance posterior only: tau, in units of the squared distance per channel
-    reduce: str = "sum"  # over the code positions of a (sample, camera): sum (reference) | mean
+    reduce: str = "mean"  # over the code positions of a (sample, camera): mean | sum (the reference)
     # True: the motion codes are a fixed target (no alignment gradient into the motion branch). The reference and the
     # paper let it reach both; the small presets detach, because with both branches the KL has a trivial minimum
     # (both encoders emit one input-independent code per position) that short runs fall into (docs/stage1.md)
