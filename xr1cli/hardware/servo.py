@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from xr1cli.errors import SafetyError, XR1Error
+from xr1cli.errors import HardwareError, SafetyError, XR1Error
 from xr1cli.hardware.driver import ERROR_BURST, ERROR_WINDOW, RearmAborted
 from xr1cli.hardware.estop import triggered
 
@@ -128,6 +128,7 @@ class ServoMixin:
                     self._hold_measured("re-armed, no command yet")
             except BaseException as e:
                 for d in self.drivers:
+                    d.interrupt = None  # the safe state's own wait must not be cut short by the same stop
                     with contextlib.suppress(Exception):
                         d.disable(0.02)
                 with self._lock:
@@ -141,7 +142,8 @@ class ServoMixin:
                 if isinstance(e, XR1Error):
                     line = f"robot '{name}' not re-armed: {e}; it stays disabled (every motor disabled)"
                     log.error(line)
-                    raise type(e)(line) from e
+                    kind = HardwareError if isinstance(e, HardwareError) else SafetyError
+                    raise kind(line) from e
                 raise
             finally:
                 for d in self.drivers:

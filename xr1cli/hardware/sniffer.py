@@ -30,7 +30,7 @@ _FF7 = b"\xff" * 7
 
 @dataclass(frozen=True)
 class Sniffed:
-    """One frame the host sent: receive time [s] (time.monotonic()), id, data."""
+    """One frame the host sent: when it was sent [s] (time.monotonic()), id, data."""
 
     t: float
     arb: int
@@ -81,12 +81,15 @@ class Sniffer:
 
     def _listen(self, channel: str, bus: can.BusABC) -> None:
         out = self.frames[channel]
+        # the virtual bus stamps each frame with the sender's time.time() at send: on the monotonic clock here, so
+        # that a sniffer thread the machine runs late does not move frames later than they were sent
+        offset = time.time() - time.monotonic()
         while self._running:
             msg = bus.recv(0.05)
             if msg is None or msg.is_error_frame or not self._is_host(msg.arbitration_id):
                 continue
             with self.lock:
-                out.append(Sniffed(time.monotonic(), msg.arbitration_id, bytes(msg.data)))
+                out.append(Sniffed(msg.timestamp - offset, msg.arbitration_id, bytes(msg.data)))
 
     def snapshot(self) -> dict[str, list[Sniffed]]:
         with self.lock:

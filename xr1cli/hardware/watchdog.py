@@ -58,8 +58,8 @@ class HostWatchdog:
                 continue
             stalled = now - max(robot._last_cycle, paused_at)
             if stalled > self.stall_limit:
+                self.fired = True  # before the trip: whoever sees `disabled` sees who caused it
                 robot.trip(f"command stream stopped: no servo cycle for {stalled * 1000:.0f} ms (host watchdog)")
-                self.fired = True
                 for d in self.drivers:
                     with contextlib.suppress(Exception):
                         d.emergency_disable()
