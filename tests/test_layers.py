@@ -21,8 +21,6 @@ DOC = ROOT.parent / "docs" / "architecture.md"
 # Upward imports that stay for now, each (importer, imported) with the reason. An entry that no longer occurs
 # fails the test too, so that this list only shrinks.
 EXCEPTIONS: dict[tuple[str, str], str] = {
-    ("xr1cli.models.policy.targets", "xr1cli.train.codes"): "loads the frozen stage-1 model and its code caches",
-    ("xr1cli.models.policy.targets", "xr1cli.train.windows"): "reads the stage-1 checkpoint's window config",
     ("xr1cli.deploy.sources", "xr1cli.teleop.experts"): "the scripted expert as a chunk source",
     ("xr1cli.deploy.sources", "xr1cli.teleop.experts.policy"): "the scripted expert as a chunk source",
 }

@@ -17,24 +17,18 @@ from pathlib import Path
 from typing import Any
 
 import torch
-from safetensors.torch import load_file
 
 from xr1cli.checkpoints import STAGE1, open_checkpoint
 from xr1cli.errors import CheckpointError
 from xr1cli.models.presets import Stage1Config
 from xr1cli.models.quantizer import CodebookStatus, collapse_note
+
+# read by the stage-2 targets too, so defined below both; imported from here by the training stack and tests
+from xr1cli.models.stage1_io import default_codes_path, load_codes, load_stage1_model  # noqa: F401
 from xr1cli.models.uvmc import UVMCModel
 from xr1cli.train.checkpoint import save_weights
 
 log = logging.getLogger(__name__)
-
-
-def load_stage1_model(checkpoint: str | Path) -> tuple[UVMCModel, Any]:
-    """(model in eval mode, Checkpoint) of a stage-1 checkpoint folder."""
-    ck = open_checkpoint(checkpoint, STAGE1)
-    model = UVMCModel(Stage1Config.from_dict(ck.config["model"]))
-    model.load_state_dict(ck.weights())
-    return model.eval(), ck
 
 
 def codebook_status(model_config: dict[str, Any], weights: dict[str, torch.Tensor]) -> CodebookStatus:
@@ -87,20 +81,11 @@ def checked_collapse(path: Path) -> str:
     return f"{', '.join(collapsed)}: COLLAPSED per code position (code_check.json)" if collapsed else ""
 
 
-def default_codes_path(checkpoint: str | Path, data_dir: str | Path) -> Path:
-    """``CHECKPOINT/codes/<folder name>-<8 hex of its resolved path>.safetensors``: the hash keeps folders of the same
-    name apart (every demo's data is called ``episodes``), which would otherwise overwrite each other's codes."""
-    import hashlib
-
-    root = Path(data_dir).resolve()
-    return Path(checkpoint) / "codes" / f"{root.name}-{hashlib.sha1(str(root).encode()).hexdigest()[:8]}.safetensors"
-
-
 def window_dataset(ck: Any, data_dir: str | Path) -> Any:
     """The :class:`WindowDataset` of ``data_dir`` with the checkpoint's window config and statistics."""
+    from xr1cli.data.run_window import read_window
     from xr1cli.data.stats import DatasetStats
     from xr1cli.data.windows import WindowDataset
-    from xr1cli.train.windows import read_window
 
     stats = DatasetStats.from_json(ck.stats) if ck.stats else None
     return WindowDataset(data_dir, read_window(ck.config), stats=stats)
@@ -167,12 +152,3 @@ def cached_codes(
     path.parent.mkdir(parents=True, exist_ok=True)
     save_weights(path, tensors, {"xr1": json.dumps(meta)})
     return tensors, False
-
-
-def load_codes(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
-    """(tensors, metadata) of a codes file written by :func:`encode_dataset`."""
-    from safetensors import safe_open
-
-    with safe_open(str(path), "pt") as f:
-        meta = json.loads((f.metadata() or {}).get("xr1", "{}"))
-    return load_file(str(path)), meta

@@ -45,9 +45,9 @@ class Stage1Targets:
     """The frozen stage-1 model, the statistics bridge and the code caches."""
 
     def __init__(self, checkpoint: str | Path, stats: dict[str, Any], mixed: Any = None) -> None:
+        from xr1cli.data.run_window import read_window
         from xr1cli.data.stats import DatasetStats
-        from xr1cli.train.codes import load_stage1_model
-        from xr1cli.train.windows import read_window
+        from xr1cli.models.stage1_io import load_stage1_model
 
         self.model, ck = load_stage1_model(checkpoint)
         for p in self.model.parameters():
@@ -70,7 +70,7 @@ class Stage1Targets:
             self._load_caches(mixed)
 
     def _load_caches(self, mixed: Any) -> None:
-        from xr1cli.train.codes import default_codes_path, load_codes
+        from xr1cli.models.stage1_io import default_codes_path, load_codes
 
         rows = torch.full((len(mixed),), -1, dtype=torch.int64)
         parts: dict[str, list[torch.Tensor]] = {}
