@@ -43,6 +43,24 @@ def test_a_small_fault_campaign_keeps_every_invariant(robot: str, cycles: int, s
     assert result.wire_frames > 100
 
 
+PIPER_KINDS = 13  # arm state, undefined state, collision, communication and limit bits, driver bit,
+# over-temperature, lost enable, gripper bit, gripper lost enable, feedback lost and late, host stall
+DAMIAO_KINDS = 7  # motor fault, undefined state, silent motor, replies lost and late, lost enable, host stall
+
+
+@pytest.mark.slow  # one cycle per fault kind: ~15 s per robot
+@pytest.mark.parametrize(("robot", "kinds"), [("agilex_dual", PIPER_KINDS), ("ur5e", DAMIAO_KINDS)])
+def test_every_fault_kind_trips_once_and_rearms(robot: str, kinds: int) -> None:
+    description = load_robot(robot)
+    campaign = Campaign(description, campaign_hardware(description), seed=7, rearm_before_clear=0.5,
+                        estop_during_rearm=0.0)  # fmt: skip
+    result = campaign.run(kinds, each_kind=True)
+    assert result.violations == [], result.violations
+    assert len({c.kind for c in result.cycles}) == len(result.cycles) >= kinds - 1  # a starved host may skip one
+    for c in result.cycles:
+        assert c.trip_lines == 1 and c.rearms[-1] == "ran", (c.kind, c.trip_lines, c.rearms)
+
+
 def _f(t: float, arb: int, *data: int) -> Sniffed:
     return Sniffed(t, arb, bytes(data).ljust(8, b"\0"))
 

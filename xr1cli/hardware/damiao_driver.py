@@ -10,6 +10,7 @@ rule of :func:`silence`) is a :class:`~xr1cli.hardware.driver.Fault`.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 
 import numpy as np
@@ -91,7 +92,8 @@ class DamiaoDriver(ArmDriver):
         self._retry(lambda idx: bus.special_all(dm.Special.ENABLE, 0.05), "enable")
         for s in bus.status:
             if s.feedback is None or s.feedback.state is not dm.MotorState.ENABLED:
-                raise HardwareError(f"motor '{s.config.joint}' did not enable")
+                said = f" (it reports {s.feedback.state.name})" if s.feedback is not None else ""
+                raise HardwareError(f"motor '{s.config.joint}' did not enable{said}")
 
     def _retry(self, exchange: Callable[[list[int]], set[int]], what: str, tries: int = TRIES) -> None:
         """Send an idempotent frame (``exchange(indices)`` -> who answered) until every motor answered, at most
@@ -130,9 +132,10 @@ class DamiaoDriver(ArmDriver):
 
     def confirm_running(self, since: float) -> None:
         assert self.bus is not None
-        stale = [s for s in self.bus.status if s.last_seen <= since]
-        if stale:  # the enable's own answers came before this: refresh once more
-            self._retry(lambda idx: self.bus.refresh(idx, 0.05), "refresh")  # type: ignore[union-attr]
+        # a reading after the enable's own answers: a fault that comes back at once (cleared, then latched again
+        # by the motor) shows here, not after rearm() returned
+        time.sleep(1.0 / self.hardware.servo_hz)
+        self._retry(lambda idx: self.bus.refresh(idx, 0.05), "refresh")  # type: ignore[union-attr]
         for s in self.bus.status:
             fb, joint = s.feedback, s.config.joint
             if s.undefined_state:

@@ -356,7 +356,8 @@ class Campaign:
         return Fault("host stall", "host", inject, clear, expect, persists=False)
 
     # -- one run ---------------------------------------------------------------------------------------
-    def run(self, cycles: int) -> CampaignResult:
+    def run(self, cycles: int, each_kind: bool = False) -> CampaignResult:
+        """``cycles`` fault cycles (``each_kind``: the fault kinds in turn instead of at random)."""
         result = CampaignResult(self.description.name, self.seed)
         hw = self.hardware
         n = next(_runs)
@@ -373,8 +374,9 @@ class Campaign:
                     act = _Driver(robot)
                     try:
                         makers = self.faults()
-                        for _ in range(cycles):
-                            self._cycle(makers[self.rng.randrange(len(makers))](), act, result)
+                        for i in range(cycles):
+                            k = i % len(makers) if each_kind else self.rng.randrange(len(makers))
+                            self._cycle(makers[k](), act, result)
                     finally:
                         act.close()
                     self._closed_at.append(time.monotonic())
