@@ -20,10 +20,10 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from xr1cli.experts import ExpertPolicy, make_expert  # noqa: E402
 from xr1cli.robots.description import load_robot, robot_names  # noqa: E402
 from xr1cli.sim.backend import SimRobot  # noqa: E402
 from xr1cli.sim.tasks import tasks_for  # noqa: E402
-from xr1cli.teleop.experts import ExpertPolicy, make_expert  # noqa: E402
 from xr1cli.teleop.recorder import run_expert  # noqa: E402
 
 

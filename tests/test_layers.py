@@ -12,18 +12,13 @@ import ast
 import re
 from pathlib import Path
 
-import pytest
-
 from tests.test_imports import ROOT, _imports, module_names
 
 DOC = ROOT.parent / "docs" / "architecture.md"
 
 # Upward imports that stay for now, each (importer, imported) with the reason. An entry that no longer occurs
 # fails the test too, so that this list only shrinks.
-EXCEPTIONS: dict[tuple[str, str], str] = {
-    ("xr1cli.deploy.sources", "xr1cli.teleop.experts"): "the scripted expert as a chunk source",
-    ("xr1cli.deploy.sources", "xr1cli.teleop.experts.policy"): "the scripted expert as a chunk source",
-}
+EXCEPTIONS: dict[tuple[str, str], str] = {}
 
 
 def read_layers(text: str) -> list[tuple[str, tuple[str, ...]]]:
@@ -116,7 +111,29 @@ def test_no_import_runs_upward():
     assert not wrong, "imports of a higher layer (docs/architecture.md, 'Layers'):\n" + "\n".join(wrong)
 
 
-@pytest.mark.parametrize("pair", sorted(EXCEPTIONS))
-def test_every_exception_still_occurs(pair: tuple[str, str]):
+def test_every_exception_still_occurs():
     edges = {(a, b) for _, _, a, b in imports_with_lines()}
-    assert pair in edges, f"{pair} no longer occurs: remove it from EXCEPTIONS"
+    gone = sorted(pair for pair in EXCEPTIONS if pair not in edges)
+    assert not gone, f"exceptions that no longer occur (remove them from EXCEPTIONS): {gone}"
+
+
+def test_moved_modules_keep_their_old_names():
+    """The scripted experts, the IK and the poses moved below deploy and teleop; scripts using the old names get
+    the moved modules themselves (one registry, one class of each), not copies."""
+    import xr1cli.teleop.experts.base
+    import xr1cli.teleop.experts.policy
+
+    import xr1cli.experts
+    import xr1cli.experts.base
+    import xr1cli.experts.ik
+    import xr1cli.experts.poses
+    import xr1cli.teleop.experts
+    import xr1cli.teleop.ik
+    import xr1cli.teleop.poses
+    from xr1cli.teleop.experts import ExpertPolicy, make_expert
+
+    assert xr1cli.teleop.experts is xr1cli.experts
+    assert xr1cli.teleop.experts.base is xr1cli.experts.base
+    assert xr1cli.teleop.experts.policy.ExpertPolicy is ExpertPolicy is xr1cli.experts.ExpertPolicy
+    assert xr1cli.teleop.ik is xr1cli.experts.ik and xr1cli.teleop.poses is xr1cli.experts.poses
+    assert type(make_expert("stack")).__module__ == "xr1cli.experts.stack"

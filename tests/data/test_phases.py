@@ -16,8 +16,8 @@ from xr1cli.data.episode import EpisodeMeta, EpisodeWriter, read_episode
 from xr1cli.data.recover import recover_episode
 from xr1cli.data.windows import WindowConfig, WindowDataset
 from xr1cli.errors import DataError
+from xr1cli.experts import ExpertPolicy, make_expert
 from xr1cli.robots.description import load_robot
-from xr1cli.teleop.experts import ExpertPolicy, make_expert
 from xr1cli.teleop.recorder import RecordConfig, record
 
 NAMES = ("j1", "j2", "j3", "j4", "j5", "j6", "gripper")

@@ -8,10 +8,10 @@ import pytest
 from xr1cli.deploy.evaluate import DeployConfig, evaluate
 from xr1cli.deploy.results import SCHEMA, wilson_interval
 from xr1cli.deploy.sources import ExpertSource
+from xr1cli.experts import make_expert
+from xr1cli.experts.policy import ExpertPolicy
 from xr1cli.robots.backends import make_robot
 from xr1cli.sim.task_scene import SimScene
-from xr1cli.teleop.experts import make_expert
-from xr1cli.teleop.experts.policy import ExpertPolicy
 from xr1cli.teleop.recorder import run_expert
 
 SEEDS = (100_000, 100_001)

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from xr1cli.errors import UsageError
+from xr1cli.experts import EXPERTS, ExpertPolicy, make_expert
+from xr1cli.experts.ik import DiffIK
+from xr1cli.experts.poses import angle_between
 from xr1cli.robots.description import load_robot, robot_names
 from xr1cli.sim.backend import SimRobot
 from xr1cli.sim.tasks import tasks_for
-from xr1cli.teleop.experts import EXPERTS, ExpertPolicy, make_expert
-from xr1cli.teleop.ik import DiffIK
-from xr1cli.teleop.poses import angle_between
 from xr1cli.teleop.recorder import run_expert
 
 PAIRS = [(r, t) for r in robot_names() for t in tasks_for(load_robot(r))]

@@ -8,9 +8,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from xr1cli.experts.ik import DiffIK
+from xr1cli.experts.poses import angle_between, normalize
 from xr1cli.robots.description import load_robot, robot_names
-from xr1cli.teleop.ik import DiffIK
-from xr1cli.teleop.poses import angle_between, normalize
 
 ROBOTS = robot_names()
 _CACHE: dict[str, DiffIK] = {}

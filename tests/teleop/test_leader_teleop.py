@@ -17,12 +17,12 @@ import pytest
 
 from tests.cli.helpers import run_cli
 from xr1cli.data.episode import read_episode
+from xr1cli.experts import ExpertPolicy, make_expert
 from xr1cli.hardware.config import load_hardware
 from xr1cli.robots.description import load_robot
 from xr1cli.robots.interface import action_space
 from xr1cli.sim.backend import SimRobot
 from xr1cli.teleop import leader as leader_teleop
-from xr1cli.teleop.experts import ExpertPolicy, make_expert
 
 MAGIC = Path(__file__).parents[2] / "robots" / "agilex_dual"
 SETTLE = 0.5  # [s] the bounds hold after this (the first frames start from the reset pose)

@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 from tests.cli.helpers import run_cli
+from xr1cli import experts
 from xr1cli.data.episode import read_episode
+from xr1cli.experts.base import Expert, PlanContext, Segment
 from xr1cli.robots.description import load_robot
-from xr1cli.teleop import experts
-from xr1cli.teleop.experts.base import Expert, PlanContext, Segment
 
 XR1 = [sys.executable, "-m", "xr1cli.cli.main"]
 

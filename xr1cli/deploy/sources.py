@@ -74,8 +74,8 @@ class ExpertSource:
         self._expert = None
 
     def start(self, robot: Robot, scene: Scene, episode: Episode, observation: Observation) -> None:
-        from xr1cli.teleop.experts import make_expert
-        from xr1cli.teleop.experts.policy import ExpertPolicy
+        from xr1cli.experts import make_expert
+        from xr1cli.experts.policy import ExpertPolicy
 
         model = scene.model
         if model is None or not episode.keypoints:

@@ -1,1 +1,2 @@
-"""Making demonstrations: mink differential IK, scripted experts, keyboard teleoperation."""
+"""Making demonstrations: keyboard and leader-arm teleoperation and the recording session (the scripted experts
+and the IK they and the keyboard use are :mod:`xr1cli.experts`)."""

@@ -18,10 +18,10 @@ import cv2
 import numpy as np
 
 from xr1cli.data.episode import EpisodeWriter
+from xr1cli.experts.ik import DiffIK
+from xr1cli.experts.poses import quat_to_mat, rotate_world
 from xr1cli.robots.interface import Observation, action_space
 from xr1cli.robots.scene import Episode
-from xr1cli.teleop.ik import DiffIK
-from xr1cli.teleop.poses import quat_to_mat, rotate_world
 from xr1cli.teleop.terminal import RawTerminal
 from xr1cli.teleop.trial import Outcome
 

@@ -55,7 +55,7 @@ def expert_actions(robot: Robot, episode: Episode) -> np.ndarray:
     """The scripted expert's actions (N, action_dim) from the robot's current (reset) state and the episode's
     keypoints, without moving it: the expert's plan is open-loop (its own IK model), so these are the actions a
     scripted trial sends."""
-    from xr1cli.teleop.experts import ExpertPolicy, make_expert
+    from xr1cli.experts import ExpertPolicy, make_expert
 
     policy = ExpertPolicy(robot.description, make_expert(episode.task))
     policy.reset(robot.observe(), episode.keypoints, episode.seed or 0)

@@ -36,9 +36,9 @@ from xr1cli.teleop.trial import Outcome, Trial
 
 if TYPE_CHECKING:
     from xr1cli.deploy.targets import Target
+    from xr1cli.experts.policy import ExpertPolicy
     from xr1cli.hardware.config import HardwareDescription
     from xr1cli.sim.backend import SimRobot
-    from xr1cli.teleop.experts.policy import ExpertPolicy
 
 TELEOPS = ("keyboard", "scripted", "leader")
 BACKENDS = ("sim", "can")
@@ -85,9 +85,9 @@ InterruptChoice = Callable[[], bool]
 def validate(config: RecordConfig) -> RobotDescription:
     """Check the request before anything is built; one-line UsageErrors naming the valid choices."""
     from xr1cli.deploy.targets import require_can_backend
+    from xr1cli.experts import EXPERTS
     from xr1cli.sim.perturb import get_perturbations
     from xr1cli.sim.tasks import get_task, require_supported
-    from xr1cli.teleop.experts import EXPERTS
 
     if config.teleop not in TELEOPS:
         raise unknown_choice("teleop", config.teleop, TELEOPS)
@@ -223,7 +223,7 @@ def _trial(config: RecordConfig, description: RobotDescription, target: Target, 
         return stack.enter_context(LeaderSession(target.robot, target.scene, hardware, emulated)).trial
     sim: SimRobot = target.film  # scripted and keyboard trials are simulation-only (validate)
     if config.teleop == "scripted":
-        from xr1cli.teleop.experts import ExpertPolicy, make_expert
+        from xr1cli.experts import ExpertPolicy, make_expert
 
         policy = ExpertPolicy(description, make_expert(config.task))
 

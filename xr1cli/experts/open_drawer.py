@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from xr1cli.teleop.experts import skills
-from xr1cli.teleop.experts.base import CLOSED, Expert, PlanContext, Segment, at
-from xr1cli.teleop.poses import quat_to_mat
+from xr1cli.experts import skills
+from xr1cli.experts.base import CLOSED, Expert, PlanContext, Segment, at
+from xr1cli.experts.poses import quat_to_mat
 
 ABOVE = 0.10  # [m] approach height above the bar
 PULL_EXTRA = 0.015  # [m] pulled past the keypoint, for the slack of the grasp

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from xr1cli.teleop.experts.base import CLOSED, OPEN, PlanContext, Segment, at
+from xr1cli.experts.base import CLOSED, OPEN, PlanContext, Segment, at
 
 APPROACH = 0.10  # [m] pre-grasp / pre-place height above the grasp point
 LIFT = 0.14  # [m] carrying height above the grasp point

@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from xr1cli.teleop.experts import skills
-from xr1cli.teleop.experts.base import CLOSED, Expert, PlanContext, Segment, at
+from xr1cli.experts import skills
+from xr1cli.experts.base import CLOSED, Expert, PlanContext, Segment, at
 
 ABOVE = 0.08  # [m] approach height above the cap
 PRESS_EXTRA = 0.002  # [m] the fingertips aim this far below the pressed keypoint (the hard stop is deeper)

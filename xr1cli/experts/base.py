@@ -1,7 +1,7 @@
 """Scripted experts: a task's plan as task-space waypoints, executed through the IK at the control rate.
 
 An expert looks at the scene once, at reset, through the task's ``keypoints()`` (named world poses), and returns a
-plan: a list of :class:`Segment`. :class:`xr1cli.teleop.experts.policy.ExpertPolicy` executes it.
+plan: a list of :class:`Segment`. :class:`xr1cli.experts.policy.ExpertPolicy` executes it.
 """
 
 from __future__ import annotations
@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from xr1cli.experts.poses import normalize, quat_from_axis_angle, quat_mul, quat_to_mat
 from xr1cli.robots.description import RobotDescription
-from xr1cli.teleop.poses import normalize, quat_from_axis_angle, quat_mul, quat_to_mat
 
 OPEN, CLOSED = 0.0, 1.0
 DOWN = np.array([0.0, 1.0, 0.0, 0.0])  # wxyz: ee z along world -z, ee x along world +x
@@ -117,7 +117,7 @@ def _wrap(angle: float) -> float:
 
 
 class Expert(abc.ABC):
-    """Base class of every scripted expert: one per task, registered in :mod:`xr1cli.teleop.experts`."""
+    """Base class of every scripted expert: one per task, registered in :mod:`xr1cli.experts`."""
 
     task: str
     hand_collision: bool = True  # keep the IK's hand-hand distance limit (a handover must bring the hands close)

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from xr1cli.teleop.experts import skills
-from xr1cli.teleop.experts.base import Expert, PlanContext, Segment
+from xr1cli.experts import skills
+from xr1cli.experts.base import Expert, PlanContext, Segment
 
 
 class StackExpert(Expert):

@@ -15,8 +15,8 @@ from __future__ import annotations
 import numpy as np
 
 from xr1cli.errors import UsageError
-from xr1cli.teleop.experts import skills
-from xr1cli.teleop.experts.base import CLOSED, OPEN, Expert, PlanContext, Segment, at
+from xr1cli.experts import skills
+from xr1cli.experts.base import CLOSED, OPEN, Expert, PlanContext, Segment, at
 
 GIVER_OFFSET = 0.013  # [m] the giver's TCP sits this far above the cube centre
 TAKER_OFFSET = -0.013  # [m] the taker's TCP sits this far below it

@@ -12,11 +12,11 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from xr1cli.experts.base import Expert, PlanContext, Segment, at
+from xr1cli.experts.ik import DiffIK
+from xr1cli.experts.poses import angle_between, interpolate, normalize, steps_between
 from xr1cli.robots.description import RobotDescription
 from xr1cli.robots.interface import Observation, action_space
-from xr1cli.teleop.experts.base import Expert, PlanContext, Segment, at
-from xr1cli.teleop.ik import DiffIK
-from xr1cli.teleop.poses import angle_between, interpolate, normalize, steps_between
 
 PROBE_ITERATIONS = 60  # IK steps the reachability probe allows per target
 

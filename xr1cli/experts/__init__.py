@@ -1,6 +1,10 @@
 """Scripted experts, one module per task, and their registry (lazy: a module is imported when its task is asked).
 
-Add one: write ``xr1cli/teleop/experts/<task>.py`` with an :class:`~xr1cli.teleop.experts.base.Expert` subclass
+The experts are a source of actions for recording (``xr1cli.teleop``) and for deploy (``ExpertSource``), so they
+sit below both, with what they plan with: the poses (``poses``) and the differential IK (``ik``). They import
+only ``xr1cli.robots`` and ``xr1cli.errors`` (docs/architecture.md, "Layers").
+
+Add one: write ``xr1cli/experts/<task>.py`` with an :class:`~xr1cli.experts.base.Expert` subclass
 and add a line to :data:`EXPERTS` (see docs/recording.md).
 """
 
@@ -9,16 +13,16 @@ from __future__ import annotations
 import importlib
 
 from xr1cli.errors import unknown_choice
-from xr1cli.teleop.experts.base import Expert, Segment
-from xr1cli.teleop.experts.policy import ExpertPolicy
+from xr1cli.experts.base import Expert, Segment
+from xr1cli.experts.policy import ExpertPolicy
 
 # task name -> "module:class"
 EXPERTS: dict[str, str] = {
-    "pick_place": "xr1cli.teleop.experts.pick_place:PickPlaceExpert",
-    "stack": "xr1cli.teleop.experts.stack:StackExpert",
-    "open_drawer": "xr1cli.teleop.experts.open_drawer:OpenDrawerExpert",
-    "press_button": "xr1cli.teleop.experts.press_button:PressButtonExpert",
-    "handover": "xr1cli.teleop.experts.handover:HandoverExpert",
+    "pick_place": "xr1cli.experts.pick_place:PickPlaceExpert",
+    "stack": "xr1cli.experts.stack:StackExpert",
+    "open_drawer": "xr1cli.experts.open_drawer:OpenDrawerExpert",
+    "press_button": "xr1cli.experts.press_button:PressButtonExpert",
+    "handover": "xr1cli.experts.handover:HandoverExpert",
 }
 
 
