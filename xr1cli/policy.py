@@ -11,6 +11,8 @@ windows use, from what the checkpoint stores: each embodiment's camera slots and
 image size and padding (``model``) and the normalization statistics (``stats.json``); no robot folder is read.
 The predicted chunk is un-normalized back to robot units. The backbone runs once per chunk; its prefix
 keys/values are cached across the Euler steps. Nothing here imports the training stack (``xr1cli.train``).
+For one action per control step in a loop of your own, wrap a policy in ``xr1cli.ChunkedPolicy``
+(``docs/python-api.md``).
 """
 
 from __future__ import annotations

@@ -20,6 +20,7 @@ from dataclasses import replace
 from datetime import UTC, datetime
 from pathlib import Path
 from types import TracebackType
+from typing import TYPE_CHECKING, Any
 
 import cv2
 import numpy as np
@@ -30,6 +31,9 @@ from mcap.writer import CompressionType, Writer
 from xr1cli.data import schemas
 from xr1cli.data.meta import EpisodeMeta
 from xr1cli.errors import DataError, StorageError, XR1Error, writing
+
+if TYPE_CHECKING:
+    from xr1cli.robots.description import RobotDescription
 
 log = logging.getLogger(__name__)
 PART_SUFFIX = ".mcap.part"
@@ -64,12 +68,24 @@ class EpisodeWriter:
         jpeg_quality: int = 90,
         chunk_seconds: float = 1.0,
         require_robot: bool = True,
+        robot: RobotDescription | None = None,
     ) -> None:
         """``require_robot``: a robot episode's embodiment must be a robot xr1 knows (checked at :meth:`open`, so
         a typo fails before any frame is recorded, not when training later refuses the data). Off for copies of
-        episodes that exist already (recovery, import) and for tests of how readers treat unknown robots."""
+        episodes that exist already (recovery, import) and for tests of how readers treat unknown robots.
+
+        ``robot``: the embodiment's description, already loaded (``load_robot(folder)``, a folder anywhere): the
+        episode is checked against it (its name, its action layout, its cameras' roles) instead of being looked up
+        on the robot search path. :meth:`for_robot` builds the metadata from it.
+
+        Raises:
+            DataError: ``meta`` does not match ``robot``.
+        """
         self.out_dir = Path(out_dir)
         self.require_robot = require_robot
+        self.robot = robot
+        if robot is not None:
+            meta = _matched(meta, robot, self.out_dir)
         if name is None:
             stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
             name = f"{meta.task}-{meta.embodiment}-s{meta.seed}-{stamp}-{uuid.uuid4().hex[:6]}"
@@ -87,11 +103,41 @@ class EpisodeWriter:
         self._shapes: dict[str, tuple[int, ...]] = {}
         self._done = False
 
+    @classmethod
+    def for_robot(
+        cls,
+        out_dir: str | Path,
+        robot: RobotDescription,
+        *,
+        task: str,
+        instruction: str,
+        seed: int = 0,
+        source: str = "policy",
+        cameras: tuple[str, ...] | None = None,
+        **options: Any,
+    ) -> EpisodeWriter:
+        """A writer for an episode of ``robot``: frame rate, state/action layout and camera roles from its
+        description. ``cameras``: the ones recorded (default: all of the robot's); ``source``: ``scripted``,
+        ``teleop`` or ``policy``; ``options``: the other keyword arguments of the constructor."""
+        names = tuple(cameras) if cameras is not None else robot.camera_names
+        meta = EpisodeMeta(
+            embodiment=robot.name,
+            task=task,
+            instruction=instruction,
+            seed=seed,
+            fps=robot.control_hz,
+            source=source,
+            cameras=names,
+            state_names=robot.action_names,
+            action_names=robot.action_names,
+        )
+        return cls(out_dir, meta, robot=robot, **options)
+
     # -- lifecycle -------------------------------------------------------------------------------
     def open(self) -> EpisodeWriter:
         if self._file is not None:
             return self
-        if self.require_robot and not self.meta.is_human_video:
+        if self.require_robot and self.robot is None and not self.meta.is_human_video:
             from xr1cli.robots.description import ROBOT_PATH_HINT, robot_names
 
             if self.meta.embodiment not in robot_names():
@@ -305,6 +351,22 @@ class EpisodeWriter:
             raise XR1Error(f"{self.partial_path}: episode writer is closed already")
         if self._file is None:
             self.open()
+
+
+def _matched(meta: EpisodeMeta, robot: RobotDescription, out_dir: Path) -> EpisodeMeta:
+    """``meta`` checked against ``robot``, with camera roles from its description where ``meta`` gives none."""
+    where = f"{out_dir}: episode of robot '{robot.name}'"
+    if meta.embodiment != robot.name:
+        raise DataError(f"{where}: the metadata names embodiment '{meta.embodiment}'")
+    if not meta.is_human_video and meta.action_names != robot.action_names:
+        raise DataError(f"{where}: action names {list(meta.action_names)}, the robot's are {list(robot.action_names)}")
+    known = {c.name: c.role for c in robot.cameras}
+    unknown = [c for c in meta.cameras if c not in known]
+    if unknown:
+        raise DataError(f"{where}: unknown camera '{unknown[0]}' (the robot's: {', '.join(known) or 'none'})")
+    if meta.camera_roles:
+        return meta
+    return replace(meta, camera_roles=tuple(known[c] for c in meta.cameras))
 
 
 def _register_protobuf(writer: Writer, message_class: object) -> int:
