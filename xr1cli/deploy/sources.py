@@ -118,7 +118,7 @@ class ChunkedPolicy:
             action = actor.act(observation)  # (D,) float64 in robot units
             observation = my_env_step(action)
 
-    The same checkpoint, strategy, instruction and seed give the same actions as ``xr1 deploy`` on the same
+    The same checkpoint, strategy, instruction and seed give the same policy actions as ``xr1 deploy`` on the same
     observations. With ``robot`` every action also passes the robot's safety filter (the one deploy puts in front
     of every robot: finite, inside the joint limits, at most one velocity limit's step per control period, starting
     from the first observation's state); without it the actions are the policy's own, unfiltered.
