@@ -40,7 +40,7 @@ def measure(hw: HardwareDescription, cycles: int) -> dict[str, float]:
     try:
         bus = MotorBus(transport, hw.motors)
         bus.read_limits()
-        for _ in range(3):  # enable is idempotent: a loaded host may answer late (as bring-up retries it)
+        for _ in range(3):  # enable is idempotent: a busy machine may answer late (as bring-up retries it)
             bus.special_all(dm.Special.ENABLE, 0.2)
             if all(s.feedback is not None for s in bus.status):
                 break

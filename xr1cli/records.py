@@ -322,7 +322,7 @@ def _standard(*ids: str, extra: tuple[Column, ...] = ()) -> Table:
     return Table(ids, (field("label", "what"), SEEDS, POOLED, *extra, measured_column()))
 
 
-TASK_IDS = ("demo-press-button", "task-open-drawer", "task-pick-place", "task-stack", "task-handover")
+TASK_IDS = ("demo-press-button-reporting", "demo-press-button", "task-open-drawer", "task-pick-place", "task-stack", "task-handover")
 SCRATCH_IDS = (
     "scratch-press-button",
     "scratch-baseline-press-button",
@@ -363,6 +363,8 @@ BENCH_IDS = (
 )
 CURVE_IDS = ("curve-xr1-400", "curve-xr1-1000", "curve-nouvmc-1000", "curve-gap-1000", "curve-gap-train-stem")
 SYSTEM_IDS = (
+    "policy-chunk-onnx",
+    "policy-onnx-parity-demo",
     "policy-chunk-latency",
     "train-throughput",
     "sim-step",
@@ -379,7 +381,7 @@ SYSTEM_IDS = (
 TABLES: dict[str, Table] = {
     "readme": Table(
         (
-            "demo-press-button",
+            "demo-press-button-reporting",
             "curve-gap-1000",
             "task-open-drawer",
             "heldout-gap-nouvmc-50",
@@ -388,7 +390,7 @@ TABLES: dict[str, Table] = {
             "task-handover",
             "bench-xr1",
             "bench-baseline-stage1-expert",
-            "policy-chunk-latency",
+            "policy-chunk-onnx",
         ),
         (field("label", "what"), POOLED, measured_column(), doc_column()),
     ),
@@ -401,7 +403,7 @@ TABLES: dict[str, Table] = {
         *BENCH_IDS, extra=(field("vs_baseline", "minus baseline"), field("vs_control", "minus control"))
     ),
     "chunking": Table(
-        ("chunking-press-button", "chunking-open-drawer", "chunking-pick-place"),
+        ("chunking-press-button-reporting", "chunking-press-button", "chunking-open-drawer", "chunking-pick-place"),
         (
             field("label", "task (checkpoints)"),
             field("replan", "`replan:10`"),

@@ -33,7 +33,7 @@ def _open(server: SlcanServer) -> BufferedSlcanBus:
     while not server.is_open:  # the bus sent S8 / O without waiting for the answers
         assert time.monotonic() < deadline, "the adapter was never opened"
         time.sleep(0.01)
-    # the adapter answers O after setting is_open: let that CR arrive before a test writes raw lines (a loaded host
+    # the adapter answers O after setting is_open: let that CR arrive before a test writes raw lines (a busy machine
     # once put it between the halves of a split frame)
     time.sleep(0.1)
     assert bus.recv(0.05) is None

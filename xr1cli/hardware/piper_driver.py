@@ -33,7 +33,7 @@ from xr1cli.hardware.driver import ArmDriver, Fault
 from xr1cli.robots.description import Arm
 
 TRIES = 3  # idempotent bring-up steps (collision levels, mode, enable) are tried this many times
-STEP_TIMEOUT = 0.5  # [s] per try: the arm reports every 5 ms; a loaded host reads its answer late
+STEP_TIMEOUT = 0.5  # [s] per try: the arm reports every 5 ms; a busy host reads its answer late
 MAX_TEMPERATURE = 80  # [degC] driver or motor temperature that disables the robot
 ANGLE_MARGIN = 0.2  # [rad] feedback this far past the documented limits cannot be a joint angle
 JUMP_SLACK = 0.05  # [rad] feedback may move the joint's speed limit * elapsed plus this between two frames
