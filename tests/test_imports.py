@@ -64,11 +64,11 @@ def _imports(tree: ast.AST) -> list[ast.Import | ast.ImportFrom]:
     return found
 
 
-def import_graph() -> dict[str, set[str]]:
-    """Module -> the xr1cli modules it imports."""
+def imports_with_lines() -> list[tuple[Path, int, str, str]]:
+    """(file, line, importer, imported) for every import of one xr1cli module by another."""
     names = module_names()
     known = set(names.values())
-    graph: dict[str, set[str]] = {name: set() for name in known}
+    found = []
     for path, name in names.items():
         package = name if path.name == "__init__.py" else name.rpartition(".")[0]
         for node in _imports(ast.parse(path.read_text(), str(path))):
@@ -86,7 +86,15 @@ def import_graph() -> dict[str, set[str]]:
                 while target and target not in known:
                     target = target.rpartition(".")[0]
                 if target and target != name:
-                    graph[name].add(target)
+                    found.append((path, node.lineno, name, target))
+    return found
+
+
+def import_graph() -> dict[str, set[str]]:
+    """Module -> the xr1cli modules it imports."""
+    graph: dict[str, set[str]] = {name: set() for name in module_names().values()}
+    for _, _, importer, imported in imports_with_lines():
+        graph[importer].add(imported)
     return graph
 
 

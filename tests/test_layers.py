@@ -8,11 +8,10 @@ functions, relative ones resolved, ``if TYPE_CHECKING:`` left out.
 
 from __future__ import annotations
 
-import ast
 import re
 from pathlib import Path
 
-from tests.test_imports import ROOT, _imports, module_names
+from tests.test_imports import ROOT, imports_with_lines, module_names
 
 DOC = ROOT.parent / "docs" / "architecture.md"
 
@@ -45,31 +44,6 @@ def layer_of(module: str, layers: list[tuple[str, tuple[str, ...]]] = LAYERS) ->
             if (module == name or module.startswith(name + ".")) and name.count(".") > depth:
                 best, depth = i, name.count(".")
     return best
-
-
-def imports_with_lines() -> list[tuple[Path, int, str, str]]:
-    """(file, line, importer, imported) for every import of one xr1cli module by another."""
-    names = module_names()
-    known = set(names.values())
-    found = []
-    for path, name in names.items():
-        package = name if path.name == "__init__.py" else name.rpartition(".")[0]
-        for node in _imports(ast.parse(path.read_text(), str(path))):
-            if isinstance(node, ast.Import):
-                targets = [alias.name for alias in node.names]
-            else:
-                base = node.module or ""
-                if node.level:
-                    anchor = package.split(".")
-                    anchor = anchor[: len(anchor) - (node.level - 1)]
-                    base = ".".join([*anchor, base] if base else anchor)
-                targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in known else base for a in node.names]
-            for target in targets:
-                while target and target not in known:
-                    target = target.rpartition(".")[0]
-                if target and target != name:
-                    found.append((path, node.lineno, name, target))
-    return found
 
 
 def upward(edges: list[tuple[Path, int, str, str]], layers: list[tuple[str, tuple[str, ...]]]) -> list[str]:
