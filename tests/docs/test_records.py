@@ -49,7 +49,10 @@ def test_a_hand_edited_table_or_a_changed_record_is_reported(tmp_path: Path) -> 
     assert rec.check(root) == []
 
     readme = root / "README.md"
-    readme.write_text(readme.read_text().replace("147/150 = 98 %", "148/150 = 99 %", 1))
+    text = readme.read_text()
+    begin = text.index("<!-- records:begin readme -->")
+    row = text.index("\n| ", text.index("|---", begin)) + 3  # the first cell of the first row
+    readme.write_text(text[:row] + "hand-edited " + text[row:])
     assert [p.split(":")[0] for p in rec.check(root)] == ["README.md"]
     rec.render(root)
     assert rec.check(root) == []
