@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import pty
 import select
+import signal
 import subprocess
 import sys
 import time
@@ -34,6 +35,9 @@ class Pty:
             close_fds=True,
             start_new_session=True,
             env={**os.environ, "COLUMNS": "200"},
+            # a test run started in the background (`cmd &`) inherits SIGINT ignored, and Python then never raises
+            # KeyboardInterrupt: give the child the default disposition a user's terminal gives it
+            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
         )
         os.close(slave)
         self.master = master

@@ -158,6 +158,8 @@ def test_a_real_sigint_prints_the_line_and_exits_130(data, tmp_path) -> None:
     proc = subprocess.Popen(
         [sys.executable, str(script), *args, "--steps", "100000", "--save-every", "1"],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        # a suite started in the background inherits SIGINT ignored (Python then never raises KeyboardInterrupt)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )  # fmt: skip
     deadline = time.time() + 180
     while time.time() < deadline and checkpoint.snapshot_step(out) is None:
