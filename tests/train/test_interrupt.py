@@ -165,7 +165,10 @@ def test_a_real_sigint_prints_the_line_and_exits_130(data, tmp_path) -> None:
     while time.time() < deadline and checkpoint.snapshot_step(out) is None:
         time.sleep(0.1)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    try:
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()  # a child that ignored the signal must not train on after the test
     assert proc.returncode == 130, err
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith("interrupted at step "), err
