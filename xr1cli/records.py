@@ -363,6 +363,7 @@ BENCH_IDS = (
 )
 CURVE_IDS = ("curve-xr1-400", "curve-xr1-1000", "curve-nouvmc-1000", "curve-gap-1000", "curve-gap-train-stem")
 SYSTEM_IDS = (
+    "policy-chunk-onnx-idle",
     "policy-chunk-onnx",
     "policy-onnx-parity-demo",
     "policy-chunk-latency",
@@ -390,7 +391,7 @@ TABLES: dict[str, Table] = {
             "task-handover",
             "bench-xr1",
             "bench-baseline-stage1-expert",
-            "policy-chunk-onnx",
+            "policy-chunk-onnx-idle",
         ),
         (field("label", "what"), POOLED, measured_column(), doc_column()),
     ),
