@@ -322,7 +322,14 @@ def _standard(*ids: str, extra: tuple[Column, ...] = ()) -> Table:
     return Table(ids, (field("label", "what"), SEEDS, POOLED, *extra, measured_column()))
 
 
-TASK_IDS = ("demo-press-button-reporting", "demo-press-button", "task-open-drawer", "task-pick-place", "task-stack", "task-handover")
+TASK_IDS = (
+    "demo-press-button-reporting",
+    "demo-press-button",
+    "task-open-drawer",
+    "task-pick-place",
+    "task-stack",
+    "task-handover",
+)
 SCRATCH_IDS = (
     "scratch-press-button",
     "scratch-baseline-press-button",
