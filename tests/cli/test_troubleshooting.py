@@ -6,7 +6,6 @@ a fix that is reverted changes a line and fails here. ``XR1_WRITE_TROUBLESHOOTIN
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
 from collections.abc import Callable
@@ -16,12 +15,13 @@ import pytest
 from safetensors import SafetensorError
 
 from tests.cli.helpers import run_cli
+from tests.data.test_lerobot_robots import renamed_gripper_dataset
 from tests.train.episodes import write_square_episode
-from xr1cli.train import checkpoint, loop
+from tests.train.test_interrupt import interrupt_after_step
+from xr1cli.train import checkpoint
 
 ROOT = Path(__file__).resolve().parents[2]
 PAGE = ROOT / "docs" / "troubleshooting.md"
-FIXTURE = ROOT / "tests" / "data" / "lerobot" / "v30_two_cams"
 HEADER = """# Troubleshooting: what xr1 says when something goes wrong
 
 Each row is a case a new user meets, the exit code and the one line xr1 prints (on standard error; paths are
@@ -65,17 +65,7 @@ def _learn(where: Path, *extra: str) -> list[str]:
 
 
 def _interrupt_at(step: int) -> Callable:
-    def patch(mp: pytest.MonkeyPatch) -> None:
-        real = loop.ckpt.append_jsonl
-
-        def append(path, obj):  # noqa: ANN001, ANN202
-            real(path, obj)
-            if obj.get("step") == step:
-                raise KeyboardInterrupt
-
-        mp.setattr(loop.ckpt, "append_jsonl", append)
-
-    return patch
+    return lambda mp: interrupt_after_step(mp, step)
 
 
 def _disk_full(mp: pytest.MonkeyPatch) -> None:
@@ -139,20 +129,9 @@ def _recover_twice(where: Path) -> list[str]:
     return ["data", "recover", str(part)]
 
 
-def _lerobot(where: Path, gripper: str = "gripper", **info_changes: object) -> Path:
-    root = where / "src"
-    shutil.copytree(FIXTURE, root)
-    path = root / "meta" / "info.json"
-    info = json.loads(path.read_text())
-    for key in ("observation.state", "action"):
-        info["features"][key]["names"] = ["x", "y", "z", gripper]
-    path.write_text(json.dumps({**info, **info_changes}))
-    return root
-
-
 def _import(*extra: str, gripper: str = "gripper", **info: object) -> Callable[[Path], list[str]]:
     def prepare(where: Path) -> list[str]:
-        src = _lerobot(where, gripper, **info)
+        src = renamed_gripper_dataset(where, gripper, **info)
         return ["data", "import", str(src), "--format", "lerobot", "--out", str(where / "out"), *extra]
 
     return prepare

@@ -17,7 +17,7 @@ from xr1cli.robots import description as desc_mod
 FIXTURE = Path(__file__).parent / "lerobot" / "v30_two_cams"  # toy_arm: x, y, z, gripper
 
 
-def _dataset(tmp_path: Path, gripper: str = "gripper", **info_changes: object) -> Path:
+def renamed_gripper_dataset(tmp_path: Path, gripper: str = "gripper", **info_changes: object) -> Path:
     """The fixture with its gripper value renamed and info.json fields changed."""
     root = tmp_path / "src"
     shutil.copytree(FIXTURE, root)
@@ -68,7 +68,7 @@ def _train_tiny(data: Path, out: Path) -> None:
 
 def test_a_gripper_called_jaw_needs_naming_and_then_imports_and_trains(tmp_path, robot_path, monkeypatch) -> None:
     monkeypatch.setenv("XR1_CACHE_DIR", str(tmp_path / "cache"))
-    src, out = _dataset(tmp_path, "jaw"), tmp_path / "out"
+    src, out = renamed_gripper_dataset(tmp_path, "jaw"), tmp_path / "out"
     line = _line(_import(src, out), 2)
     assert line == (
         "error: no action value of 'toy_arm' is named like a gripper (x, y, z, jaw): name its gripper values with "
@@ -87,7 +87,7 @@ def test_a_gripper_called_jaw_needs_naming_and_then_imports_and_trains(tmp_path,
 
 def test_a_robot_without_a_gripper_imports_and_trains(tmp_path, robot_path, monkeypatch) -> None:
     monkeypatch.setenv("XR1_CACHE_DIR", str(tmp_path / "cache"))
-    src, out = _dataset(tmp_path, "w"), tmp_path / "out"  # a 4-d pusher: no gripper at all
+    src, out = renamed_gripper_dataset(tmp_path, "w"), tmp_path / "out"  # a 4-d pusher: no gripper at all
     r = _import(src, out, "--no-gripper", "--action-space", "ee_deltas")
     assert r.code == 0, r.err
     assert "no gripper" in r.out
@@ -99,7 +99,7 @@ def test_a_robot_without_a_gripper_imports_and_trains(tmp_path, robot_path, monk
 
 
 def test_gripper_options_are_checked(tmp_path) -> None:
-    src, out = _dataset(tmp_path), tmp_path / "out"
+    src, out = renamed_gripper_dataset(tmp_path), tmp_path / "out"
     line = _line(_import(src, out, "--gripper", "jaw"), 2)
     assert line.startswith("error: unknown gripper value (--gripper) 'jaw'.") and "Valid: gripper, x, y, z" in line
     assert _line(_import(src, out, "--gripper", "x", "--no-gripper"), 2).startswith("error: --gripper and")
@@ -132,7 +132,7 @@ def test_a_non_empty_out_is_refused_and_left_as_it_was(tmp_path) -> None:
     ],
 )
 def test_info_json_counts_are_checked(tmp_path, change, reason) -> None:
-    src, out = _dataset(tmp_path, **change), tmp_path / "out"
+    src, out = renamed_gripper_dataset(tmp_path, **change), tmp_path / "out"
     assert _line(_import(src, out), 1) == f"error: {src / 'meta' / 'info.json'}: {reason}"
     _untouched(out)
 

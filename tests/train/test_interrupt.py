@@ -36,7 +36,7 @@ def _learn(data: Path, out: Path, *extra: str):  # noqa: ANN202
     )  # fmt: skip
 
 
-def _interrupt_at(monkeypatch: pytest.MonkeyPatch, step: int) -> None:
+def interrupt_after_step(monkeypatch: pytest.MonkeyPatch, step: int) -> None:
     """Ctrl-C right after step ``step``'s metrics are written (before that step's snapshot)."""
     real = loop.ckpt.append_jsonl
 
@@ -58,7 +58,7 @@ def _one_line(r) -> str:  # noqa: ANN001
 
 def test_interrupt_after_a_snapshot_names_it_and_the_resume_continues(data, tmp_path, monkeypatch) -> None:
     out = tmp_path / "run"
-    _interrupt_at(monkeypatch, 3)
+    interrupt_after_step(monkeypatch, 3)
     line = _one_line(_learn(data, out, "--steps", "6"))
     assert line == f"interrupted at step 3; last snapshot at step 2: `xr1 learn-codes --resume --out {out}`"
     monkeypatch.undo()
@@ -70,7 +70,7 @@ def test_interrupt_after_a_snapshot_names_it_and_the_resume_continues(data, tmp_
 
 def test_interrupt_before_the_first_snapshot_removes_the_run_and_a_rerun_starts(data, tmp_path, monkeypatch) -> None:
     out = tmp_path / "run"
-    _interrupt_at(monkeypatch, 1)
+    interrupt_after_step(monkeypatch, 1)
     line = _one_line(_learn(data, out, "--steps", "4"))
     assert line == (
         "interrupted at step 1, before the first snapshot (every 2 steps); nothing was kept in "
@@ -86,7 +86,7 @@ def test_interrupt_before_the_first_snapshot_keeps_files_the_run_did_not_write(d
     out = tmp_path / "run"
     out.mkdir()
     (out / "notes.txt").write_text("mine")
-    _interrupt_at(monkeypatch, 1)
+    interrupt_after_step(monkeypatch, 1)
     _one_line(_learn(data, out, "--steps", "4"))
     assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]
 
@@ -135,7 +135,7 @@ def test_finetune_names_its_own_command(data, tmp_path, monkeypatch) -> None:
     base = ("--data", str(data), "--preset", "tiny", "--no-progress", "--log-every", "1", "--save-every", "2")
     assert run_cli("pretrain", "--uvmc", "none", *base, "--out", str(pre), "--steps", "2").code == 0
     fine = tmp_path / "fine"
-    _interrupt_at(monkeypatch, 3)
+    interrupt_after_step(monkeypatch, 3)
     r = run_cli("finetune", "--from", str(pre), *base, "--out", str(fine), "--steps", "4")
     assert _one_line(r) == f"interrupted at step 3; last snapshot at step 2: `xr1 finetune --resume --out {fine}`"
 
