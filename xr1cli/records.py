@@ -11,7 +11,9 @@ records between marker comments::
 
 ``python -m xr1cli.records render`` rewrites every such block; ``python -m xr1cli.records check`` exits 1 and names
 each block that differs from what its records generate (``tests/docs/test_records.py`` runs it). ``NAME`` is a key
-of :data:`TABLES`.
+of :data:`TABLES`: a :class:`Table`, or a :class:`Line`, a sentence or bullet whose figures are filled in from
+records. In the documents of :data:`FIGURE_DOCS` a measured figure (``12.3 ms``, ``48/50``, ``1.5x``, ``985
+frames/s``, ...) outside every block is also reported by ``check``: a figure written by hand has no record.
 
 A record's fields (``id`` … ``notes`` are required; ``null`` where a field does not apply)::
 
@@ -29,6 +31,13 @@ A record's fields (``id`` … ``notes`` are required; ``null`` where a field doe
                     95 % interval ("Wilson", "paired bootstrap") or "range" for a measured spread
     notes           what a reader must know to use the figure (load, caveats), or ""
     label, doc, cells  optional: a short row label, the doc that discusses it, extra table cells by column name
+    documented      optional: the commit that first wrote the figure into a doc, where the code measured is
+                    not recorded
+    supersedes      optional: the earlier figures (record ids or text) this one replaces
+    superseded_by   optional: the record that replaces this one (such a record is shown in no table)
+
+``command``, ``commit``, ``date`` and ``machine`` may be ``"not recorded"`` where the measurement did not keep them:
+a record states what is known, never a guess.
 
 Writing a record from a benchmark::
 
@@ -59,6 +68,7 @@ import platform
 import re
 import subprocess
 import sys
+import textwrap
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -80,6 +90,7 @@ REQUIRED = (
     "notes",
 )
 RESULT_KEYS = ("metric", "value", "unit", "low", "high", "interval")
+NOT_RECORDED = "not recorded"
 BEGIN = re.compile(r"<!-- records:begin (?P<name>[A-Za-z0-9_.-]+) -->\n")
 END = "<!-- records:end -->"
 # The files whose tables are generated; render/check read only these.
@@ -104,12 +115,16 @@ def validate(record: dict, source: str = "record") -> dict:
         raise RecordError(f"{source}: missing field(s) {', '.join(missing)}")
     if not re.fullmatch(r"[a-z0-9][a-z0-9-]*", record["id"]):
         raise RecordError(f"{source}: id {record['id']!r} must be lower-case words joined by '-'")
-    if not re.fullmatch(r"[0-9a-f]{7,40}", record["commit"]):
-        raise RecordError(f"{source}: commit {record['commit']!r} is not a git hash")
-    try:
-        dt.date.fromisoformat(record["date"])
-    except (TypeError, ValueError):
-        raise RecordError(f"{source}: date {record['date']!r} is not YYYY-MM-DD") from None
+    if record["commit"] != NOT_RECORDED and not re.fullmatch(r"[0-9a-f]{7,40}", record["commit"]):
+        raise RecordError(f"{source}: commit {record['commit']!r} is not a git hash (or {NOT_RECORDED!r})")
+    if record["date"] != NOT_RECORDED:
+        try:
+            dt.date.fromisoformat(record["date"])
+        except (TypeError, ValueError):
+            raise RecordError(f"{source}: date {record['date']!r} is not YYYY-MM-DD (or {NOT_RECORDED!r})") from None
+    for key in ("documented",):
+        if key in record and not re.fullmatch(r"[0-9a-f]{7,40}", str(record[key])):
+            raise RecordError(f"{source}: {key} {record[key]!r} is not a git hash")
     result = record["result"]
     if not isinstance(result, dict) or [k for k in RESULT_KEYS if k not in result]:
         raise RecordError(f"{source}: result needs the keys {', '.join(RESULT_KEYS)}")
@@ -296,9 +311,16 @@ def field(name: str, header: str | None = None) -> Column:
     return Column(header or name, cell)
 
 
+def measured(record: dict, link: Callable[[str], str]) -> str:
+    """``2026-12-18, 1d2f271`` with the commit linked to the record file (``record`` where it is not recorded)."""
+    target = link("records/" + record["id"] + ".json")
+    commit = f"`{record['commit']}`" if record["commit"] != NOT_RECORDED else "commit not recorded"
+    return f"{record['date']}, [{commit}]({target})"
+
+
 def measured_column(header: str = "measured") -> Column:
     """``2026-12-18, 1d2f271`` with the commit linked to the record file."""
-    return Column(header, lambda r, link: f"{r['date']}, [`{r['commit']}`]({link('records/' + r['id'] + '.json')})")
+    return Column(header, measured)
 
 
 def doc_column(header: str = "details") -> Column:
@@ -316,6 +338,71 @@ class Table:
 
     ids: tuple[str, ...]
     columns: tuple[Column, ...]
+
+
+class _Figure:
+    """A record as a ``str.format`` field: ``{id:SPEC}`` with SPEC one of :data:`_SPECS` or ``cell.NAME``."""
+
+    def __init__(self, record: dict, link: Callable[[str], str]) -> None:
+        self.record, self.link = record, link
+
+    def __format__(self, spec: str) -> str:
+        r = self.record
+        if spec.startswith("cell."):
+            name = spec[len("cell.") :]
+            if name not in r.get("cells", {}):
+                raise RecordError(f"record {r['id']!r} has no cell {name!r}")
+            return r["cells"][name]
+        if spec not in _SPECS:
+            raise RecordError(f"unknown figure {spec!r} of record {r['id']!r}; use {', '.join(_SPECS)} or cell.NAME")
+        return _SPECS[spec](r, self.link)
+
+
+_SPECS: dict[str, Callable[[dict, Callable[[str], str]], str]] = {
+    "": lambda r, link: format_result(r["result"]),
+    "result": lambda r, link: format_result(r["result"]),
+    "pooled": lambda r, link: pooled(r),
+    "seeds": lambda r, link: per_seed(r),
+    "value": lambda r, link: num(r["result"]["value"]),
+    "measured": measured,
+    "record": lambda r, link: f"[record]({link('records/' + r['id'] + '.json')})",
+    "date": lambda r, link: r["date"],
+    "commit": lambda r, link: r["commit"],
+    "command": lambda r, link: r["command"],
+}
+
+
+@dataclass(frozen=True)
+class Line:
+    """A generated sentence, paragraph or bullet: ``text`` with ``{record-id:SPEC}`` fields filled from records.
+
+    ``text`` is wrapped at :data:`WIDTH` characters; a bullet (``- ``) continues indented by two spaces.
+    """
+
+    ids: tuple[str, ...]
+    text: str
+
+    def render(self, records: dict[str, dict], link: Callable[[str], str]) -> str:
+        fields = {rid: _Figure(records[rid], link) for rid in self.ids}
+        try:
+            text = self.text.format_map(fields)
+        except KeyError as exc:
+            raise RecordError(f"line names record {exc.args[0]!r} that it does not list in ids") from None
+        indent = "  " if text.startswith("- ") else ""
+        paragraphs = [
+            textwrap.fill(
+                " ".join(par.split()),
+                width=WIDTH,
+                subsequent_indent=indent,
+                break_long_words=False,
+                break_on_hyphens=False,
+            )
+            for par in text.split("\n\n")
+        ]
+        return "\n\n".join(paragraphs) + "\n"
+
+
+WIDTH = 115
 
 
 def _standard(*ids: str, extra: tuple[Column, ...] = ()) -> Table:
@@ -386,7 +473,7 @@ SYSTEM_IDS = (
     "stage1-phase-retrieval",
 )
 
-TABLES: dict[str, Table] = {
+TABLES: dict[str, Table | Line] = {
     "readme": Table(
         (
             "demo-press-button-reporting",
@@ -424,6 +511,38 @@ TABLES: dict[str, Table] = {
     "base-model-card": _standard("demo-press-button", "task-open-drawer", "heldout-gap-nouvmc-50", "task-pick-place"),
     "nouvmc-model-card": _standard("curve-nouvmc-1000", "heldout-nouvmc-base-50", "heldout-nouvmc-base-20"),
     "codes-model-card": _standard("stage1-perplexity", "stage1-vision-code-use", "stage1-phase-retrieval"),
+    # docs/tasks.md
+    "press-button-force": Line(
+        ("press-button-contact-force",),
+        "- `press_button`: a 8 × 8 × 3 cm base with a 4 cm cap on a slide joint `button_slide` (spring 300 N/m, a"
+        " stiff limit at 12 mm as the hard stop). Cap and base do not collide with each other (an explicit contact"
+        " exclusion: the base is welded to the world, so MuJoCo's parent-child filter does not cover it); with that"
+        " contact on, pressing pushes the cap into its base, about {press-button-contact-force:result} at the"
+        " fingers ({press-button-contact-force:measured}).",
+    ),
+    # docs/datasets.md
+    "lerobot-throughput": Table(
+        ("lerobot-h264", "lerobot-av1"),
+        (
+            field("codec"),
+            field("export_wall", "export [frames/s]"),
+            field("export_cpu", "export [frames per CPU-second]"),
+            field("import_wall", "import [frames/s]"),
+            field("import_cpu", "import [frames per CPU-second]"),
+            field("video"),
+            measured_column(),
+        ),
+    ),
+    "lerobot-recording": Line(
+        ("lerobot-h264", "lerobot-recording-rate"),
+        "The wall rates move with the machine's load, which the records' notes give; the CPU-second columns are the"
+        " steadier figure. SVT-AV1 spreads its work over its own threads, which is why its wall rate beats its"
+        " CPU-second rate. LeRobot's own recording (`LeRobotDataset.add_frame` / `save_episode`, AV1) runs at about"
+        " {lerobot-recording-rate:result} on this machine (quoted, not measured by an xr1 benchmark:"
+        " {lerobot-recording-rate:record}), so an import or export costs a small fraction of a recording. Per frame,"
+        " an export decodes two JPEGs and encodes two video frames (the encoder dominates; AV1 costs about three"
+        " times H.264 per CPU-second); an import decodes two video frames, encodes two JPEGs and writes the MCAP.",
+    ),
 }
 
 
@@ -442,6 +561,9 @@ def render_table(name: str, records: dict[str, dict], doc_path: Path, root: Path
 
     def link(target: str) -> str:
         return os.path.relpath(root / target, (root / doc_path).parent).replace(os.sep, "/")
+
+    if isinstance(table, Line):
+        return table.render(records, link)
 
     lines = [
         "| " + " | ".join(c.header for c in table.columns) + " |",
@@ -478,8 +600,39 @@ def doc_files(root: Path = ROOT) -> list[Path]:
     return sorted({p.relative_to(root) for g in DOC_GLOBS for p in root.glob(g)})
 
 
+# The documents whose every measured figure comes from a record: one outside a records block is reported.
+FIGURE_DOCS = ("docs/tasks.md", "docs/datasets.md", "docs/policy.md")
+# What a measured figure looks like: a time, a rate, a size, a count of successes, a ratio, a force.
+FIGURE = re.compile(
+    r"(?<![\w.-])\d(?:[\d,.]*\d)?(?:-\d[\d,.]*)?\s?(?:ms|min|frames/s|samples/s|GFLOP/s|GFLOP|MFLOP|MiB|GiB|N(?!/))(?![\w/])"
+    r"|\b\d+/\d{2,}\b"
+    r"|\b\d+(?:\.\d+)?x(?![\w×])"
+)
+
+
+def stray_figures(text: str) -> list[tuple[int, str]]:
+    """(line number, figure) for each measured figure outside records blocks and code fences."""
+    found, in_block, in_fence = [], False, False
+    for n, line in enumerate(text.splitlines(), 1):
+        if line.startswith("```"):
+            in_fence = not in_fence
+            continue
+        if BEGIN.match(line + "\n"):
+            in_block = True
+            continue
+        if line.startswith(END):
+            in_block = False
+            continue
+        if in_block or in_fence:
+            continue
+        prose = re.sub(r"`[^`]*`|\]\([^)]*\)|<!--.*?-->", "", line)  # code spans, link targets, comments
+        found += [(n, m.group(0)) for m in FIGURE.finditer(prose)]
+    return found
+
+
 def check(root: Path = ROOT, records_dir: Path | None = None) -> list[str]:
-    """One line per file whose generated tables differ from its records (empty when all agree)."""
+    """One line per file whose generated tables differ from its records, and per figure written by hand in a
+    document of :data:`FIGURE_DOCS` (empty when all agree)."""
     records = load_records(records_dir or root / "records")
     problems = []
     for rel in doc_files(root):
@@ -487,6 +640,11 @@ def check(root: Path = ROOT, records_dir: Path | None = None) -> list[str]:
         if render_text(text, rel, records, root) != text:
             names = [m["name"] for m in BEGIN.finditer(text)]
             problems.append(f"{rel}: tables {', '.join(names)} differ from records/ (python -m xr1cli.records render)")
+        if rel.as_posix() in FIGURE_DOCS:
+            problems += [
+                f"{rel}:{n}: the figure {fig!r} is written by hand: give it a record and a records block"
+                for n, fig in stray_figures(text)
+            ]
     return problems
 
 
