@@ -352,7 +352,7 @@ class _Figure:
             name = spec[len("cell.") :]
             if name not in r.get("cells", {}):
                 raise RecordError(f"record {r['id']!r} has no cell {name!r}")
-            return r["cells"][name]
+            return r["cells"][name].replace("**", "")  # a table's bold is not a sentence's
         if spec not in _SPECS:
             raise RecordError(f"unknown figure {spec!r} of record {r['id']!r}; use {', '.join(_SPECS)} or cell.NAME")
         return _SPECS[spec](r, self.link)
@@ -388,12 +388,11 @@ class Line:
             text = self.text.format_map(fields)
         except KeyError as exc:
             raise RecordError(f"line names record {exc.args[0]!r} that it does not list in ids") from None
-        indent = "  " if text.startswith("- ") else ""
         paragraphs = [
             textwrap.fill(
                 " ".join(par.split()),
                 width=WIDTH,
-                subsequent_indent=indent,
+                subsequent_indent="  " if par.startswith("- ") else "",
                 break_long_words=False,
                 break_on_hyphens=False,
             )
@@ -460,7 +459,7 @@ SYSTEM_IDS = (
     "policy-chunk-onnx-idle",
     "policy-chunk-onnx",
     "policy-onnx-parity-demo",
-    "policy-chunk-latency",
+    "policy-idle-eager-1",
     "train-throughput",
     "sim-step",
     "experts-solved",
@@ -511,6 +510,236 @@ TABLES: dict[str, Table | Line] = {
     "base-model-card": _standard("demo-press-button", "task-open-drawer", "heldout-gap-nouvmc-50", "task-pick-place"),
     "nouvmc-model-card": _standard("curve-nouvmc-1000", "heldout-nouvmc-base-50", "heldout-nouvmc-base-20"),
     "codes-model-card": _standard("stage1-perplexity", "stage1-vision-code-use", "stage1-phase-retrieval"),
+    # docs/policy.md
+    "policy-stem": Line(
+        ("stem-conv-press-button", "stem-resnet-press-button"),
+        "On the demo's data the ResNet stem took press_button from {stem-conv-press-button:pooled} (conv stem,"
+        " {stem-conv-press-button:measured}) to {stem-resnet-press-button:pooled} for the same training seed and"
+        " the same cost per step ({stem-resnet-press-button:measured}; docs/demo.md).",
+    ),
+    "policy-train-speed": Line(
+        ("train-throughput", "train-throughput-train-stem", "train-step-profile"),
+        "Stage 3 of the demo (press_button) runs at {train-throughput:result} the samples/s of d2c9ca4's, pick_place's"
+        " (stem trained) at {train-throughput-train-stem:result} c569dfe's ({train-throughput:measured}). **Where a"
+        " stage-3 step went** before the changes below (the demo's `finetune --fresh-expert` from the base, batch"
+        " 16, one thread, nothing else running, 20 steps timed after 3; {train-step-profile:measured}):"
+        " {train-step-profile:result} = data {train-step-profile:cell.data} (JPEG decoding of frame t *and* of the"
+        " future frame t + gap, which only stage-1 targets use) + forward {train-step-profile:cell.forward} (of it"
+        " the image encoder's ResNet stem {train-step-profile:cell.stem}, each backbone layer"
+        " {train-step-profile:cell.layer}) + backward {train-step-profile:cell.backward} + AdamW"
+        " {train-step-profile:cell.adamw}.",
+    ),
+    "freeze-stem": Table(
+        (
+            "freeze-press-button-stem-trained",
+            "freeze-press-button-encoder-frozen",
+            "demo-press-button",
+            "freeze-pick-place-stem-trained",
+            "freeze-pick-place-encoder-frozen",
+            "freeze-pick-place-stem-frozen",
+        ),
+        (field("label", "task, image encoder"), SEEDS, POOLED, measured_column()),
+    ),
+    "freeze-stem-approach": Line(
+        ("freeze-pick-place-stem-frozen", "freeze-pick-place-encoder-frozen", "freeze-pick-place-stem-trained"),
+        "The `make demo` row is press_button with `--freeze-stem`. pick_place's grasp needs image features trained on"
+        " the cube: with a frozen stem the gripper's median closest approach to the cube is"
+        " {freeze-pick-place-stem-frozen:cell.approach} (whole encoder frozen:"
+        " {freeze-pick-place-encoder-frozen:cell.approach}), against {freeze-pick-place-stem-trained:cell.approach}"
+        " with the stem trained. So pick_place and stack keep the stem trained, and get only the changes below (two"
+        " threads, fewer tokens, no future frame).",
+    ),
+    "backbone-slots": Line(
+        ("backbone-layer-slots",),
+        "Each backbone layer: {backbone-layer-slots:cell.before} with the slot computed, {backbone-layer-slots:result}"
+        " without ({backbone-layer-slots:measured}).",
+    ),
+    "threads": Table(
+        ("threads-1", "threads-2-spin-default", "threads-2-passive", "threads-2-spin-20000", "threads-2-spin-1000"),
+        (
+            field("label", "threads, OpenMP wait"),
+            field("idle", "idle machine [ms/step]"),
+            field("busy", "beside one busy process [ms/step]"),
+            measured_column(),
+        ),
+    ),
+    "threads-notes": Line(
+        ("threads-frozen-encoder-step", "threads-1", "threads-2-spin-1000", "ddp-two-processes"),
+        "Two intra-op threads make a frozen-encoder step {threads-frozen-encoder-step:result} faster on an idle"
+        " machine ({threads-frozen-encoder-step:cell.one} -> {threads-frozen-encoder-step:cell.two};"
+        " {threads-frozen-encoder-step:measured}). So the CLI (`xr1cli/cli/__init__.py`, before torch loads its"
+        " OpenMP runtime) caps the spin at 1,000 and `share_cores` gives torch every core: as fast as the default"
+        " when the machine is idle, and beside a busy process {threads-2-spin-1000:cell.busy} against one thread's"
+        " {threads-1:cell.busy} ms per step. On a machine shared with other heavy jobs set `OMP_NUM_THREADS=1`. The"
+        " thread count is part of a run's arithmetic (1 and 2 threads give the same first loss and differ in the 7th"
+        " digit after a few steps), so a run is bit-reproducible for a fixed thread count, which `share_cores`"
+        " derives from the machine, not from its load. Two data-parallel processes of one thread each (`torchrun"
+        " --nproc-per-node 2`) gave {ddp-two-processes:result} idle ({ddp-two-processes:measured}): less than two"
+        " threads.",
+    ),
+    "train-side-by-side": Table(
+        ("train-throughput-d2c9ca4", "train-throughput-c569dfe", "train-throughput"),
+        (
+            field("tree", "tree (press_button, the demo's 100 episodes)"),
+            field("threads"),
+            field("rate", "samples/s"),
+            field("vs", "vs d2c9ca4"),
+            field("fixed", "fixed cost"),
+            field("steps", "1,000 steps"),
+            field("vs_steps", "vs d2c9ca4"),
+            measured_column(),
+        ),
+    ),
+    "train-side-by-side-notes": Line(
+        ("train-throughput-train-stem", "train-batch-32", "train-adamw-fused"),
+        "With the stem trained (pick_place's budget, `--task pick_place --data` its 150 episodes, `--steps 100`, one"
+        " round, nothing else running): c569dfe {train-throughput-train-stem:cell.old}, 9af9ac4"
+        " {train-throughput-train-stem:cell.new} (**{train-throughput-train-stem:result}**;"
+        " {train-throughput-train-stem:cell.vs_d2c9ca4} d2c9ca4's rate above; {train-throughput-train-stem:measured})."
+        " The fixed cost is start-up plus, with a frozen stem, the once-per-run pass over every frame. Also tried:"
+        " batch 32 ({train-batch-32:result} at one thread, no better per sample: the step is compute-bound;"
+        " {train-batch-32:measured}), AdamW `fused=True` (optimizer {train-adamw-fused:cell.before} ->"
+        " {train-adamw-fused:result} at one thread, {train-adamw-fused:cell.share} of the step; not adopted: it"
+        " changes the arithmetic of every run; {train-adamw-fused:measured}), `foreach=True` (no gain).",
+    ),
+    "policy-floor": Line(
+        ("policy-chunk-flops", "cpu-peak-rate"),
+        "**The floor.** One chunk is {policy-chunk-flops:result} (`torch.utils.flop_counter`;"
+        " {policy-chunk-flops:measured}): the prefix {policy-chunk-flops:cell.prefix} (the two cameras' ResNet stems"
+        " {policy-chunk-flops:cell.stems} of it) and the 10 Euler steps {policy-chunk-flops:cell.euler}"
+        " ({policy-chunk-flops:cell.step} each: 3 expert blocks, 128 wide, over 51 tokens that attend to 67 + 51"
+        " keys). The CPU is an AMD EPYC (Zen 3, AVX2 + FMA, KVM, 2 cores): two 8-wide FMA units at ~2.45 GHz make"
+        " ~{cpu-peak-rate:result} float32 per core (computed: {cpu-peak-rate:record}). The benchmark measures the"
+        " sustained rate of a 1024³ matmul in a hot loop on one and on two threads: **floor = FLOPs / that rate** —"
+        " what a chunk costs if nothing but its arithmetic runs, at this CPU's best GEMM speed"
+        " ({cpu-peak-rate:cell.floor1} on one idle core, {cpu-peak-rate:cell.floor2} on two at the peak rate). A"
+        " second, looser floor uses the rate at the shapes the policy uses: the 261 dense kernels of one chunk"
+        " (linears, convolutions, attentions; 51-67 rows) replayed back to back with torch's own kernels, their"
+        " per-call cost included.",
+    ),
+    "policy-engines-idle": Table(
+        ("policy-idle-eager-1", "policy-idle-eager-2", "policy-idle-onnx-1", "policy-chunk-onnx-idle"),
+        (
+            field("engine"),
+            field("threads"),
+            field("median", "median (run 1 / run 2)"),
+            field("p99"),
+            field("floor", "× floor"),
+            field("floor_shapes", "× floor at shapes"),
+            measured_column(),
+        ),
+    ),
+    "policy-engines-idle-notes": Line(
+        ("policy-chunk-onnx-idle",),
+        "The matmul floor on two idle cores: {policy-chunk-onnx-idle:cell.matmul}; at the policy's own kernel shapes"
+        " (its 261 dense kernels replayed) {policy-chunk-onnx-idle:cell.shapes}, which onnx reaches. So the 15 ms"
+        " goal on two threads is not reached, and the remaining gap is the shapes themselves: GEMMs of 51-67 rows"
+        " reach a third of the large-matmul rate on two threads. What would move it: larger effective batches (both"
+        " cameras' and the flow steps' rows fused), fewer, wider kernels, or fewer flow steps (which change the"
+        " actions).",
+    ),
+    "policy-engines-busy": Table(
+        (
+            "policy-busy-eager-1",
+            "policy-busy-eager-2",
+            "policy-chunk-onnx",
+            "policy-busy-onnx-2",
+            "policy-busy-onnx-spin-2",
+            "lerobot-act-latency",
+        ),
+        (
+            field("engine"),
+            field("threads"),
+            field("median"),
+            field("p99"),
+            field("floor", "× floor"),
+            field("floor_shapes", "× floor at shapes"),
+            field("cpu", "CPU time / chunk"),
+            measured_column(),
+        ),
+    ),
+    "policy-engines-busy-notes": Line(
+        (
+            "policy-chunk-onnx",
+            "policy-busy-eager-1",
+            "policy-chunk-onnx-0558",
+            "onnx-step-profile",
+            "policy-chunk-flops",
+        ),
+        "The floor in that run: a 1024³ matmul at {policy-chunk-onnx:cell.matmul1}, {policy-chunk-onnx:cell.matmul2}"
+        " (the second core was mostly taken); torch's kernels at the policy's shapes {policy-chunk-onnx:cell.shapes}."
+        " A run three minutes later ({policy-chunk-onnx-0558:measured}) measured the matmul at"
+        " {policy-chunk-onnx-0558:cell.matmul} on one thread, this CPU's peak, so a floor of"
+        " **{policy-chunk-onnx-0558:cell.floor_ms}**: onnx {policy-chunk-onnx-0558:result} median (p99"
+        " {policy-chunk-onnx-0558:cell.p99}, **{policy-chunk-onnx-0558:cell.floor}** that floor), eager"
+        " {policy-chunk-onnx-0558:cell.eager1}; on two threads onnx {policy-chunk-onnx-0558:cell.onnx2}, eager"
+        " {policy-chunk-onnx-0558:cell.eager2}.\n\n"
+        "- **ONNX Runtime halves the chunk's cost for the same actions**: {policy-chunk-onnx:cell.cpu} vs"
+        " {policy-busy-eager-1:cell.cpu} of CPU per chunk on one thread, {policy-chunk-onnx:cell.median} vs"
+        " {policy-busy-eager-1:cell.median} median wall, and its p99 ({policy-chunk-onnx:cell.p99}) is under eager's"
+        " median. One Euler step is {onnx-step-profile:result} of CPU ({policy-chunk-flops:cell.step}: "
+        "{onnx-step-profile:cell.rate}; Gemm half of it, the head reshapes and transposes, concatenations and layer"
+        " norms most of the rest), the prefix {onnx-step-profile:cell.prefix} (the ResNet convolutions a quarter;"
+        " {onnx-step-profile:measured}). On one thread it runs at {policy-chunk-onnx:cell.floor} the matmul floor"
+        " measured in the same run ({policy-chunk-onnx-0558:cell.floor} the peak-rate floor), and at or under the"
+        " floor at the policy's shapes ({policy-chunk-onnx:cell.floor_shapes}: its GEMM kernels beat torch's at 51-67"
+        " rows); what is left is the rate GEMMs of 51-67 rows reach and the per-node cost of ~150 small nodes per"
+        " step.",
+    ),
+    "policy-deploy": Table(
+        ("deploy-quick-eager", "deploy-quick-onnx-c0ab734", "deploy-quick-onnx"),
+        (
+            field("label", "engine"),
+            POOLED,
+            field("wall", "50 episodes"),
+            field("cycle", "median cycle"),
+            field("p99", "p99 cycle"),
+            measured_column(),
+        ),
+    ),
+    "policy-deploy-notes": Line(
+        ("deploy-quick-onnx", "deploy-can-emulate-engines"),
+        "Every onnx run had the same success and the same number of steps as eager on every one of the 50 seeds. The"
+        " cycle is predict when due, filter, act, observe; its p99 is the steps that predict. With `--backend can"
+        " --emulate --chunking async:10` ({deploy-can-emulate-engines:measured}) both engines ran"
+        " {deploy-can-emulate-engines:pooled} without a trip once the graphs were built before the motors connect"
+        " (built mid-episode, the export's seconds under Python's lock starve the bus threads until the motors"
+        " report a lost link: `Policy.prepare`). `tests/policy/test_engine_deploy.py` checks three seeds (success,"
+        " steps, ending, first chunks within 1e-3 rad). The default stays `eager`: it needs no extra, and it is the"
+        " reference.",
+    ),
+    "policy-also-tried": Line(
+        (
+            "policy-torch-compile",
+            "policy-busy-onnx-spin-2",
+            "policy-busy-onnx-2",
+            "policy-openvino",
+            "policy-onnx-opset23",
+            "deploy-flow-steps-3",
+            "policy-chunk-regression",
+        ),
+        "- `torch.compile` (inductor, CPU, of the expert's velocity): the same chunk (7e-7), but"
+        " {policy-torch-compile:result} to compile (a deploy would pay it at every start) and less gained than with"
+        " ONNX Runtime in the same process ({policy-torch-compile:cell.chunk} vs {policy-torch-compile:cell.eager}"
+        " eager, beside other jobs; {policy-torch-compile:measured}).\n\n"
+        "- ONNX Runtime's transformer optimizer (`onnxruntime.transformers`, SkipLayerNorm and FastGelu fusions: 155"
+        " -> 114 nodes per step): no measurable gain.\n\n"
+        "- ONNX Runtime's worker threads spinning while they wait (its default): beside busy processes"
+        " {policy-busy-onnx-spin-2:cell.median} against {policy-busy-onnx-2:cell.median} on two threads (the table"
+        " above; `OnnxEngine(spin=True)` keeps it for an idle machine), so it is off.\n\n"
+        "- OpenVINO 2026.5 (its CPU plugin reading the same two ONNX graphs, one thread): slower than ONNX Runtime"
+        " (prefix {policy-openvino:result} vs {policy-openvino:cell.ort_prefix} of CPU, one Euler step"
+        " {policy-openvino:cell.step} vs {policy-openvino:cell.ort_step}), and its velocity output differed from ONNX"
+        " Runtime's by {policy-openvino:cell.diff} (not investigated further; {policy-openvino:measured}).\n\n"
+        "- **Measured, not adopted:** the velocity graph exported by torch's dynamo exporter at opset 23 (ONNX's"
+        " `Attention` operator; needs `onnxscript`) ran an Euler step in {policy-onnx-opset23:result} instead of"
+        " {policy-onnx-opset23:cell.shipped} of CPU (the same step within 9e-6), but took 9 s to export instead of"
+        " ~1 s ({policy-onnx-opset23:measured}).\n\n"
+        "- The levers that change the actions: fewer Euler steps (`deploy --flow-steps 3` kept press_button at"
+        " {deploy-flow-steps-3:pooled}; {deploy-flow-steps-3:measured}), `--action-head regression`"
+        " ({policy-chunk-regression:result} per chunk, one expert pass; {policy-chunk-regression:measured}), or a"
+        " smaller expert.",
+    ),
     # docs/tasks.md
     "press-button-force": Line(
         ("press-button-contact-force",),

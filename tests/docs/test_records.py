@@ -122,3 +122,72 @@ def test_the_cli_check_exits_nonzero_on_a_stale_table(tmp_path: Path, capsys: py
     assert "README.md" in capsys.readouterr().err
     assert rec.main(["render", "--root", str(root)]) == 0
     assert rec.main(["check", "--root", str(root)]) == 0
+
+
+def _copy_docs(tmp_path: Path, *names: str) -> Path:
+    root = tmp_path / "repo"
+    shutil.copytree(ROOT / "records", root / "records")
+    (root / "docs").mkdir()
+    for name in names:
+        shutil.copy(ROOT / name, root / name)
+    assert rec.check(root) == []
+    return root
+
+
+def test_a_figure_edited_by_hand_in_a_generated_sentence_is_reported(tmp_path: Path) -> None:
+    root = _copy_docs(tmp_path, "docs/tasks.md", "docs/datasets.md", "docs/policy.md")
+    for name, old, new in (
+        ("docs/tasks.md", "about 100 N", "about 90 N"),
+        ("docs/datasets.md", "about 112 frames/s", "about 120 frames/s"),
+        ("docs/policy.md", "| 1 | 172-178 | 186 |", "| 1 | 172-178 | 180 |"),
+    ):
+        path = root / name
+        text = path.read_text()
+        assert old in text, (name, old)
+        path.write_text(text.replace(old, new, 1))
+        assert [p.split(":")[0] for p in rec.check(root)] == [name]
+        path.write_text(text)
+    assert rec.check(root) == []
+
+
+def test_a_figure_written_by_hand_outside_a_block_is_reported(tmp_path: Path) -> None:
+    root = _copy_docs(tmp_path, "docs/policy.md", "docs/tasks.md")
+    path = root / "docs/policy.md"
+    text = path.read_text()
+    path.write_text(text.replace("## Presets\n", "## Presets\n\nOne chunk takes 12.5 ms, 1.8x faster: 49/50.\n", 1))
+    problems = rec.check(root)
+    assert [p.split("'")[1] for p in problems] == ["12.5 ms", "1.8x", "49/50"], problems
+    assert all(p.startswith("docs/policy.md:") for p in problems)
+    # Specifications are not measurements: sizes, limits, the spring's rate, an image's pixels.
+    assert rec.stray_figures("a 10 s limit, 4.5 cm cubes, spring 300 N/m, 96x96 images, the 1e-4 tolerance") == []
+    assert rec.stray_figures("```\nstage 3: 35 ms\n```\n") == []
+
+
+def test_a_line_names_its_records_and_a_known_figure(tmp_path: Path) -> None:
+    records = rec.load_records(ROOT / "records")
+    line = rec.Line(("task-stack",), "stack: {task-stack:pooled} ({task-stack:seeds}; {task-stack:measured})")
+    assert line.render(records, lambda t: t) == (
+        "stack: 28/100 = 28 % (20.1–37.5 %) (10/50, 18/50; 2026-12-18, [`8da9e07`](records/task-stack.json))\n"
+    )
+    with pytest.raises(rec.RecordError, match="does not list"):
+        rec.Line(("task-stack",), "{demo-press-button:result}").render(records, lambda t: t)
+    with pytest.raises(rec.RecordError, match="unknown figure"):
+        rec.Line(("task-stack",), "{task-stack:nope}").render(records, lambda t: t)
+    with pytest.raises(rec.RecordError, match="no cell"):
+        rec.Line(("task-stack",), "{task-stack:cell.nope}").render(records, lambda t: t)
+
+
+def test_what_a_measurement_did_not_keep_is_not_recorded_never_guessed(tmp_path: Path) -> None:
+    base = json.loads((ROOT / "records" / "lerobot-recording-rate.json").read_text())
+    assert base["commit"] == base["date"] == base["command"] == rec.NOT_RECORDED
+    rec.validate(base)
+    with pytest.raises(rec.RecordError, match="not a git hash"):
+        rec.validate({**base, "commit": "unknown"})
+    with pytest.raises(rec.RecordError, match="not YYYY-MM-DD"):
+        rec.validate({**base, "date": "December"})
+    records = rec.load_records(ROOT / "records")
+    shown = {i for table in rec.TABLES.values() for i in table.ids}
+    for rid, record in records.items():
+        if record.get("superseded_by"):
+            assert rid not in shown, f"{rid} is superseded by {record['superseded_by']} but still shown"
+            assert record["superseded_by"] in records, rid
