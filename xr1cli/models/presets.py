@@ -43,6 +43,10 @@ class VisionConfig:
     mask_quantile: float = 0.8  # motion mask: blurred |o_{t+h} - o_t| above this per-sample quantile
     mask_blur: int = 5  # box blur kernel of the motion mask [px]
     masked_weight: float = 0.9  # external cameras: weight of the in-mask MSE (the rest is global MSE)
+    # training only: the fraction of o_t's patches the decoder sees as a learned mask token instead. The paper's
+    # decoder sees all of o_t; in scripted demonstrations o_{t+h} is then nearly a function of o_t and the codes
+    # need not carry anything (posterior collapse, docs/stage1.md). Hidden patches must come from the codes.
+    context_drop: float = 0.0
     pretrained: str | None = None  # local safetensors file for the image encoder; never downloaded
 
     @property
@@ -84,6 +88,15 @@ class QuantizerConfig:
     warmup_steps: int = 0
     reseed_dead: bool = False  # re-seed entries unused for `reseed_every` steps with encoder outputs
     reseed_every: int = 200
+    # weight of the per-position usage term on the vision codes (VectorQuantizer.usage_deficit); 0: off (the paper)
+    vision_usage_weight: float = 0.0
+    # beta of the vision branch's VQ terms; None: `beta`. Its commitment pull dwarfed the reconstruction's gradient
+    # into the vision encoder (0.4-0.8 against 0.02-0.07 at the cpu preset), so the codes stayed where seeded
+    vision_beta: float | None = None
+
+    @property
+    def beta_vision(self) -> float:
+        return self.beta if self.vision_beta is None else self.vision_beta
 
 
 @dataclass(frozen=True)
@@ -141,7 +154,8 @@ class Stage1Config:
             CheckpointError: a field is missing or unknown.
         """
         d = checked_fields(Stage1Config, {"lr": 1e-4, **d}, "model")  # lr came later; 1e-4 was the default
-        v = checked_fields(VisionConfig, d["vision"], "model.vision")
+        # context_drop came later; the decoders before it saw all of o_t
+        v = checked_fields(VisionConfig, {"context_drop": 0.0, **d["vision"]}, "model.vision")
         for k in ("encoder", "dynamics", "decoder"):
             v[k] = ViTConfig(**checked_fields(ViTConfig, v[k], f"model.vision.{k}"))
         m = checked_fields(MotionConfig, d["motion"], "model.motion")
@@ -153,7 +167,14 @@ class Stage1Config:
             vision=VisionConfig(**v),
             motion=MotionConfig(**m),
             expert=ExpertConfig(**e),
-            quantizer=QuantizerConfig(**checked_fields(QuantizerConfig, d["quantizer"], "model.quantizer")),
+            # vision_usage_weight and vision_beta came later; 0 and None are the runs without them
+            quantizer=QuantizerConfig(
+                **checked_fields(
+                    QuantizerConfig,
+                    {"vision_usage_weight": 0.0, "vision_beta": None, **d["quantizer"]},
+                    "model.quantizer",
+                )
+            ),
             # reduce came later; the runs before it summed over the code positions
             align=AlignConfig(**checked_fields(AlignConfig, {"reduce": "sum", **d["align"]}, "model.align")),
         )

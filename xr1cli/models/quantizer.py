@@ -8,12 +8,15 @@ no valid input picked during the last ``reseed_every`` steps are replaced by ran
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import torch
 import torch.distributed as dist
 import torch.nn.functional as F
 from torch import nn
+
+USAGE_TEMPERATURE = 0.1  # of the usage term's soft assignment, per channel of squared distance (as align's)
 
 
 @dataclass
@@ -98,6 +101,25 @@ class VectorQuantizer(nn.Module):
             commit_loss=(z - e.detach()).pow(2).mean(-1),
             z_e=e,
         )
+
+    def usage_deficit(
+        self, z: torch.Tensor, valid: torch.Tensor, temperature: float = USAGE_TEMPERATURE
+    ) -> torch.Tensor:
+        """How far each code position is from using the codebook evenly over a batch: (N,) in [0, 1].
+
+        ``z`` (R, N, C) encoder outputs of R rows at N code positions, ``valid`` (R,) the rows that count. Per
+        position, the soft assignments softmax(-||z - e_j||^2 / (C tau)) are averaged over the valid rows and the
+        deficit is 1 - H(mean) / log(entries): 0 when the batch spreads evenly over the entries, 1 when every row
+        sits on one entry. Minimising it (wav2vec 2.0's diversity loss, per position) moves the encoder, never the
+        codebook: a position whose code is the same whatever the input pays the most."""
+        e = self.entries_vectors.detach()
+        x = self.lookup_space(z[valid])  # (R', N, C)
+        if len(x) == 0:
+            return z.new_zeros(z.shape[1])
+        d = x.pow(2).sum(-1, keepdim=True) - 2 * x @ e.t() + e.pow(2).sum(-1)
+        mean = F.softmax(-d / (self.dim * temperature), dim=-1).mean(0)  # (N, entries)
+        entropy = -(mean * mean.clamp_min(1e-12).log()).sum(-1)
+        return 1 - entropy / math.log(self.entries)
 
     @torch.no_grad()
     def reseed_dead(self, z: torch.Tensor, valid: torch.Tensor, generator: torch.Generator) -> int:

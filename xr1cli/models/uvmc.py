@@ -139,13 +139,16 @@ class UVMCModel(nn.Module):
 
     # -- training -------------------------------------------------------------------------------------------
 
-    def forward(self, batch: Batch, noise: torch.Tensor, time: torch.Tensor) -> Stage1Output:
+    def forward(
+        self, batch: Batch, noise: torch.Tensor, time: torch.Tensor, keep: torch.Tensor | None = None
+    ) -> Stage1Output:
         """Loss terms of one batch.
 
         Args:
             batch: the window batch (see ``docs/stage1.md``).
             noise: (B, T, D) flow-matching noise; time: (B,) flow times. Given by the caller so that the
                 randomness is reproducible and identical under any data-parallel split.
+            keep: (B, K, P) bool, the patches of o_t the vision decoder sees (``vision.context_drop``); None: all.
         """
         cfg, out = self.cfg, Stage1Output()
         beta = cfg.quantizer.beta
@@ -162,16 +165,25 @@ class UVMCModel(nn.Module):
             q_v = self.quantize_vision(z_v, batch, warm)
             out.vision, out.vision_z = q_v, z_v
             img_t, img_h = batch["image_t"].flatten(0, 1), batch["image_h"].flatten(0, 1)
-            pred = self.vision_decoder(img_t, q_v.z_q.flatten(0, 1))
+            seen = keep.flatten(0, 1) if keep is not None and self.training else None
+            pred = self.vision_decoder(img_t, q_v.z_q.flatten(0, 1), seen)
             cam = batch["camera_mask"]  # (B, K)
             rec = reconstruction_loss(pred, img_t, img_h, batch["camera_is_wrist"].flatten(), cfg.vision)
             rec = torch.where(cam.flatten(), rec, torch.zeros_like(rec))
-            vq = beta * (q_v.codebook_loss + q_v.commit_loss).sum(-1)  # (B, K); the paper's Eq. (1): beta on both
+            # the paper's Eq. (1): beta on both terms (the vision branch's own beta when one is set)
+            vq = cfg.quantizer.beta_vision * (q_v.codebook_loss + q_v.commit_loss).sum(-1)  # (B, K)
             vq = torch.where(cam, vq, torch.zeros_like(vq))
             out.terms["vision_recon"] = (rec.sum(), cam.sum(), 1.0)
             out.terms["vision_vq"] = (vq.sum(), cam.sum() * cfg.n_codes, 1.0)
             usage, ppl = code_statistics(q_v.indices, cam[:, :, None].expand(q_v.indices.shape), cfg.quantizer.entries)
             out.metrics.update(vision_usage=usage, vision_perplexity=ppl)
+            if cfg.quantizer.vision_usage_weight > 0 and not warm:
+                deficit = self.vq_vision.usage_deficit(z_v.flatten(0, 1), cam.flatten())  # (N,)
+                out.terms["vision_usage_deficit"] = (
+                    deficit.sum(),
+                    torch.tensor(cfg.n_codes),
+                    cfg.quantizer.vision_usage_weight,
+                )
         if z_m is not None:
             q_m = self.quantize_motion(z_m, batch, warm)
             out.motion, out.motion_z = q_m, z_m

@@ -156,15 +156,30 @@ class VisionDecoder(nn.Module):
         self.embed = nn.Linear(3 * cfg.patch * cfg.patch, w)
         self.pos = nn.Parameter(torch.randn(1, cfg.patches, w) * 0.02)
         self.codes = nn.Linear(n_codes * code_dim, w)
+        # stands in for the patches of o_t hidden by `context_drop` (training only)
+        self.hidden = nn.Parameter(torch.zeros(1, 1, w)) if cfg.context_drop > 0 else None
         self.transformer = Transformer(cfg.decoder)
         self.head = nn.Linear(w, 3 * cfg.patch * cfg.patch)
 
-    def forward(self, image_t: torch.Tensor, codes: torch.Tensor) -> torch.Tensor:
-        """(N, 3, H, W), (N, n_codes, code_dim) -> (N, 3, H, W)."""
-        x = self.embed(patchify(image_t, self.cfg.patch)) + self.pos
+    def forward(self, image_t: torch.Tensor, codes: torch.Tensor, keep: torch.Tensor | None = None) -> torch.Tensor:
+        """(N, 3, H, W), (N, n_codes, code_dim) -> (N, 3, H, W).
+
+        ``keep`` (N, P) bool: the patches of o_t the decoder may see; the others are the learned ``hidden``
+        token (a residual decoder still adds all of o_t to its output: what moves must come from the codes)."""
+        x = self.embed(patchify(image_t, self.cfg.patch))
+        if keep is not None and self.hidden is not None:
+            x = torch.where(keep[..., None], x, self.hidden.to(x.dtype))
+        x = x + self.pos
         x = x + self.codes(codes.flatten(1))[:, None]  # the same code vector added to every patch
         pred = unpatchify(self.head(self.transformer(x)), self.cfg.patch, self.cfg.image_size)
         return image_t + pred if self.cfg.residual else pred
+
+
+def context_keep(n: int, patches: int, drop: float, generator: torch.Generator | None = None) -> torch.Tensor:
+    """(n, patches) bool: each row keeps a uniformly random ``round((1 - drop) * patches)`` of its patches."""
+    hidden = int(round(drop * patches))
+    order = torch.rand(n, patches, generator=generator).argsort(dim=1)
+    return order >= hidden
 
 
 def motion_mask(image_t: torch.Tensor, image_h: torch.Tensor, quantile: float, blur: int) -> torch.Tensor:

@@ -16,6 +16,7 @@ from xr1cli.errors import CheckpointError, UsageError
 from xr1cli.models.presets import Stage1Config
 from xr1cli.models.quantizer import collapse_note
 from xr1cli.models.uvmc import UVMCModel
+from xr1cli.models.vision import context_keep
 from xr1cli.train.config import TrainConfig
 from xr1cli.train.distributed import init_distributed
 from xr1cli.train.flow_stage import flow_draws, metrics_lines, weighted_total
@@ -44,7 +45,7 @@ class Stage1Loss:
     def __call__(self, model: nn.Module, batch: Batch, ctx: StepContext) -> tuple[torch.Tensor, dict[str, float]]:
         cfg = _unwrap(model).cfg
         noise, time = flow_draws(cfg, ctx)
-        out = model(batch, noise, time)
+        out = model(batch, noise, time, context_draws(cfg, batch, ctx))
         total, terms = weighted_total(out.terms, ctx)
         terms.update(out.metrics)
         if self.gradient_every and (ctx.step + 1) % self.gradient_every == 0 and torch.is_grad_enabled():
@@ -58,6 +59,20 @@ class Stage1Loss:
             return {}
         out, batch = self.last
         return {"reseeded_codes": float(_unwrap(model).reseed_dead_codes(out, batch, ctx.generator))}
+
+
+CONTEXT_STREAM = 0x5EED
+
+
+def context_draws(cfg: Stage1Config, batch: Batch, ctx: StepContext) -> torch.Tensor | None:
+    """(B, K, P) the patches of o_t the vision decoder sees this step (``vision.context_drop``), drawn for the
+    global batch like the flow noise; None when it sees them all."""
+    if not cfg.has_vision or cfg.vision.context_drop <= 0:
+        return None
+    k = batch["image_t"].shape[1]
+    g = torch.Generator().manual_seed(ctx.step_seed + CONTEXT_STREAM)  # apart from the flow draws' stream
+    keep = context_keep(ctx.global_batch * k, cfg.vision.patches, cfg.vision.context_drop, g)
+    return keep.unflatten(0, (ctx.global_batch, k))[ctx.rows].to(ctx.device)
 
 
 def term_gradient_norms(model: UVMCModel, terms: dict[str, Any], ctx: StepContext) -> dict[str, float]:

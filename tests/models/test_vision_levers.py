@@ -1,0 +1,115 @@
+"""The vision branch's options against posterior collapse: hiding o_t from the decoder, the per-position usage term.
+
+Each test fails when its mechanism is removed or bypassed."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import torch
+
+from tests.models.uvmc_helpers import seeded_forward, tiny_model
+from xr1cli.models.presets import Stage1Config, get_preset
+from xr1cli.models.quantizer import VectorQuantizer
+from xr1cli.models.uvmc import UVMCModel
+from xr1cli.models.vision import VisionDecoder, context_keep
+from xr1cli.train.synthetic import synthetic_batch
+
+
+def _decoder(drop: float) -> VisionDecoder:
+    torch.manual_seed(0)
+    cfg = get_preset("tiny")
+    vision = dataclasses.replace(cfg.vision, context_drop=drop)
+    return VisionDecoder(vision, cfg.n_codes, cfg.quantizer.dim)
+
+
+def test_hidden_patches_of_o_t_do_not_reach_the_decoder():
+    """What the decoder predicts does not change when the pixels of the patches it may not see change."""
+    dec = _decoder(0.5)
+    p = dec.cfg.patch
+    image = torch.rand(2, 3, dec.cfg.image_size, dec.cfg.image_size) * 2 - 1
+    codes = torch.randn(2, 13, dec.codes.in_features // 13)
+    keep = context_keep(2, dec.cfg.patches, 0.5, torch.Generator().manual_seed(0))
+    assert int((~keep).sum()) == 2 * round(0.5 * dec.cfg.patches)
+    side = dec.cfg.image_size // p
+    changed = image.clone()
+    for row in range(2):
+        for i in (~keep[row]).nonzero().flatten().tolist():
+            r, c = divmod(i, side)
+            changed[row, :, r * p : (r + 1) * p, c * p : (c + 1) * p] = torch.rand(3, p, p)
+    residual = dec.cfg.residual
+    a = dec(image, codes, keep) - (image if residual else 0)
+    b = dec(changed, codes, keep) - (changed if residual else 0)
+    torch.testing.assert_close(a, b)
+    # without the mask the same change does reach it
+    assert not torch.allclose(
+        dec(image, codes) - (image if residual else 0), dec(changed, codes) - (changed if residual else 0)
+    )
+
+
+def test_the_model_hides_patches_in_training_only():
+    model = tiny_model()
+    model.cfg = dataclasses.replace(model.cfg, vision=dataclasses.replace(model.cfg.vision, context_drop=1.0))
+    model.vision_decoder = VisionDecoder(model.cfg.vision, model.cfg.n_codes, model.cfg.quantizer.dim)
+    batch = synthetic_batch(4)
+    k = batch["image_t"].shape[1]
+    hide_all = torch.zeros(4, k, model.cfg.vision.patches, dtype=torch.bool)
+    model.train()
+    trained = seeded_forward_keep(model, batch, hide_all)
+    model.eval()
+    with torch.no_grad():
+        evaluated = seeded_forward_keep(model, batch, hide_all)
+        seen = seeded_forward_keep(model, batch, None)
+    assert not torch.allclose(trained.terms["vision_recon"][0], evaluated.terms["vision_recon"][0])
+    torch.testing.assert_close(evaluated.terms["vision_recon"][0], seen.terms["vision_recon"][0])
+
+
+def seeded_forward_keep(model: UVMCModel, batch: dict, keep: torch.Tensor | None):
+    g = torch.Generator().manual_seed(1)
+    noise = torch.randn(batch["actions"].shape, generator=g)
+    time = torch.full((len(batch["has_actions"]),), 0.5)
+    return model(batch, noise, time, keep)
+
+
+def test_context_keep_hides_the_asked_fraction_per_row():
+    keep = context_keep(8, 64, 0.75, torch.Generator().manual_seed(3))
+    assert keep.shape == (8, 64)
+    assert (keep.sum(1) == 16).all()
+    assert not torch.equal(keep[0], keep[1])  # a different draw per row
+
+
+def test_usage_deficit_is_one_for_a_constant_code_and_falls_as_codes_spread():
+    torch.manual_seed(0)
+    vq = VectorQuantizer(16, 8, normalize=True)
+    vq.init_from_data(torch.randn(64, 8))
+    valid = torch.ones(32, dtype=torch.bool)
+    same = vq.codebook.weight[3].expand(32, 2, 8).clone()
+    spread = vq.codebook.weight[torch.arange(32) % 16][:, None].expand(32, 2, 8).clone()
+    d_same, d_spread = vq.usage_deficit(same, valid), vq.usage_deficit(spread, valid)
+    assert d_same.shape == (2,)
+    assert (d_same > 0.9).all()
+    assert (d_spread < 0.1).all()
+    # rows that do not count do not count
+    assert torch.allclose(vq.usage_deficit(torch.cat([spread, same]), torch.cat([valid, ~valid])), d_spread)
+
+
+def test_the_usage_term_moves_the_vision_encoder_only():
+    model = tiny_model()
+    model.cfg = dataclasses.replace(
+        model.cfg, quantizer=dataclasses.replace(model.cfg.quantizer, vision_usage_weight=0.5)
+    )
+    out = seeded_forward(model, synthetic_batch(4))
+    s, count, weight = out.terms["vision_usage_deficit"]
+    assert weight == 0.5 and int(count) == model.cfg.n_codes
+    (s / count).backward()
+    assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in model.vision_encoder.parameters())
+    assert model.quantizer.codebook.weight.grad is None
+    assert all(p.grad is None for p in model.motion_encoder.parameters())
+    assert "vision_usage_deficit" not in seeded_forward(tiny_model(), synthetic_batch(4)).terms  # off by default
+
+
+def test_checkpoints_written_before_the_options_load_without_them():
+    d = get_preset("tiny").to_dict()
+    del d["vision"]["context_drop"], d["quantizer"]["vision_usage_weight"]
+    cfg = Stage1Config.from_dict(d)
+    assert cfg.vision.context_drop == 0.0 and cfg.quantizer.vision_usage_weight == 0.0
