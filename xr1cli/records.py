@@ -12,8 +12,8 @@ records between marker comments::
 ``python -m xr1cli.records render`` rewrites every such block; ``python -m xr1cli.records check`` exits 1 and names
 each block that differs from what its records generate (``tests/docs/test_records.py`` runs it). ``NAME`` is a key
 of :data:`TABLES`: a :class:`Table`, or a :class:`Line`, a sentence or bullet whose figures are filled in from
-records. In the documents of :data:`FIGURE_DOCS` a measured figure (``12.3 ms``, ``48/50``, ``1.5x``, ``985
-frames/s``, ...) outside every block is also reported by ``check``: a figure written by hand has no record.
+records. In the documents of :data:`FIGURE_DOCS` a measured figure (``12.3 ms``, ``48/50``, ``1.5x``, ``60 %``,
+``985 frames/s``, ...) outside every block is also reported by ``check``: a figure written by hand has no record.
 
 A record's fields (``id`` … ``notes`` are required; ``null`` where a field does not apply)::
 
@@ -772,6 +772,103 @@ TABLES: dict[str, Table | Line] = {
         " an export decodes two JPEGs and encodes two video frames (the encoder dominates; AV1 costs about three"
         " times H.264 per CPU-second); an import decodes two video frames, encodes two JPEGs and writes the MCAP.",
     ),
+    # docs/policy.md, the Variants list
+    "policy-fresh-expert": Line(
+        ("fresh-every-weight", "fresh-expert"),
+        "- `finetune` from a stage-2/3 checkpoint uses L_act only; `--keep-uvmc` keeps L_uvmc (the targets come from"
+        " the stage-1 checkpoint the source run names). It normalizes with the fine-tuning data's statistics (stored"
+        " in the new checkpoint); new words in its instructions fall back to character trigrams, since the vocabulary"
+        " is the source's. `--fresh-expert` loads every weight but the action expert's, which starts fresh (seeded by"
+        " `--seed`): a deviation from the paper's stage 3 (all weights), kept as an option because from the shipped"
+        " base it took press_button from {fresh-every-weight:pooled} ({fresh-every-weight:measured}) to"
+        ' {fresh-expert:pooled} ({fresh-expert:measured}), one training seed each (docs/base-model.md, "Why a fresh'
+        ' action expert"); `xr1 demo` uses it.',
+    ),
+    # docs/demo.md
+    "demo-fresh-expert": Line(
+        ("fresh-every-weight", "fresh-expert"),
+        "- **A fresh action expert** (`finetune --fresh-expert`): fine-tuning every weight of the base, the paper's"
+        " stage 3, gave {fresh-every-weight:seeds} on press_button where a fresh expert gave {fresh-expert:seeds}"
+        ' (one training seed each, 1,000 steps, `replan:10`; {fresh-expert:measured}; docs/base-model.md, "Why a'
+        ' fresh action expert").',
+    ),
+    "demo-freeze-stem": Line(
+        (
+            "train-throughput",
+            "demo-press-button",
+            "freeze-press-button-stem-trained",
+            "freeze-pick-place-stem-frozen",
+            "freeze-pick-place-stem-trained",
+        ),
+        "- **A frozen image stem for press_button only** (`--freeze-stem`): each frame goes through the base's stem"
+        " once, before the first step. With the other training-speed changes stage 3 runs at"
+        " {train-throughput:result} the samples/s of commit d2c9ca4 ({train-throughput:measured}; docs/policy.md), at"
+        " no significant cost on press_button ({demo-press-button:pooled} frozen against"
+        " {freeze-press-button-stem-trained:pooled} trained); on pick_place it cost most of the success"
+        " ({freeze-pick-place-stem-frozen:seeds} frozen against {freeze-pick-place-stem-trained:seeds} trained),"
+        " because the grasp needs features trained on the cube.",
+    ),
+    "demo-limits": Line(
+        ("task-pick-place", "task-stack", "task-handover", "task-pick-place-6000"),
+        "- **pick_place, stack and handover stay below 80 %** ({task-pick-place:result}, {task-stack:result} and"
+        " {task-handover:result}, the table above). pick_place's first grasp lands 2-3 cm beside the cube (a 4.5 cm"
+        " cube is ~5 px in the 96-px front camera); stack's failures run out the 20 s limit near the cubes. Twice"
+        " the steps gave pick_place {task-pick-place-6000:seeds} at 6,000 steps ({task-pick-place-6000:cell.vs_3000}"
+        " against 3,000 steps, paired, one training seed; {task-pick-place-6000:measured}), at"
+        " {task-pick-place-6000:cell.cpu}: over the 30 CPU-minute goal.",
+    ),
+    # docs/deploy.md
+    "deploy-replan50": Line(
+        ("chunking-pick-place-replan50",),
+        "(paired bootstrap over checkpoints and seeds; `replan:50`, whole chunks open loop, on the pick_place"
+        " checkpoints: {chunking-pick-place-replan50:seeds}, guided minus it {chunking-pick-place-replan50:result};"
+        " {chunking-pick-place-replan50:measured}.) The open_drawer row was measured on the seeds the held-out"
+        " comparison of docs/base-model.md reports, so that comparison is not independent of this choice of default.",
+    ),
+    "can-vs-sim": Table(
+        (
+            "can-vs-sim-expert-sim",
+            "can-vs-sim-expert-virtual",
+            "can-vs-sim-expert-slcan",
+            "can-vs-sim-tiny-sim",
+            "can-vs-sim-tiny-virtual",
+            "can-vs-sim-tiny-slcan",
+        ),
+        (
+            field("source"),
+            field("backend"),
+            Column("successes, seeds 100000–100003", lambda r, link: per_seed(r)),
+            Column("cycle p50 / p99 [ms]", lambda r, link: f"{num(r['result']['value'])} / {r['cells']['p99']}"),
+            field("missed", "missed deadlines"),
+            field("wall", "wall [s]"),
+            measured_column(),
+        ),
+    ),
+    "can-vs-sim-notes": Line(
+        ("can-vs-sim-tiny-sim", "can-vs-sim-tiny-virtual"),
+        "The CAN runs are real time (20 Hz); sim runs as fast as it can. The tiny policy succeeds nowhere (a"
+        " smoke-size model), so it measures the loop, not the policy. Its sim p99 of"
+        " {can-vs-sim-tiny-sim:cell.p99} ms is torch using every core of a busy machine; `--backend can` leaves one"
+        " core to the servo and bus threads (`reserve_core`), which made one prediction take"
+        " {can-vs-sim-tiny-virtual:cell.predict_can} instead of {can-vs-sim-tiny-virtual:cell.predict_before}.",
+    ),
+    # docs/robot-interface.md
+    "sim-speed": Line(
+        ("sim-step-physics", "sim-step"),
+        "Speed (EGL software rendering): physics {sim-step-physics:result} per control step,"
+        " {sim-step-physics:cell.render} with one 96×96 camera rendered ({sim-step-physics:measured}; another run:"
+        " {sim-step:result} with the camera, {sim-step:measured}); `MUJOCO_GL=egl .venv/bin/python"
+        " benchmarks/sim_step.py`.",
+    ),
+    # docs/recording.md
+    "experts-success": Line(
+        ("experts-solved", "experts-rate", "experts-rate-render"),
+        "Measured success: {experts-solved:pooled} — every one of the 24 robot × task pairings over seeds 0–99"
+        " (`.venv/bin/python benchmarks/experts.py --seeds 100`, {experts-solved:measured}; no rendering:"
+        " {experts-rate:result} per pairing, {experts-rate:measured}; with 96×96 images, as recorded,"
+        " {experts-rate-render:result}, rendering dominating: `benchmarks/experts.py --seeds 5 --render 96`,"
+        " {experts-rate-render:measured}).",
+    ),
 }
 
 
@@ -830,12 +927,24 @@ def doc_files(root: Path = ROOT) -> list[Path]:
 
 
 # The documents whose every measured figure comes from a record: one outside a records block is reported.
-FIGURE_DOCS = ("docs/tasks.md", "docs/datasets.md", "docs/policy.md")
-# What a measured figure looks like: a time, a rate, a size, a count of successes, a ratio, a force.
+FIGURE_DOCS = (
+    "docs/tasks.md",
+    "docs/datasets.md",
+    "docs/policy.md",
+    "docs/demo.md",
+    "docs/deploy.md",
+    "docs/robot-interface.md",
+    "docs/episodes.md",
+    "docs/recording.md",
+)
+# What a measured figure looks like: a time, a rate, a size, a count of successes, a ratio, a force, a percentage
+# (not the level of a confidence interval: "95 % CI", "95 % interval"; not a torque gain: "80 N·m/rad").
 FIGURE = re.compile(
-    r"(?<![\w.-])\d(?:[\d,.]*\d)?(?:-\d[\d,.]*)?\s?(?:ms|min|frames/s|samples/s|GFLOP/s|GFLOP|MFLOP|MiB|GiB|N(?!/))(?![\w/])"
+    r"(?<![\w.-])\d(?:[\d,.]*\d)?(?:-\d[\d,.]*)?\s?"
+    r"(?:ms|min|frames/s|samples/s|episodes/min|GFLOP/s|GFLOP|MFLOP|MiB|GiB|N(?![/·]))(?![\w/])"
     r"|\b\d+/\d{2,}\b"
     r"|\b\d+(?:\.\d+)?x(?![\w×])"
+    r"|(?<![\w.-])\d+(?:\.\d+)?\s?%(?!\s?(?:CI|interval|confidence)\b)"
 )
 
 

@@ -191,3 +191,25 @@ def test_what_a_measurement_did_not_keep_is_not_recorded_never_guessed(tmp_path:
         if record.get("superseded_by"):
             assert rid not in shown, f"{rid} is superseded by {record['superseded_by']} but still shown"
             assert record["superseded_by"] in records, rid
+
+
+def test_a_percentage_written_by_hand_is_reported_but_not_an_interval_level(tmp_path: Path) -> None:
+    root = _copy_docs(tmp_path, "docs/policy.md", "docs/demo.md")
+    path = root / "docs/policy.md"
+    text = path.read_text()
+    begin = text.index("<!-- records:begin policy-fresh-expert -->")
+    end = text.index(rec.END, begin) + len(rec.END)
+    hand = "- `--fresh-expert` took press_button from 60 % to 100 %; `xr1 demo` uses it."
+    path.write_text(text[:begin] + hand + text[end:])
+    problems = rec.check(root)
+    assert [p.split("'")[1] for p in problems] == ["60 %", "100 %"], problems
+    assert rec.stray_figures("48/50 = 96% of the seeds") == [(1, "48/50"), (1, "96%")]
+    assert rec.stray_figures("the 95 % CI, a 95 % interval, (Wilson 95 % confidence)") == []
+
+
+def test_every_figure_doc_is_clean_and_rates_and_gains_are_told_apart() -> None:
+    for name in rec.FIGURE_DOCS:
+        assert (ROOT / name).is_file(), name
+        assert rec.stray_figures((ROOT / name).read_text()) == [], name
+    assert rec.stray_figures("65–650 episodes/min per pairing") == [(1, "650 episodes/min")]
+    assert rec.stray_figures("the MIT servo (kp 30–80 N·m/rad)") == []
