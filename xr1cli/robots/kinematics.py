@@ -16,14 +16,13 @@ In both, ``theta = q + theta_offset`` with ``q`` the MuJoCo joint position [rad]
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from xr1cli.errors import RobotDescriptionError
+from xr1cli.tomlfields import Key, Schema, read_checked, read_toml
 
 CONVENTIONS = ("dh", "mdh")
 KINEMATICS_FILE = "kinematics.toml"
@@ -94,44 +93,25 @@ class ArmKinematics:
         return out
 
 
+ARM = Schema({
+    "name": Key("string", "= the arm's name in robot.toml"),
+    "convention": Key("string", "dh: standard (d, a, alpha, theta offset); mdh: Craig's (a, alpha, d, theta offset)",
+                      choices=CONVENTIONS),
+    "rows": Key("rows", "one row per joint, base to tip [m] and [rad]", row=4, nonempty=True),
+    "flange_site": Key("string", "MJCF site at the published last frame (tool flange)"),
+})  # fmt: skip
+KINEMATICS = Schema({"arms": Key("tables", "one per arm of robot.toml", nonempty=True, schema=ARM)})
+
+
 def load_kinematics(folder: Path) -> tuple[ArmKinematics, ...] | None:
     """Read ``folder/kinematics.toml``; ``None`` when the robot has none.
 
     Raises:
-        RobotDescriptionError: the file is invalid (the message names the file and the field).
+        RobotDescriptionError: the file is invalid (one line per problem, naming the file, the table and the key).
     """
     path = Path(folder) / KINEMATICS_FILE
     if not path.is_file():
         return None
-    try:
-        raw = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as e:
-        raise RobotDescriptionError(f"{path}: not valid TOML: {e}") from None
-    arms_raw = raw.get("arms")
-    if not isinstance(arms_raw, list) or not arms_raw:
-        raise RobotDescriptionError(f"{path}: needs at least one [[arms]] table")
-    return tuple(_parse_arm(arm, f"{path} arms[{i}]") for i, arm in enumerate(arms_raw))
-
-
-def _parse_arm(raw: Any, where: str) -> ArmKinematics:
-    if not isinstance(raw, dict):
-        raise RobotDescriptionError(f"{where}: must be a table")
-    for key in ("name", "convention", "rows", "flange_site"):
-        if key not in raw:
-            raise RobotDescriptionError(f"{where}: missing field '{key}'")
-    name, convention, flange = raw["name"], raw["convention"], raw["flange_site"]
-    if not isinstance(name, str) or not isinstance(flange, str):
-        raise RobotDescriptionError(f"{where}: fields 'name' and 'flange_site' must be strings")
-    if convention not in CONVENTIONS:
-        raise RobotDescriptionError(f"{where}: convention '{convention}' is not one of {', '.join(CONVENTIONS)}")
-    rows = raw["rows"]
-    if not isinstance(rows, list) or not rows:
-        raise RobotDescriptionError(f"{where}: field 'rows' must be a non-empty list of rows")
-    parsed = []
-    for j, row in enumerate(rows):
-        ok = isinstance(row, list) and len(row) == 4
-        ok = ok and all(isinstance(v, int | float) and not isinstance(v, bool) for v in row)
-        if not ok:
-            raise RobotDescriptionError(f"{where}: rows[{j}] must be 4 numbers")
-        parsed.append(tuple(float(v) for v in row))
-    return ArmKinematics(name=name, convention=convention, rows=tuple(parsed), flange_site=flange)  # type: ignore[arg-type]
+    raw = read_toml(path, RobotDescriptionError, f"{path}: no such file")
+    arms = read_checked(raw, KINEMATICS, str(path), RobotDescriptionError)["arms"]
+    return tuple(ArmKinematics(a["name"], a["convention"], a["rows"], a["flange_site"]) for a in arms)

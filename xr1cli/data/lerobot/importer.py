@@ -246,7 +246,8 @@ def _robot_folder(
     """
     from xr1cli.data.meta import default_camera_roles
     from xr1cli.errors import RobotDescriptionError
-    from xr1cli.robots.description import Camera, robot_names, write_data_only
+    from xr1cli.robots.description import Camera, robot_names
+    from xr1cli.robots.robot_toml import write_data_only
 
     if embodiment in robot_names():
         return None
@@ -263,7 +264,7 @@ def _robot_folder(
             title=f"{embodiment}, imported from the LeRobot dataset {ds.root.resolve().name}",
         )
     except RobotDescriptionError as e:
-        problem = str(e).split(" action: ", 1)[-1]  # without the temporary robot.toml's path: it is gone
+        problem = str(e).split(" [action]: ", 1)[-1]  # without the temporary robot.toml's path: it is gone
         raise RobotDescriptionError(
             f"no robot folder can describe '{embodiment}': {problem}; name its gripper values with --gripper NAME, "
             "or --no-gripper for a robot without one (nothing was imported)"
