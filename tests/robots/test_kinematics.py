@@ -116,8 +116,14 @@ def test_load_kinematics(tmp_path: Path) -> None:
         ("x = 1", "unknown key 'x' (valid: arms)"),
         ("arms = []", "needs at least one [[arms]] table"),
         ('[[arms]]\nname = "a"\nconvention = "dh"\nrows = [[0, 0, 0, 0]]', "missing field 'flange_site'"),
-        ('[[arms]]\nname = "a"\nconvention = "xx"\nrows = [[0, 0, 0, 0]]\nflange_site = "f"', "field 'convention' is 'xx'"),
-        ('[[arms]]\nname = "a"\nconvention = "dh"\nrows = [[0, 0, 0]]\nflange_site = "f"', "rows of 4 numbers (entry 0"),
+        (
+            '[[arms]]\nname = "a"\nconvention = "xx"\nrows = [[0, 0, 0, 0]]\nflange_site = "f"',
+            "field 'convention' is 'xx'",
+        ),
+        (
+            '[[arms]]\nname = "a"\nconvention = "dh"\nrows = [[0, 0, 0]]\nflange_site = "f"',
+            "rows of 4 numbers (entry 0",
+        ),
     ],
 )
 def test_invalid_kinematics_names_the_file(tmp_path: Path, text: str, message: str) -> None:
