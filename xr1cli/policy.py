@@ -129,7 +129,7 @@ class Policy:
         dofs = robot.get("arm_dofs") or []
         blank = Observation(
             {c: np.zeros((size, size, 3), np.uint8) for c in robot["cameras"]},
-            np.zeros(sum(dofs)),
+            np.zeros(sum(dofs) + int(robot.get("free_values", 0))),
             np.zeros(len(dofs)),
             0.0,
         )

@@ -128,7 +128,9 @@ def test_stats_cached_outside_the_data_reloaded_and_recomputed(robot_dir, tmp_pa
     assert stored["embodiments"]["ur5e"]["state"]["count"] == 32
     both = np.concatenate([read_episode(p).states for p in (robot_dir / "a.mcap", robot_dir / "more" / "b.mcap")])
     np.testing.assert_allclose(stats.per_embodiment["ur5e"]["state"].mean, both.mean(0), atol=1e-12)
-    np.testing.assert_allclose(stored["embodiments"]["ur5e"]["state"]["std"], np.maximum(both.std(0), 1e-2), atol=1e-12)
+    spread = np.ptp(both, axis=0)  # the floor is relative to the data; a constant dimension is only centred
+    expected = np.where(spread <= 1e-6, 1.0, np.maximum(both.std(0), 1e-3 * spread))
+    np.testing.assert_allclose(stored["embodiments"]["ur5e"]["state"]["std"], expected, atol=1e-12)
     reloaded = DatasetStats.load(cached)
     np.testing.assert_array_equal(
         reloaded.per_embodiment["ur5e"]["action"].var, stats.per_embodiment["ur5e"]["action"].var

@@ -85,14 +85,19 @@ def find_episodes(root: str | Path) -> tuple[list[Path], list[Path]]:
 
 @dataclass(frozen=True)
 class RobotLayout:
-    """What an episode of a robot must match: its action (= state) names and the cameras it has."""
+    """What an episode of a robot must match: its state and action names and the cameras it has."""
 
     action_names: tuple[str, ...]
     cameras: tuple[str, ...]
+    state_names: tuple[str, ...] = ()  # () = the action's
 
     @property
     def action_dim(self) -> int:
         return len(self.action_names)
+
+    def names(self, stream: str) -> tuple[str, ...]:
+        """The names of ``stream`` ("state" or "action")."""
+        return (self.state_names or self.action_names) if stream == "state" else self.action_names
 
 
 def known_robots() -> dict[str, RobotLayout | None]:
@@ -103,7 +108,7 @@ def known_robots() -> dict[str, RobotLayout | None]:
     for name in robot_names():
         try:
             desc = load_robot(name)
-            out[name] = RobotLayout(tuple(desc.action_names), tuple(c.name for c in desc.cameras))
+            out[name] = RobotLayout(desc.action_names, desc.camera_names, desc.state_names)
         except XR1Error:
             out[name] = None
     return out
@@ -131,14 +136,11 @@ def check_embodiment(
     if layout is None:
         raise DataError(f"{where}: robot '{meta.embodiment}' has a description that does not load (`xr1 robots list`)")
     for kind, values in (("state", meta.state_names), ("action", meta.action_names)):
-        if len(values) != layout.action_dim:
-            raise DataError(
-                f"{where}: {kind} has {len(values)} values, robot '{meta.embodiment}' has {layout.action_dim}"
-            )
-        if names and tuple(values) != layout.action_names:
-            raise DataError(
-                f"{where}: {kind}_names {list(values)} are not robot '{meta.embodiment}'s {list(layout.action_names)}"
-            )
+        wanted = layout.names(kind)
+        if len(values) != len(wanted):
+            raise DataError(f"{where}: {kind} has {len(values)} values, robot '{meta.embodiment}' has {len(wanted)}")
+        if names and tuple(values) != wanted:
+            raise DataError(f"{where}: {kind}_names {list(values)} are not robot '{meta.embodiment}'s {list(wanted)}")
     unknown = [c for c in meta.cameras if c not in layout.cameras]
     if names and unknown:
         raise DataError(

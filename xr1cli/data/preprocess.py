@@ -10,26 +10,52 @@ therefore self-contained, and inference cannot drift from training.
   cameras (:attr:`InputLayout.cameras`). A camera a frame set lacks is a zero image and is masked
   (:func:`camera_mask`). The network sees float32 x / 127.5 - 1 in [-1, 1], masked slots all zero
   (:func:`image_tensor`).
-- State: the raw (D,) vector, per arm its joints [rad] then its gripper [0, 1] (an observation is laid out with
-  :attr:`InputLayout.arm_dofs`), normalized with the statistics and zero-padded to ``max_dim``
+- State: the raw (D,) vector, per arm its joints [rad] (a data-only robot: its declared state values) then its
+  gripper [0, 1] (an observation is laid out with :attr:`InputLayout.arm_dofs` and ``free_values``), normalized with the statistics and zero-padded to ``max_dim``
   (:func:`state_features`); ``dim_mask`` marks the embodiment's ``action_dim`` entries (:func:`dim_mask`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Collection, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 import cv2
 import numpy as np
 import torch
 
-from xr1cli.errors import CheckpointError, UsageError
+from xr1cli.errors import CheckpointError, UsageError, XR1Error
 
 if TYPE_CHECKING:
+    from xr1cli.data.meta import EpisodeMeta
     from xr1cli.data.stats import DatasetStats
     from xr1cli.robots.interface import Observation
+
+
+@dataclass(frozen=True)
+class Meaning:
+    """What the robot description says the values are (a checkpoint carries it; absent: no description)."""
+
+    state_units: tuple[str, ...]
+    action_units: tuple[str, ...]
+    action_space: str  # one of xr1cli.robots.description.ACTION_SPACES
+    action_frame: str = ""  # the frame of Cartesian actions; "" where not stated or not Cartesian
+
+    def to_config(self) -> dict[str, Any]:
+        return {
+            "state_units": list(self.state_units),
+            "action_units": list(self.action_units),
+            "action_space": self.action_space,
+            "action_frame": self.action_frame,
+        }
+
+    @staticmethod
+    def from_config(d: dict[str, Any]) -> Meaning | None:
+        if "action_space" not in d:
+            return None  # a checkpoint written before the description was carried
+        units = (tuple(d["state_units"]), tuple(d["action_units"]))
+        return Meaning(*units, d["action_space"], d.get("action_frame", ""))
 
 
 @dataclass(frozen=True)
@@ -43,6 +69,8 @@ class InputLayout:
     action_names: tuple[str, ...]
     action_dim: int  # 0 for human video (no state, no actions)
     arm_dofs: tuple[int, ...] | None  # joints per arm: how an Observation becomes the state; None: no description
+    free_values: int = 0  # state values after the arms, with no gripper (a data-only robot without one)
+    meaning: Meaning | None = None  # units, action space and frame from the description; None: no description
 
     def to_config(self) -> dict[str, Any]:
         """The JSON a checkpoint stores (the embodiment is its key)."""
@@ -55,6 +83,9 @@ class InputLayout:
         }
         if self.arm_dofs is not None:
             out["arm_dofs"] = list(self.arm_dofs)
+            out["free_values"] = self.free_values
+        if self.meaning is not None:
+            out.update(self.meaning.to_config())
         return out
 
     @staticmethod
@@ -67,6 +98,8 @@ class InputLayout:
             tuple(d["action_names"]),
             int(d["action_dim"]),
             tuple(int(n) for n in d["arm_dofs"]) if "arm_dofs" in d else None,
+            int(d.get("free_values", 0)),
+            Meaning.from_config(d),
         )
 
     def observation_state(self, observation: Observation) -> np.ndarray:
@@ -82,12 +115,35 @@ class InputLayout:
                 "trained without a robot description for it, so an observation cannot be laid out"
             )
         n_joints, n_arms = len(observation.joint_positions), len(observation.gripper)
-        if (n_joints, n_arms) != (sum(self.arm_dofs), len(self.arm_dofs)):
+        joints = sum(self.arm_dofs) + self.free_values
+        if (n_joints, n_arms) != (joints, len(self.arm_dofs)):
             raise UsageError(
                 f"observation has {n_joints} joints and {n_arms} gripper(s), '{self.embodiment}' has "
-                f"{sum(self.arm_dofs)} joints and {len(self.arm_dofs)} gripper(s) ({len(self.state_names)} values)"
+                f"{joints} joints and {len(self.arm_dofs)} gripper(s) ({len(self.state_names)} values)"
             )
-        return observation.state_of_arms(self.arm_dofs)
+        return observation.state_of_arms(self.arm_dofs, self.free_values)
+
+
+def described_layout(
+    meta: EpisodeMeta, cameras: tuple[str, ...], camera_is_wrist: tuple[bool, ...], action_dim: int
+) -> InputLayout:
+    """The layout of an embodiment's episodes, with what its robot description says of them (how an observation
+    becomes the state, units, action space) where there is a description of the episodes' dimensions."""
+    from xr1cli.robots.description import load_robot
+
+    layout = InputLayout(
+        meta.embodiment, cameras, camera_is_wrist, meta.state_names, meta.action_names, action_dim, None
+    )
+    if meta.is_human_video:
+        return layout
+    try:
+        d = load_robot(meta.embodiment)
+    except XR1Error:
+        return layout
+    if (len(d.state_names), d.action_dim) != (len(meta.state_names), len(meta.action_names)):
+        return layout  # another layout than the episodes' (trained without the robot check)
+    meaning = Meaning(d.state_units, d.action_units, d.action_space, d.action_frame)
+    return replace(layout, arm_dofs=d.state.arm_dofs, free_values=d.state.free_values, meaning=meaning)
 
 
 def fit_frame(frame: np.ndarray, size: tuple[int, int]) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""Normalization statistics per embodiment: mean and std of state and action, std floored.
+"""Normalization statistics per embodiment: mean, std and range of state and action, std floored (:class:`StdFloor`).
 
 Cached outside the dataset (no command writes into its input folder): ``CACHE/stats/<hash of the folder's
 absolute path>.json``, CACHE being ``$XR1_CACHE_DIR``, else ``$XDG_CACHE_HOME/xr1``, else ``~/.cache/xr1``,
@@ -25,42 +25,97 @@ from xr1cli.errors import DataError
 
 STATS_FILE = "xr1_stats.json"  # beside the episodes: only read (written by versions before the cache)
 CACHE_ENV = "XR1_CACHE_DIR"
-STD_FLOOR = 1e-2  # [rad] or [normalized gripper]; a constant joint is not blown up by a tiny std
+
+
+@dataclass(frozen=True)
+class StdFloor:
+    """The smallest std a dimension is normalized with, relative to its own data so it never replaces a real one.
+
+    Per dimension, ``floor = max(absolute, relative * (max - min))`` over the data, and the std used is
+    ``max(std, floor)``. A std is at least range / sqrt(2 n), so the relative floor only guards against a few
+    outliers in a very long dataset: the deltas of an end-effector arm (a few mm per step) keep their real std,
+    whatever their unit. A dimension that does not vary (range <= ``absolute``) is only centred (std 1): dividing
+    by its zero std would blow up any other value met later.
+
+    ``relative = 0`` is the rule of statistics written before ranges were kept: a std of at least ``absolute``
+    for every dimension (1e-2, read as [rad] or [normalized gripper]); their checkpoints keep normalizing as they
+    were trained.
+    """
+
+    absolute: float = 1e-6  # [the dimension's unit]
+    relative: float = 1e-3  # x the dimension's range in the data
+
+    def apply(self, moments: Moments) -> np.ndarray:
+        """(D,) the std to normalize ``moments``' dimensions with."""
+        std = np.sqrt(moments.var)
+        if self.relative == 0 or moments.low is None or moments.high is None:
+            return np.maximum(std, self.absolute)
+        spread = moments.high - moments.low
+        floored = np.maximum(std, np.maximum(self.absolute, self.relative * spread))
+        return np.where(spread <= self.absolute, 1.0, floored)
+
+    def to_json(self) -> dict[str, float]:
+        return {"absolute": self.absolute, "relative": self.relative}
+
+    @staticmethod
+    def from_json(d: Any) -> StdFloor:
+        if isinstance(d, int | float):
+            return StdFloor(float(d), 0.0)  # the legacy absolute floor
+        return StdFloor(float(d["absolute"]), float(d["relative"]))
+
+
+STD_FLOOR = StdFloor()
+LEGACY_STD_FLOOR = StdFloor(1e-2, 0.0)  # statistics files with a number for "std_floor"
 
 
 @dataclass(frozen=True)
 class Moments:
-    """Per-dimension moments of one stream (state or action) of one embodiment."""
+    """Per-dimension moments and range of one stream (state or action) of one embodiment."""
 
     count: int
     mean: np.ndarray  # (D,)
     var: np.ndarray  # (D,), population variance (unfloored)
+    low: np.ndarray | None = None  # (D,) smallest value in the data; None in statistics written without ranges
+    high: np.ndarray | None = None  # (D,) largest
 
-    def std(self, floor: float = STD_FLOOR) -> np.ndarray:
-        return np.maximum(np.sqrt(self.var), floor)
+    def std(self, floor: StdFloor = STD_FLOOR) -> np.ndarray:
+        return floor.apply(self)
 
     @staticmethod
     def of(x: np.ndarray) -> Moments:
-        return Moments(int(x.shape[0]), x.mean(axis=0), x.var(axis=0))
+        if x.shape[0] == 0:  # no frames: a range that any other part's replaces when pooled
+            inf = np.full(x.shape[1:], np.inf)
+            return Moments(0, np.zeros(x.shape[1:]), np.zeros(x.shape[1:]), inf, -inf)
+        return Moments(int(x.shape[0]), x.mean(axis=0), x.var(axis=0), x.min(axis=0), x.max(axis=0))
 
     @staticmethod
     def pooled(parts: list[Moments]) -> Moments:
         n = sum(p.count for p in parts)
         mean = sum(p.count * p.mean for p in parts) / n
         var = sum(p.count * (p.var + (p.mean - mean) ** 2) for p in parts) / n
-        return Moments(n, mean, var)
+        if any(p.low is None or p.high is None for p in parts):
+            return Moments(n, mean, var)
+        low = np.minimum.reduce([p.low for p in parts])  # type: ignore[misc]
+        high = np.maximum.reduce([p.high for p in parts])  # type: ignore[misc]
+        return Moments(n, mean, var, low, high)
 
-    def to_json(self, floor: float) -> dict[str, Any]:
-        return {
+    def to_json(self, floor: StdFloor) -> dict[str, Any]:
+        out = {
             "count": self.count,
             "mean": self.mean.tolist(),
             "std": self.std(floor).tolist(),
             "var": self.var.tolist(),
         }
+        if self.low is not None and self.high is not None:
+            out.update(min=self.low.tolist(), max=self.high.tolist())
+        return out
 
     @staticmethod
     def from_json(d: dict[str, Any]) -> Moments:
-        return Moments(int(d["count"]), np.asarray(d["mean"], dtype=np.float64), np.asarray(d["var"], dtype=np.float64))
+        def array(key: str) -> np.ndarray | None:
+            return np.asarray(d[key], dtype=np.float64) if key in d else None
+
+        return Moments(int(d["count"]), array("mean"), array("var"), array("min"), array("max"))  # type: ignore[arg-type]
 
 
 @dataclass
@@ -68,8 +123,12 @@ class DatasetStats:
     """embodiment -> {"state": Moments, "action": Moments}."""
 
     per_embodiment: dict[str, dict[str, Moments]]
-    std_floor: float = STD_FLOOR
+    std_floor: StdFloor = STD_FLOOR
     fingerprint: list[list[Any]] = field(default_factory=list)
+
+    def std(self, embodiment: str, stream: str) -> np.ndarray:
+        """(D,) the std ``stream`` ("state" or "action") of ``embodiment`` is normalized with."""
+        return self._get(embodiment, stream).std(self.std_floor)
 
     def _get(self, embodiment: str, stream: str) -> Moments:
         if embodiment not in self.per_embodiment:
@@ -99,7 +158,7 @@ class DatasetStats:
 
     def to_json(self) -> dict[str, Any]:
         return {
-            "std_floor": self.std_floor,
+            "std_floor": self.std_floor.to_json(),
             "embodiments": {
                 e: {n: m.to_json(self.std_floor) for n, m in s.items()} for e, s in self.per_embodiment.items()
             },
@@ -109,7 +168,8 @@ class DatasetStats:
     @staticmethod
     def from_json(d: dict[str, Any]) -> DatasetStats:
         per = {e: {n: Moments.from_json(m) for n, m in s.items()} for e, s in d["embodiments"].items()}
-        return DatasetStats(per, float(d.get("std_floor", STD_FLOOR)), d.get("fingerprint", []))
+        floor = StdFloor.from_json(d["std_floor"]) if "std_floor" in d else LEGACY_STD_FLOOR
+        return DatasetStats(per, floor, d.get("fingerprint", []))
 
     def save(self, path: str | Path) -> None:
         path = Path(path)
@@ -134,7 +194,7 @@ def fingerprint(index: DatasetIndex) -> list[list[Any]]:
     return out
 
 
-def compute_stats(index: DatasetIndex, std_floor: float = STD_FLOOR) -> DatasetStats:
+def compute_stats(index: DatasetIndex, std_floor: StdFloor = STD_FLOOR) -> DatasetStats:
     """Read the joint streams (no images) of every robot episode and pool them per embodiment."""
     per: dict[str, dict[str, list[Moments]]] = {}
     for e in index.episodes:
@@ -169,7 +229,7 @@ def stats_cache_path(folder: Path) -> Path:
     return cache_dir() / "stats" / f"{key}.json"
 
 
-def _matching(path: Path, fp: list[list[Any]], std_floor: float) -> DatasetStats | None:
+def _matching(path: Path, fp: list[list[Any]], std_floor: StdFloor) -> DatasetStats | None:
     if not path.is_file():
         return None
     try:
@@ -179,7 +239,7 @@ def _matching(path: Path, fp: list[list[Any]], std_floor: float) -> DatasetStats
     return stored if stored.fingerprint == fp and stored.std_floor == std_floor else None
 
 
-def dataset_stats(index: DatasetIndex, std_floor: float = STD_FLOOR) -> DatasetStats:
+def dataset_stats(index: DatasetIndex, std_floor: StdFloor = STD_FLOOR) -> DatasetStats:
     """The cached statistics of the episodes if they match them; else compute and cache them.
 
     Never writes into the dataset folder: the cache is :func:`stats_cache_path`.

@@ -38,8 +38,8 @@ from torch.utils.data import Dataset
 from xr1cli.data.dataset import DatasetIndex, EpisodeInfo, index_dataset, validate_episode
 from xr1cli.data.mixing import MixedWindows
 from xr1cli.data.preprocess import (
-    InputLayout,
     camera_mask,
+    described_layout,
     dim_mask,
     fit_frame,
     image_tensor,
@@ -264,8 +264,7 @@ class WindowDataset(Dataset):
             if meta.embodiment in out:
                 continue
             wrist = tuple(bool(w) for w in ep.wrist[: len(ep.slots)])
-            dofs = None if meta.is_human_video else _arm_dofs(meta.embodiment)
-            layout = InputLayout(meta.embodiment, ep.slots, wrist, meta.state_names, meta.action_names, ep.dim, dofs)
+            layout = described_layout(meta, ep.slots, wrist, ep.dim)
             out[meta.embodiment] = {**layout.to_config(), "fps": meta.fps, "human_video": meta.is_human_video}
         return out
 
@@ -363,16 +362,6 @@ def collate_windows(samples: list[dict[str, Any]]) -> dict[str, Any]:
     out["embodiment"] = [s["embodiment"] for s in samples]
     out["dataset"] = torch.tensor([s["dataset"] for s in samples], dtype=torch.int64)
     return out
-
-
-def _arm_dofs(embodiment: str) -> tuple[int, ...] | None:
-    """The joints per arm of a described robot (how an observation becomes the state); None where none is found."""
-    from xr1cli.robots.description import load_robot
-
-    try:
-        return tuple(arm.dof for arm in load_robot(embodiment).arms)
-    except XR1Error:
-        return None
 
 
 def mix_datasets(

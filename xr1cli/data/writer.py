@@ -128,7 +128,7 @@ class EpisodeWriter:
             fps=robot.control_hz,
             source=source,
             cameras=names,
-            state_names=robot.action_names,
+            state_names=robot.state_names,
             action_names=robot.action_names,
         )
         return cls(out_dir, meta, robot=robot, **options)
@@ -360,6 +360,8 @@ def _matched(meta: EpisodeMeta, robot: RobotDescription, out_dir: Path) -> Episo
         raise DataError(f"{where}: the metadata names embodiment '{meta.embodiment}'")
     if not meta.is_human_video and meta.action_names != robot.action_names:
         raise DataError(f"{where}: action names {list(meta.action_names)}, the robot's are {list(robot.action_names)}")
+    if not meta.is_human_video and meta.state_names != robot.state_names:
+        raise DataError(f"{where}: state names {list(meta.state_names)}, the robot's are {list(robot.state_names)}")
     known = {c.name: c.role for c in robot.cameras}
     unknown = [c for c in meta.cameras if c not in known]
     if unknown:

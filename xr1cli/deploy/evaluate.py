@@ -187,7 +187,7 @@ def _writer(robot: Robot, config: DeployConfig, episode: Episode, folder: Path) 
         fps=d.control_hz,
         source="policy",
         cameras=tuple(robot.observation_space.cameras),
-        state_names=d.action_names,
+        state_names=d.state_names,
         action_names=d.action_names,
     )
     return EpisodeWriter(folder, meta, name=f"{config.task}-{d.name}-s{seed}").open()

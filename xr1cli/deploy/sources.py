@@ -181,8 +181,9 @@ class ChunkedPolicy:
         action = np.asarray(self._strategy.next_action(self.step, observation), dtype=np.float64)
         if self.safety is not None:
             assert self.robot is not None
-            if self.step == 0:
-                self.safety.reset(observation.state(self.robot))
+            if self.step == 0:  # the first step is capped from the measured state where it measures the action
+                measures = self.robot.state_names == self.robot.action_names
+                self.safety.reset(observation.state(self.robot) if measures else None)
             action = self.safety(action)
         self.step += 1
         return action

@@ -38,17 +38,21 @@ class Observation:
     stale: bool = False
 
     def state(self, description: RobotDescription) -> np.ndarray:
-        """The proprio state vector, laid out like the action: per arm its joints, then its gripper."""
-        return self.state_of_arms([arm.dof for arm in description.arms])
+        """The proprio state vector: per arm its joints (a data-only robot: its state values), then its gripper."""
+        return self.state_of_arms(description.state.arm_dofs, description.state.free_values)
 
-    def state_of_arms(self, arm_dofs: list[int] | tuple[int, ...]) -> np.ndarray:
-        """:meth:`state` from the joints per arm alone (what a checkpoint stores: no robot folder needed)."""
-        parts: list[np.ndarray] = []
+    def state_of_arms(self, arm_dofs: list[int] | tuple[int, ...], free_values: int = 0) -> np.ndarray:
+        """:meth:`state` from the joints per arm alone (what a checkpoint stores: no robot folder needed).
+
+        ``free_values``: values after the arms that have no gripper (a data-only robot without one: all of its
+        values, in ``joint_positions``)."""
+        parts: list[np.ndarray] = [np.zeros(0)]
         start = 0
         for i, dof in enumerate(arm_dofs):
             parts.append(self.joint_positions[start : start + dof])
             parts.append(self.gripper[i : i + 1])
             start += dof
+        parts.append(self.joint_positions[start : start + free_values])
         return np.concatenate(parts).astype(np.float64)
 
 
@@ -58,6 +62,9 @@ class ActionSpace:
     low: np.ndarray  # (D,)
     high: np.ndarray  # (D,)
     max_velocity: np.ndarray  # (D,) [unit/s]; gripper rows are in [1/s] of normalized command
+    # (D,) bool or None (no row): the row is a change per control step (a delta action), so its limits bound that
+    # change and there is no previous command to step from
+    delta: np.ndarray | None = None
 
     @property
     def dim(self) -> int:
@@ -70,14 +77,30 @@ class ObservationSpace:
     state: ActionSpace  # the state vector has the action's layout and limits
 
 
+GRIPPER_MAX_VELOCITY = 4.0  # [1/s] of normalized command: a gripper closes fully in a quarter second at most
+
+
 def action_space(description: RobotDescription) -> ActionSpace:
-    """The action space every backend of this embodiment shares."""
-    low, high, vel = [], [], []
-    for arm in description.arms:
-        low += [lo for lo, _ in arm.position_limits] + [0.0]
-        high += [hi for _, hi in arm.position_limits] + [1.0]
-        vel += list(arm.velocity_limits) + [4.0]  # a gripper closes fully in a quarter second at most
-    return ActionSpace(description.action_names, np.array(low), np.array(high), np.array(vel))
+    """The action space every backend of this embodiment shares.
+
+    A simulated robot's: its joints' position and velocity limits, grippers in [0, 1]. A data-only robot's: its
+    ``[action]`` ``limits`` where it declares them (else unbounded), grippers in [0, 1]; it declares no
+    velocities, and the rows of a delta action are changes per step (:attr:`ActionSpace.delta`)."""
+    if not description.data_only:
+        low, high, vel = [], [], []
+        for arm in description.arms:
+            low += [lo for lo, _ in arm.position_limits] + [0.0]
+            high += [hi for _, hi in arm.position_limits] + [1.0]
+            vel += list(arm.velocity_limits) + [GRIPPER_MAX_VELOCITY]
+        return ActionSpace(description.action_names, np.array(low), np.array(high), np.array(vel))
+    values, inf = description.action, float("inf")
+    limits = values.limits or tuple((-inf, inf) for _ in values.names)
+    grip = np.array([n in values.grippers for n in values.names], dtype=bool)
+    low = np.where(grip, 0.0, [lo for lo, _ in limits])
+    high = np.where(grip, 1.0, [hi for _, hi in limits])
+    vel = np.where(grip, GRIPPER_MAX_VELOCITY, inf)
+    delta = ~grip & description.actions_are_deltas
+    return ActionSpace(values.names, low, high, vel, delta)
 
 
 class Robot(abc.ABC):

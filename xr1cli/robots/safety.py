@@ -11,6 +11,10 @@ limit — a full-scale command. Then, per dimension:
 1. position limits: ``low <= a <= high`` (optionally shrunk by ``margin`` from each end),
 2. a per-step change cap relative to the last command that passed: ``|a - a_prev| <= min(max_velocity * period,
    max_step)``, which bounds velocity and any jump (e.g. after a pause).
+
+The rows of a delta action (:attr:`ActionSpace.delta`: joint or end-effector deltas) are already changes per
+step: their position limits bound the change itself, the step cap bounds ``|a|`` instead of ``|a - a_prev|``,
+and a reset's measured state (a position, not a delta) gives them no reference.
 """
 
 from __future__ import annotations
@@ -81,6 +85,7 @@ class ActionFilter:
         if max_step is not None:
             step = np.minimum(step, np.broadcast_to(np.asarray(max_step, dtype=np.float64), (space.dim,)))
         self.step = step  # (D,) largest change per call
+        self.delta = np.zeros(space.dim, bool) if space.delta is None else np.asarray(space.delta, dtype=bool)
         self.previous: np.ndarray | None = None
         self.report = FilterReport(np.zeros(space.dim, bool), np.zeros(space.dim, bool))
 
@@ -98,7 +103,7 @@ class ActionFilter:
             self.previous = None
             return
         current = self.check_finite(current, "state")
-        self.previous = np.clip(current, self.low, self.high)
+        self.previous = np.where(self.delta, 0.0, np.clip(current, self.low, self.high))
 
     def check_finite(self, action: np.ndarray, what: str = "action") -> np.ndarray:
         """Raise :class:`SafetyError` naming the first non-finite dimension; return the vector as float64."""
@@ -110,8 +115,10 @@ class ActionFilter:
         clipped = np.clip(a, self.low, self.high)
         position_clamped = clipped != a
         step_clamped = np.zeros_like(position_clamped)
-        if self.previous is not None:
-            lo, hi = self.previous - self.step, self.previous + self.step
+        if self.previous is not None or self.delta.any():
+            # a delta row steps from zero (it is the change itself); a position row from the last command
+            reference = np.where(self.delta, 0.0, self.previous if self.previous is not None else clipped)
+            lo, hi = reference - self.step, reference + self.step
             stepped = np.clip(clipped, lo, hi)
             step_clamped = stepped != clipped
             clipped = stepped

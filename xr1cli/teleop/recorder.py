@@ -144,7 +144,7 @@ def make_meta(description: RobotDescription, robot: Robot, episode: Episode, sou
         fps=description.control_hz,
         source=source,
         cameras=tuple(robot.observation_space.cameras),
-        state_names=description.action_names,
+        state_names=description.state_names,
         action_names=description.action_names,
     )
 

@@ -149,10 +149,11 @@ def export_lerobot(src: str | Path, dst: str | Path, *, codec: str = "h264") -> 
 def _features(
     meta: EpisodeMeta, arms: list[str], phases: bool, sizes: dict[str, tuple[int, int]], fps: int, codec: str
 ):
-    d = len(meta.action_names)
+    # the state's and the action's own names: a data-only robot may declare them apart (positions, deltas)
+    state, action = list(meta.state_names), list(meta.action_names)
     f: dict[str, dict[str, Any]] = {
-        layout.STATE_KEY: {"dtype": "float32", "shape": [d], "names": list(meta.state_names)},
-        layout.ACTION_KEY: {"dtype": "float32", "shape": [d], "names": list(meta.action_names)},
+        layout.STATE_KEY: {"dtype": "float32", "shape": [len(state)], "names": state},
+        layout.ACTION_KEY: {"dtype": "float32", "shape": [len(action)], "names": action},
         layout.SUCCESS_KEY: {"dtype": "bool", "shape": [1], "names": None},
     }
     for arm in arms:
