@@ -59,9 +59,12 @@ def register(app: typer.Typer) -> None:
             "data_only": d.data_only,
             "control_hz": d.control_hz,
             "action_space": d.action_space,
+            "action_frame": d.action_frame,
             "action_dim": d.action_dim,
             "action_names": list(d.action_names),
             "action_units": list(d.action_units),
+            "state_names": list(d.state_names),
+            "state_units": list(d.state_units),
             "arms": [
                 {
                     "name": a.name,
@@ -83,10 +86,13 @@ def register(app: typer.Typer) -> None:
         console.print(f"[bold]{d.name}[/bold] — {d.title}")
         console.print(f"  folder: {d.folder}   control rate: {d.control_hz:g} Hz   action dim: {d.action_dim}")
         if d.data_only:
-            console.print(f"  data-only (no MJCF): action space {d.action_space}")
-            table = plain_table("value", "unit")
-            for value, unit in zip(d.action_names, d.action_units, strict=True):
-                table.add_row(value, unit)
+            frame = f" in frame {d.action_frame}" if d.action_frame else ""
+            console.print(f"  data-only (no MJCF): action space {d.action_space}{frame}")
+            table = plain_table("vector", "value", "unit")
+            for vector, values in (("state", d.state), ("action", d.action)):
+                for i, (value, unit) in enumerate(zip(values.names, values.units, strict=True)):
+                    end = i == len(values.names) - 1
+                    table.add_row(vector if i == 0 else "", value, unit, end_section=end)
             console.print(table)
             console.print("  cameras: " + ", ".join(f"{c.name} ({c.role})" for c in d.cameras))
             return
