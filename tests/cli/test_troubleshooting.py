@@ -16,6 +16,8 @@ from safetensors import SafetensorError
 
 from tests.cli.helpers import run_cli
 from tests.data.test_lerobot_robots import renamed_gripper_dataset
+from tests.robots.test_declared_values import EE_DELTA_ARM
+from tests.robots.test_robot_toml_schema import BAD_ROBOT_TOML
 from tests.train.episodes import write_square_episode
 from tests.train.test_interrupt import interrupt_after_step
 from xr1cli.train import checkpoint
@@ -178,6 +180,17 @@ def _interrupt_deploy(mp: pytest.MonkeyPatch) -> None:
     mp.setattr("xr1cli.deploy.evaluate.evaluate", evaluate)
 
 
+def _robot_toml(edit: Callable[[str], str]) -> Callable[[Path], list[str]]:
+    """A data-only robot folder whose robot.toml is edited: `xr1 robots show` of it."""
+
+    def prepare(where: Path) -> list[str]:
+        (where / "ee_delta_arm").mkdir()
+        (where / "ee_delta_arm" / "robot.toml").write_text(edit(EE_DELTA_ARM))
+        return ["robots", "show", str(where / "ee_delta_arm")]
+
+    return prepare
+
+
 CASES = [
     Case("Ctrl-C in training after a snapshot", lambda w: _learn(w, "--steps", "6"), _interrupt_at(3)),
     Case("Ctrl-C in training before its first snapshot", lambda w: _learn(w, "--steps", "6"), _interrupt_at(1)),
@@ -197,6 +210,7 @@ CASES = [
     Case("Ctrl-C during scripted recording", lambda w: [
         "record", "--robot", "ur5e", "--task", "press_button", "--episodes", "4", "--out", str(w / "demos"),
         "--camera-size", "16"], _interrupt_record),
+    *[Case(f"robot.toml: {name}", _robot_toml(edit)) for name, edit, _ in BAD_ROBOT_TOML],
     Case("Ctrl-C in deploy", lambda w: [
         "deploy", "--backend", "sim", "--expert", "--robot", "ur5e", "--task", "press_button", "--episodes", "1",
         "--out", str(w / "deployed")], _interrupt_deploy),
