@@ -78,7 +78,7 @@ def test_context_keep_hides_the_asked_fraction_per_row():
     assert not torch.equal(keep[0], keep[1])  # a different draw per row
 
 
-def test_usage_deficit_is_one_for_a_constant_code_and_falls_as_codes_spread():
+def test_usage_deficit_is_one_for_a_constant_or_undecided_code_and_falls_as_codes_spread():
     torch.manual_seed(0)
     vq = VectorQuantizer(16, 8, normalize=True)
     vq.init_from_data(torch.randn(64, 8))
@@ -89,6 +89,9 @@ def test_usage_deficit_is_one_for_a_constant_code_and_falls_as_codes_spread():
     assert d_same.shape == (2,)
     assert (d_same > 0.9).all()
     assert (d_spread < 0.1).all()
+    # undecided rows (a soft assignment near uniform for each) spread the batch's mean assignment as evenly, but
+    # say nothing about their input: the deficit stays high (a batch-entropy term alone would reward them)
+    assert (vq.usage_deficit(spread, valid, temperature=1e3) > 0.9).all()
     # rows that do not count do not count
     assert torch.allclose(vq.usage_deficit(torch.cat([spread, same]), torch.cat([valid, ~valid])), d_spread)
 

@@ -102,24 +102,26 @@ class VectorQuantizer(nn.Module):
             z_e=e,
         )
 
-    def usage_deficit(
-        self, z: torch.Tensor, valid: torch.Tensor, temperature: float = USAGE_TEMPERATURE
-    ) -> torch.Tensor:
-        """How far each code position is from using the codebook evenly over a batch: (N,) in [0, 1].
+    def usage_deficit(self, z: torch.Tensor, valid: torch.Tensor, temperature: float = USAGE_TEMPERATURE) -> torch.Tensor:
+        """How little each code position says about its input over a batch: (N,) in [0, 1].
 
-        ``z`` (R, N, C) encoder outputs of R rows at N code positions, ``valid`` (R,) the rows that count. Per
-        position, the soft assignments softmax(-||z - e_j||^2 / (C tau)) are averaged over the valid rows and the
-        deficit is 1 - H(mean) / log(entries): 0 when the batch spreads evenly over the entries, 1 when every row
-        sits on one entry. Minimising it (wav2vec 2.0's diversity loss, per position) moves the encoder, never the
-        codebook: a position whose code is the same whatever the input pays the most."""
+        ``z`` (R, N, C) encoder outputs of R rows at N code positions, ``valid`` (R,) the rows that count. With
+        p_i = softmax(-||z_i - e_j||^2 / (C tau)) the soft assignment of row i, the deficit is
+        1 - (H(mean_i p_i) - mean_i H(p_i)) / log(entries): one minus the mutual information between the row and
+        its entry, normalised. It is 1 when every row sits on one entry and also when every row hovers between
+        many (the batch entropy alone, wav2vec 2.0's diversity term, is satisfied by the latter); it falls only
+        when different rows pick different entries decisively. It moves the encoder, never the codebook."""
         e = self.entries_vectors.detach()
         x = self.lookup_space(z[valid])  # (R', N, C)
         if len(x) == 0:
             return z.new_zeros(z.shape[1])
         d = x.pow(2).sum(-1, keepdim=True) - 2 * x @ e.t() + e.pow(2).sum(-1)
-        mean = F.softmax(-d / (self.dim * temperature), dim=-1).mean(0)  # (N, entries)
-        entropy = -(mean * mean.clamp_min(1e-12).log()).sum(-1)
-        return 1 - entropy / math.log(self.entries)
+        log_p = F.log_softmax(-d / (self.dim * temperature), dim=-1)  # (R', N, entries)
+        p = log_p.exp()
+        mean = p.mean(0)  # (N, entries)
+        batch_entropy = -(mean * mean.clamp_min(1e-12).log()).sum(-1)
+        row_entropy = -(p * log_p).sum(-1).mean(0)
+        return 1 - (batch_entropy - row_entropy) / math.log(self.entries)
 
     @torch.no_grad()
     def reseed_dead(self, z: torch.Tensor, valid: torch.Tensor, generator: torch.Generator) -> int:
