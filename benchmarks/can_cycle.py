@@ -26,12 +26,12 @@ from dataclasses import replace
 
 import numpy as np
 
-from xr1cli.hardware import damiao as dm
+from xr1cli.hardware.bus.transport import Transport
 from xr1cli.hardware.config import HardwareDescription, load_hardware
-from xr1cli.hardware.emulator import Emulator
-from xr1cli.hardware.feedforward import FeedForward, limit_torques
-from xr1cli.hardware.motorbus import MotorBus
-from xr1cli.hardware.transport import Transport
+from xr1cli.hardware.damiao import protocol as dm
+from xr1cli.hardware.damiao.feedforward import FeedForward, limit_torques
+from xr1cli.hardware.damiao.motorbus import MotorBus
+from xr1cli.hardware.emulation.damiao_emulator import Emulator
 from xr1cli.robots.description import load_robot
 
 

@@ -160,9 +160,9 @@ def press_depths(robot: str, task: str, episodes: int, seed: int, hw: Path) -> N
     """The deepest press per seed of the scripted expert on sim, CAN virtual and CAN slcan (in this process)."""
     from xr1cli.deploy.targets import CanOptions, can_target
     from xr1cli.hardware.config import load_hardware
-    from xr1cli.hardware.emulator import Emulator
-    from xr1cli.hardware.plant import MujocoPlant
-    from xr1cli.hardware.scene_control import SceneServer
+    from xr1cli.hardware.emulation.damiao_emulator import Emulator
+    from xr1cli.hardware.emulation.plant import MujocoPlant
+    from xr1cli.hardware.emulation.scene_control import SceneServer
     from xr1cli.robots.description import load_robot
     from xr1cli.sim.backend import SimRobot
     from xr1cli.sim.task_scene import SimScene

@@ -1,6 +1,6 @@
 """The randomised fault campaign at size: many trip / clear / re-arm cycles on emulated robots, the wire sniffed.
 
-Runs :class:`xr1cli.hardware.fault_campaign.Campaign` (the test suite runs it at a few cycles) on each ``--robots``
+Runs :class:`xr1cli.hardware.diagnostics.campaign.Campaign` (the test suite runs it at a few cycles) on each ``--robots``
 (default: agilex_dual, two Piper arms; ur5e, Damiao motors), ``--cycles`` (40) each, twice: at the shipped
 hardware.toml timeouts (what the timing budget in docs/hardware.md is about) and with the feedback and motor
 timeouts widened to 0.3 s (fewer trips a starved host causes by itself, so the re-arm paths run more often); a
@@ -23,8 +23,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from xr1cli.hardware.fault_campaign import Campaign, campaign_hardware  # noqa: E402
-from xr1cli.hardware.piper_sdk_emulator import StrictPiperController  # noqa: E402
+from xr1cli.hardware.diagnostics.campaign import Campaign, campaign_hardware  # noqa: E402
+from xr1cli.hardware.emulation.piper_sdk_controller import StrictPiperController  # noqa: E402
 from xr1cli.robots.description import load_robot  # noqa: E402
 
 

@@ -29,8 +29,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests.hardware.s
 
 from xr1cli.deploy.loop import run_episode  # noqa: E402
 from xr1cli.errors import SafetyError  # noqa: E402
-from xr1cli.hardware.backend import CanRobot, SafeState  # noqa: E402
 from xr1cli.hardware.config import load_hardware  # noqa: E402
+from xr1cli.hardware.robot.backend import CanRobot, SafeState  # noqa: E402
 from xr1cli.robots.description import load_robot  # noqa: E402
 from xr1cli.robots.safety import ActionFilter  # noqa: E402
 

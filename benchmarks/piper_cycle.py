@@ -22,8 +22,8 @@ import time
 import numpy as np
 
 from xr1cli.hardware.config import load_hardware
-from xr1cli.hardware.piper_arm_emulator import PiperArmEmulator
-from xr1cli.hardware.robot_drivers import bus_keys, make_drivers
+from xr1cli.hardware.emulation.piper_controller import PiperArmEmulator
+from xr1cli.hardware.robot.drivers import bus_keys, make_drivers
 from xr1cli.robots.description import load_robot
 
 _n = itertools.count()

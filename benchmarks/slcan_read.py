@@ -18,7 +18,7 @@ import time
 import can
 from can.interfaces.slcan import slcanBus
 
-from xr1cli.hardware.slcan import BufferedSlcanBus, SlcanServer, encode_frame
+from xr1cli.hardware.bus.slcan import BufferedSlcanBus, SlcanServer, encode_frame
 
 PIPER_FRAMES_PER_S = 17 * 200
 

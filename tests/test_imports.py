@@ -185,7 +185,7 @@ def _env() -> dict[str, str]:
 def test_hardware_imports_nothing_from_deploy():
     """hardware/ holds drivers and emulation; the deploy loop, its sources and scenes build on it, never the reverse."""
     graph = import_graph()
-    assert "xr1cli.robots.safety" in graph["xr1cli.hardware.backend"]  # the graph sees hardware's imports
+    assert "xr1cli.robots.safety" in graph["xr1cli.hardware.robot.backend"]  # the graph sees hardware's imports
     wrong = sorted(
         f"{a} -> {b}"
         for a, targets in graph.items()

@@ -19,8 +19,8 @@ from xr1cli.deploy.evaluate import DeployConfig, evaluate
 from xr1cli.deploy.operator import OperatorScene
 from xr1cli.deploy.targets import CanOptions, can_target
 from xr1cli.errors import SafetyError, UsageError
-from xr1cli.hardware import damiao as dm
-from xr1cli.hardware.backend import SafeState
+from xr1cli.hardware.damiao import protocol as dm
+from xr1cli.hardware.robot.backend import SafeState
 
 ROOT = Path(__file__).resolve().parents[2]
 SEEDS = ("--episodes", "2", "--seed", "100000")
@@ -137,10 +137,10 @@ def test_nan_actions_on_the_can_path_never_reach_the_bus(tmp_path, tolerant):
 def test_scene_side_channel_over_slcan_resets_scores_and_renders(tolerant):
     """The cross-process path (slcan adapter + side channel) with both ends in this process."""
     from xr1cli.hardware.config import load_hardware
-    from xr1cli.hardware.emulated_scene import EmulatedScene
-    from xr1cli.hardware.emulator import Emulator
-    from xr1cli.hardware.plant import MujocoPlant
-    from xr1cli.hardware.scene_control import SceneServer
+    from xr1cli.hardware.emulation.damiao_emulator import Emulator
+    from xr1cli.hardware.emulation.emulated_scene import EmulatedScene
+    from xr1cli.hardware.emulation.plant import MujocoPlant
+    from xr1cli.hardware.emulation.scene_control import SceneServer
     from xr1cli.robots.description import load_robot
     from xr1cli.sim.backend import SimRobot
 
@@ -175,7 +175,7 @@ def test_scene_side_channel_over_slcan_resets_scores_and_renders(tolerant):
 def test_operator_judges_real_hardware_or_success_is_not_measured(tmp_path, tolerant):
     """Real hardware (here: an emulator without a scene) has no oracle: the operator judges, or success is null."""
     from xr1cli.hardware.config import load_hardware
-    from xr1cli.hardware.emulator import Emulator
+    from xr1cli.hardware.emulation.damiao_emulator import Emulator
     from xr1cli.robots.description import load_robot
 
     d = load_robot("ur5e")

@@ -212,7 +212,7 @@ def test_random_frames_never_raise_in_the_servo_cycle(junk) -> None:
 
 
 def test_random_frames_on_a_live_bus_leave_the_servo_running(tiny, tolerant_hw, emulator) -> None:
-    from xr1cli.hardware.backend import CanRobot, SafeState
+    from xr1cli.hardware.robot.backend import CanRobot, SafeState
 
     rng = np.random.default_rng(0)
     node = can.Bus(interface="virtual", channel=tolerant_hw.bus.channel, receive_own_messages=False)

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from xr1cli.hardware.config import HardwareDescription, load_hardware
-from xr1cli.hardware.emulator import Emulator
+from xr1cli.hardware.emulation.damiao_emulator import Emulator
 from xr1cli.robots.description import RobotDescription, load_robot
 
 TINY = Path(__file__).parent / "robots" / "tiny_arm"

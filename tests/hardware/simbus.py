@@ -15,10 +15,10 @@ from types import SimpleNamespace
 
 import can
 
-from xr1cli.hardware import damiao as dm
 from xr1cli.hardware.config import MotorConfig
-from xr1cli.hardware.damiao_driver import silence
-from xr1cli.hardware.motorbus import MotorBus
+from xr1cli.hardware.damiao import protocol as dm
+from xr1cli.hardware.damiao.driver import silence
+from xr1cli.hardware.damiao.motorbus import MotorBus
 
 SERVO_HZ = 100.0
 FEEDBACK_TIMEOUT = 0.05  # [s] the defaults of hardware.toml
@@ -42,7 +42,7 @@ class SimMotor:
 
 @dataclass
 class SimTransport:
-    """The subset of :class:`~xr1cli.hardware.transport.Transport` that MotorBus uses, on a simulated clock."""
+    """The subset of :class:`~xr1cli.hardware.bus.transport.Transport` that MotorBus uses, on a simulated clock."""
 
     motors: list[SimMotor]
     latency: float = 0.0003  # [s] frame + reply on a 1 Mbit/s bus

@@ -15,8 +15,8 @@ import pytest
 
 from tests.cli.helpers import run_cli
 from xr1cli.cli import common
-from xr1cli.hardware.backend import CanRobot, SafeState
 from xr1cli.hardware.config import load_hardware
+from xr1cli.hardware.robot.backend import CanRobot, SafeState
 from xr1cli.robots.backends import make_robot
 
 from .conftest import TINY, physics_for

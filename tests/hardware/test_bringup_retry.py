@@ -6,8 +6,8 @@ from __future__ import annotations
 import pytest
 
 from xr1cli.errors import HardwareError
-from xr1cli.hardware.backend import CanRobot, SafeState
-from xr1cli.hardware.motorbus import TRIES
+from xr1cli.hardware.damiao.motorbus import TRIES
+from xr1cli.hardware.robot.backend import CanRobot, SafeState
 
 
 @pytest.mark.parametrize("kind", ["read", "write", "refresh", "enable"])

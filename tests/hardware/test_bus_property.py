@@ -20,9 +20,9 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from xr1cli.errors import SafetyError
-from xr1cli.hardware import damiao as dm
-from xr1cli.hardware.backend import CanRobot
 from xr1cli.hardware.config import load_hardware
+from xr1cli.hardware.damiao import protocol as dm
+from xr1cli.hardware.robot.backend import CanRobot
 from xr1cli.robots.description import load_robot
 
 

@@ -12,9 +12,9 @@ import pytest
 
 from xr1cli.errors import HardwareError
 from xr1cli.hardware import config as hc
-from xr1cli.hardware.backend import CanRobot
 from xr1cli.hardware.config import parse_hardware
-from xr1cli.hardware.sniffer import Sniffer
+from xr1cli.hardware.diagnostics.sniffer import Sniffer
+from xr1cli.hardware.robot.backend import CanRobot
 from xr1cli.robots.description import load_robot
 
 from .conftest import TINY

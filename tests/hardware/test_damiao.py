@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from xr1cli.hardware import damiao as dm
+from xr1cli.hardware.damiao import protocol as dm
 
 DM4310 = dm.MOTOR_TYPES["DM4310"]  # PMAX 12.5 rad, VMAX 30 rad/s, TMAX 10 N·m
 

@@ -8,10 +8,10 @@ import time
 import can
 import pytest
 
-from xr1cli.hardware import damiao as dm
-from xr1cli.hardware.motorbus import MotorBus
-from xr1cli.hardware.slcan import SlcanServer, decode_frame, encode_frame
-from xr1cli.hardware.transport import Transport
+from xr1cli.hardware.bus.slcan import SlcanServer, decode_frame, encode_frame
+from xr1cli.hardware.bus.transport import Transport
+from xr1cli.hardware.damiao import protocol as dm
+from xr1cli.hardware.damiao.motorbus import MotorBus
 
 # An exchange returns as soon as every motor answered: its timeout only bounds a wait for an answer that never
 # comes, so it is generous (a loaded 2-core machine leaves a process unscheduled for 100+ ms at times).

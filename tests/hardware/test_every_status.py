@@ -15,13 +15,13 @@ import can
 import numpy as np
 import pytest
 
-from xr1cli.hardware import damiao as dm
-from xr1cli.hardware import piper as pp
-from xr1cli.hardware import piper_feedback as pf
 from xr1cli.hardware.config import load_hardware
-from xr1cli.hardware.damiao_driver import DamiaoDriver
-from xr1cli.hardware.motorbus import MotorBus
-from xr1cli.hardware.robot_drivers import bus_keys, make_drivers
+from xr1cli.hardware.damiao import protocol as dm
+from xr1cli.hardware.damiao.driver import DamiaoDriver
+from xr1cli.hardware.damiao.motorbus import MotorBus
+from xr1cli.hardware.piper import feedback as pf
+from xr1cli.hardware.piper import protocol as pp
+from xr1cli.hardware.robot.drivers import bus_keys, make_drivers
 from xr1cli.robots.description import load_robot
 
 NOW = 100.0  # [s] the feedback's clock
@@ -292,8 +292,8 @@ def test_one_undefined_damiao_reply_is_not_a_fault(damiao) -> None:
 
 
 def test_hw_check_names_an_undefined_status(piper_setup) -> None:
-    from xr1cli.hardware.piper_arm_emulator import PiperArmEmulator, PiperFaults
-    from xr1cli.hardware.tools import piper_check
+    from xr1cli.hardware.emulation.piper_controller import PiperArmEmulator, PiperFaults
+    from xr1cli.hardware.piper.bench import piper_check
 
     magic, hw = piper_setup
     arm = hw.piper_arms[0]

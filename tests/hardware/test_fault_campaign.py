@@ -2,7 +2,7 @@
 
 Every cycle injects a fault of a random kind on a random arm or motor at a random moment, trips, sometimes re-arms
 before clearing or presses the e-stop during the re-arm, clears and re-arms. A sniffer on every bus and a tee on
-stderr check the invariants (xr1cli/hardware/fault_campaign.py): no enable or target between a stop and the next
+stderr check the invariants (xr1cli/hardware/diagnostics/campaign.py): no enable or target between a stop and the next
 resume, no unannounced stop, one line per trip, every re-arm runs or refuses with one line. The Piper campaign
 also runs against a second emulated controller with another state machine (``StrictPiperController``: targets
 and enables in standby dropped, the gripper enabled separately, every frame after a stop but a resume or a
@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import pytest
 
-from xr1cli.hardware.fault_campaign import Campaign, campaign_hardware
-from xr1cli.hardware.piper_sdk_emulator import StrictPiperController
-from xr1cli.hardware.sniffer import Sniffed, damiao_violations, piper_violations
+from xr1cli.hardware.diagnostics.campaign import Campaign, campaign_hardware
+from xr1cli.hardware.diagnostics.sniffer import Sniffed, damiao_violations, piper_violations
+from xr1cli.hardware.emulation.piper_sdk_controller import StrictPiperController
 from xr1cli.robots.description import load_robot
 
 
@@ -78,7 +78,7 @@ def test_the_wire_checks_see_an_enable_after_a_stop() -> None:
 
 
 def test_the_strict_controller_refuses_and_counts_what_follows_a_stop() -> None:
-    from xr1cli.hardware import piper as pp
+    from xr1cli.hardware.piper import protocol as pp
 
     c = StrictPiperController()
     c._command(*pp.encode_enable(pp.ALL_MOTORS, True))  # standby: nothing enables

@@ -21,9 +21,9 @@ import numpy as np
 import pytest
 
 from xr1cli.errors import HardwareError, SafetyError
-from xr1cli.hardware import damiao as dm
-from xr1cli.hardware.backend import CanRobot, SafeState
-from xr1cli.hardware.emulator import Emulator
+from xr1cli.hardware.damiao import protocol as dm
+from xr1cli.hardware.emulation.damiao_emulator import Emulator
+from xr1cli.hardware.robot.backend import CanRobot, SafeState
 
 from .conftest import physics_for
 

@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 from xr1cli.errors import HardwareError, SafetyError
-from xr1cli.hardware import damiao as dm
-from xr1cli.hardware.backend import CanRobot, SafeState
 from xr1cli.hardware.config import load_hardware, parse_hardware
-from xr1cli.hardware.feedforward import FeedForward, limit_torques
+from xr1cli.hardware.damiao import protocol as dm
+from xr1cli.hardware.damiao.feedforward import FeedForward, limit_torques
+from xr1cli.hardware.robot.backend import CanRobot, SafeState
 from xr1cli.robots.description import load_robot
 
 from .conftest import physics_for

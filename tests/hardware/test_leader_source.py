@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 
 from xr1cli.errors import HardwareError
-from xr1cli.hardware import piper as pp
 from xr1cli.hardware.config import BusConfig, LeaderConfig, load_hardware, parse_hardware
-from xr1cli.hardware.leader import LeaderArm, LeaderState
-from xr1cli.hardware.leader_emulator import LeaderTrajectory, PiperLeaderEmulator
+from xr1cli.hardware.emulation.piper_leader import LeaderTrajectory, PiperLeaderEmulator
+from xr1cli.hardware.piper import protocol as pp
+from xr1cli.hardware.piper.leader import LeaderArm, LeaderState
 from xr1cli.robots.description import load_robot
 
 _channels = itertools.count()

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 
-from xr1cli.hardware.backend import CanRobot, SafeState
+from xr1cli.hardware.robot.backend import CanRobot, SafeState
 
 
 def test_an_isolated_lost_reply_is_recovered_from(tiny, tolerant_hw, emulator) -> None:

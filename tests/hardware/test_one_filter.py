@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from xr1cli.deploy.loop import StepRecord, run_episode
-from xr1cli.hardware.backend import CanRobot
+from xr1cli.hardware.robot.backend import CanRobot
 from xr1cli.robots.interface import Robot
 from xr1cli.robots.safety import ActionFilter
 from xr1cli.sim.backend import SimRobot

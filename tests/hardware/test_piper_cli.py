@@ -10,7 +10,7 @@ import pytest
 
 from tests.cli.helpers import run_cli
 from xr1cli.hardware.config import load_hardware
-from xr1cli.hardware.emulator import emulate_robot
+from xr1cli.hardware.emulation.robots import emulate_robot
 from xr1cli.robots.description import load_robot
 
 _n = itertools.count()

@@ -14,8 +14,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from xr1cli.hardware import piper as pp
-from xr1cli.hardware import piper_feedback as pf
+from xr1cli.hardware.piper import feedback as pf
+from xr1cli.hardware.piper import protocol as pp
 
 sdk = pytest.importorskip(
     "piper_sdk.piper_msgs.msg_v2", reason="piper-sdk (the oracle) is not installed: pip install -e .[dev]"

@@ -10,9 +10,9 @@ from collections.abc import Callable, Iterator
 import can
 import pytest
 
-from xr1cli.hardware import piper as pp
-from xr1cli.hardware import piper_feedback as pf
-from xr1cli.hardware.piper_arm_emulator import PiperArmEmulator
+from xr1cli.hardware.emulation.piper_controller import PiperArmEmulator
+from xr1cli.hardware.piper import feedback as pf
+from xr1cli.hardware.piper import protocol as pp
 
 _channels = itertools.count()
 HOME = [0.0, 1.0, -1.0, 0.0, 0.0, 0.0]  # [rad], inside every joint's limits

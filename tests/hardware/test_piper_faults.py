@@ -16,12 +16,12 @@ import numpy as np
 import pytest
 
 from xr1cli.errors import HardwareError, SafetyError
-from xr1cli.hardware import piper as pp
-from xr1cli.hardware import piper_feedback as pf
-from xr1cli.hardware.backend import CanRobot, SafeState
 from xr1cli.hardware.config import load_hardware
-from xr1cli.hardware.emulator import emulate_robot
-from xr1cli.hardware.piper_station import PiperStation
+from xr1cli.hardware.emulation.piper_station import PiperStation
+from xr1cli.hardware.emulation.robots import emulate_robot
+from xr1cli.hardware.piper import feedback as pf
+from xr1cli.hardware.piper import protocol as pp
+from xr1cli.hardware.robot.backend import CanRobot, SafeState
 from xr1cli.robots.description import load_robot
 
 from .conftest import physics_for

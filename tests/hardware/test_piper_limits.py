@@ -9,8 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from xr1cli.errors import HardwareError, SafetyError
-from xr1cli.hardware import piper as pp
-from xr1cli.hardware import piper_feedback as pf
+from xr1cli.hardware.piper import feedback as pf
+from xr1cli.hardware.piper import protocol as pp
 
 LIMITS = pp.DOCUMENTED_LIMITS
 EDGES_DEG = [(-150, 150), (0, 180), (-170, 0), (-100, 100), (-70, 70), (-120, 120)]  # the documented ones

@@ -68,7 +68,7 @@ def test_any_policy_output_stays_inside(actions: list[np.ndarray]) -> None:
 
 
 def test_the_filter_for_a_robot_takes_the_tighter_of_its_and_the_callers_cap(tiny, tiny_hw) -> None:
-    from xr1cli.hardware.backend import CanRobot
+    from xr1cli.hardware.robot.backend import CanRobot
     from xr1cli.sim.backend import SimRobot
 
     can, sim = CanRobot(tiny, tiny_hw), SimRobot(tiny, render=False)  # not connected: nothing runs

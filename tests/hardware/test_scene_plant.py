@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 from xr1cli.errors import HardwareError, NotAvailableError
-from xr1cli.hardware.backend import REPOSITION_TOLERANCE, CanRobot, SafeState
 from xr1cli.hardware.config import load_hardware
-from xr1cli.hardware.emulated_scene import EmulatedScene
-from xr1cli.hardware.emulator import emulate_scene
-from xr1cli.hardware.plant import MujocoPlant
-from xr1cli.hardware.scene_control import SceneOracle
+from xr1cli.hardware.emulation.emulated_scene import EmulatedScene
+from xr1cli.hardware.emulation.plant import MujocoPlant
+from xr1cli.hardware.emulation.robots import emulate_scene
+from xr1cli.hardware.emulation.scene_control import SceneOracle
+from xr1cli.hardware.robot.backend import REPOSITION_TOLERANCE, CanRobot, SafeState
 from xr1cli.robots.description import load_robot
 
 from .conftest import physics_for

@@ -7,9 +7,9 @@ import time
 import can
 import pytest
 
+from xr1cli.hardware.bus.slcan import BufferedSlcanBus, SlcanServer, encode_frame
+from xr1cli.hardware.bus.transport import open_bus
 from xr1cli.hardware.config import BusConfig
-from xr1cli.hardware.slcan import BufferedSlcanBus, SlcanServer, encode_frame
-from xr1cli.hardware.transport import open_bus
 
 
 def _frames(n: int) -> list[can.Message]:

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from xr1cli.errors import HardwareError
-from xr1cli.hardware.cameras import OpenCVCamera
+from xr1cli.hardware.bus.transport import CAN_ERR_BUSOFF, Transport
 from xr1cli.hardware.config import BusConfig
-from xr1cli.hardware.transport import CAN_ERR_BUSOFF, Transport
+from xr1cli.hardware.robot.cameras import OpenCVCamera
 
 
 @pytest.fixture

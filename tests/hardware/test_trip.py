@@ -15,8 +15,8 @@ import pytest
 from xr1cli.deploy.evaluate import DeployConfig, evaluate
 from xr1cli.deploy.targets import CanOptions, can_target
 from xr1cli.errors import HardwareError, RobotTripped, SafetyError, UsageError
-from xr1cli.hardware import damiao as dm
-from xr1cli.hardware.backend import CanRobot, SafeState
+from xr1cli.hardware.damiao import protocol as dm
+from xr1cli.hardware.robot.backend import CanRobot, SafeState
 
 from .conftest import physics_for
 from .test_faults import wait_for

@@ -121,7 +121,7 @@ def test_a_follower_fault_ends_the_recording_in_one_line_and_keeps_the_episode(
 ) -> None:
     """A collision on the left follower 1 s into the first trial: the robot disables both arms; the recording stops
     with the fault's line and keeps what it had."""
-    from xr1cli.hardware import emulator
+    from xr1cli.hardware.emulation import robots as emulator
 
     stations = []
     real_scene, real_play = emulator.emulate_scene, leader_teleop.EmulatedLeaders.play

@@ -73,9 +73,9 @@ def can_target(
         UsageError: contradicting options (``--emulate`` with another bus, a judge on an emulated scene, ...).
     """
     from xr1cli.deploy.operator import JUDGES, OperatorScene
-    from xr1cli.hardware.backend import CanRobot
     from xr1cli.hardware.config import INTERFACES, load_hardware
-    from xr1cli.hardware.emulated_scene import EmulatedScene
+    from xr1cli.hardware.emulation.emulated_scene import EmulatedScene
+    from xr1cli.hardware.robot.backend import CanRobot
     from xr1cli.robots.description import load_robot
 
     o = options
@@ -94,8 +94,8 @@ def can_target(
     bus = dict(interface=o.interface, channel=o.channel, camera_size=camera_size, cameras=cameras)
     with contextlib.ExitStack() as stack:
         if o.emulate:
-            from xr1cli.hardware.emulator import emulate_scene
-            from xr1cli.hardware.scene_control import SceneOracle
+            from xr1cli.hardware.emulation.robots import emulate_scene
+            from xr1cli.hardware.emulation.scene_control import SceneOracle
             from xr1cli.sim.backend import SimRobot
 
             world = stack.enter_context(SimRobot(description, task=task, camera_size=camera_size, render=False))
@@ -107,7 +107,7 @@ def can_target(
             can = CanRobot(description, hardware, emulator=emulator, camera_size=camera_size, cameras=cameras)
             scene: Scene = EmulatedScene(can, oracle, task, "the in-process emulator")
         elif o.emulator_control is not None:
-            from xr1cli.hardware.scene_control import SceneClient
+            from xr1cli.hardware.emulation.scene_control import SceneClient
 
             client = SceneClient(o.emulator_control)
             stack.callback(client.close)

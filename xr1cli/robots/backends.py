@@ -12,7 +12,7 @@ from xr1cli.robots.interface import Robot
 # name -> "module:class"; each class takes (description, **options).
 BACKENDS: dict[str, str] = {
     "sim": "xr1cli.sim.backend:SimRobot",
-    "can": "xr1cli.hardware.backend:CanRobot",
+    "can": "xr1cli.hardware.robot.backend:CanRobot",
 }
 
 

@@ -6,7 +6,7 @@ keypoints); ``success()`` is true, false or unknown (None); ``model`` is a MuJoC
 expert's IK, where there is one. Three scenes exist (docs/robot-interface.md):
 
 - ``xr1cli.sim.task_scene.SimScene``: the MuJoCo task the ``sim`` robot lives in;
-- ``xr1cli.hardware.emulated_scene.EmulatedScene``: the simulated world behind emulated CAN motors;
+- ``xr1cli.hardware.emulation.emulated_scene.EmulatedScene``: the simulated world behind emulated CAN motors;
 - ``xr1cli.deploy.operator.OperatorScene``: real hardware, where a person sets the scene up and judges it.
 """
 

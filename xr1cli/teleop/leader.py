@@ -34,8 +34,8 @@ import numpy as np
 from xr1cli.data.episode import EpisodeWriter
 from xr1cli.errors import SafetyError
 from xr1cli.hardware.config import BusConfig, HardwareDescription, LeaderConfig
-from xr1cli.hardware.leader import LeaderArm, close_leaders, open_leaders
-from xr1cli.hardware.leader_emulator import LeaderTrajectory, PiperLeaderEmulator
+from xr1cli.hardware.emulation.piper_leader import LeaderTrajectory, PiperLeaderEmulator
+from xr1cli.hardware.piper.leader import LeaderArm, close_leaders, open_leaders
 from xr1cli.robots.interface import Robot, action_space
 from xr1cli.robots.safety import ActionFilter
 from xr1cli.robots.scene import Episode, Scene
