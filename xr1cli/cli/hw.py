@@ -72,7 +72,7 @@ def _damiao_only(robot: str, command: str) -> None:
 def _check_pipers(robot: str, options: BusOptions) -> list[str]:
     """Read each Piper arm's status, print the table; the problems, one line each."""
     from xr1cli.hardware.config import load_hardware
-    from xr1cli.hardware.tools import piper_check
+    from xr1cli.hardware.piper.bench import piper_check
     from xr1cli.robots.description import load_robot
 
     description = load_robot(robot)
@@ -87,9 +87,31 @@ def _check_pipers(robot: str, options: BusOptions) -> list[str]:
     return [f"arm '{r.arm.arm}': {'; '.join(r.problems)}" for r in reports if r.problems]
 
 
+def _validate(robot: str | None, options: BusOptions) -> str:
+    """Read and validate a hardware.toml, opening no bus: the one-line summary of what it describes. The robot is
+    ``robot``, or the one whose folder holds the file."""
+    from xr1cli.hardware.config import load_hardware
+    from xr1cli.hardware.config.summary import summary
+    from xr1cli.robots.description import load_robot
+
+    path = options.hardware
+    if path is not None and not path.is_file():
+        raise HardwareError(f"{path}: no such file")
+    if robot is None:
+        assert path is not None
+        if not (path.parent / "robot.toml").is_file():
+            raise UsageError(
+                f"{path}: no robot.toml beside it to check it against; name the robot: "
+                f"xr1 hw check --robot NAME --hardware {path} --offline"
+            )
+        robot = str(path.parent)
+    description = load_robot(robot)
+    return summary(description, load_hardware(description, path))
+
+
 def _scan(robot: str, options: BusOptions) -> list:
     """Scan the robot's motors and print the table; the reports."""
-    from xr1cli.hardware.tools import scan
+    from xr1cli.hardware.damiao.bench import scan
 
     description, hw_desc, bus = _load(robot, options)
     reports = scan(description, hw_desc, bus)
@@ -135,20 +157,35 @@ def register(app: typer.Typer) -> None:
 
     @hw.command(
         help="Check every motor: answers, position within limits, temperatures, faults, PMAX/VMAX/TMAX "
-        "(a Piper arm: its status, joints, temperatures, voltage and faults, listened to).",
+        "(a Piper arm: its status, joints, temperatures, voltage and faults, listened to). With --hardware FILE "
+        "alone (or --offline): only validate the file, opening no bus.",
         epilog=examples(
             ("Before a first deploy: every motor of the robot's hardware.toml", "xr1 hw check --robot franka_dual"),
             (f"The motors of `{EMULATED}`", f"xr1 hw check --robot franka_dual {ON_EMULATOR}"),
+            (
+                "Validate a hardware.toml in a robot folder, no bus opened",
+                "xr1 hw check --hardware robots/ur5e/hardware.toml",
+            ),
         ),
     )
     @with_bus_options
     def check(
-        robot: str = ROBOT,
+        robot: str | None = typer.Option(
+            None, "--robot", "-r", show_default=False, help="Robot name (see `xr1 robots list`) or folder."
+        ),
+        offline: bool = typer.Option(
+            False, "--offline", help="Only validate the hardware.toml (--hardware, or the robot's); open no bus."
+        ),
         bus_options: BusOptions = BusOptions(),
     ) -> None:
         from xr1cli.hardware.config import load_hardware
         from xr1cli.robots.description import load_robot
 
+        if robot is None and bus_options.hardware is None:
+            raise UsageError("name the robot (--robot NAME) or the file to validate (--hardware FILE)")
+        if robot is None or offline:
+            console.print(_validate(robot, bus_options))
+            return
         hw_desc = load_hardware(load_robot(robot), bus_options.hardware)
         bad, checked = [], []
         if hw_desc.motors:
@@ -185,7 +222,7 @@ def register(app: typer.Typer) -> None:
         yes: bool = typer.Option(False, "--yes", help="Confirm: zeroing changes every later position reading."),
         bus_options: BusOptions = BusOptions(),
     ) -> None:
-        from xr1cli.hardware.tools import set_zero
+        from xr1cli.hardware.damiao.bench import set_zero
 
         _damiao_only(robot, "zero")
         _, hw_desc, bus = _load(robot, bus_options)
@@ -230,8 +267,8 @@ def register(app: typer.Typer) -> None:
         import contextlib
 
         from xr1cli.hardware.config import load_hardware
-        from xr1cli.hardware.emulator import Emulator
-        from xr1cli.hardware.plant import MujocoPlant
+        from xr1cli.hardware.emulation.damiao_emulator import Emulator
+        from xr1cli.hardware.emulation.plant import MujocoPlant
         from xr1cli.robots.description import load_robot
 
         description = load_robot(robot)
@@ -246,7 +283,7 @@ def register(app: typer.Typer) -> None:
                 plant = MujocoPlant.from_sim(sim, description, hw_desc)
             scene = f" in the '{task}' scene" if task else ""
             if hw_desc.piper_arms:
-                from xr1cli.hardware.piper_station import PiperStation
+                from xr1cli.hardware.emulation.piper_station import PiperStation
 
                 if hw_desc.motors:
                     raise HardwareError(f"robot '{robot}' mixes Damiao and Piper arms: the emulators serve one kind")
@@ -269,7 +306,7 @@ def register(app: typer.Typer) -> None:
                 )
                 console.print(f"connect with: --interface slcan --channel {url}", highlight=False, soft_wrap=True)
             if sim is not None:
-                from xr1cli.hardware.scene_control import SceneServer
+                from xr1cli.hardware.emulation.scene_control import SceneServer
 
                 server = SceneServer(sim, emulator, control_port)
                 stack.callback(server.close)
