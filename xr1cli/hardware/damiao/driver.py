@@ -204,6 +204,7 @@ class DamiaoDriver(ArmDriver):
                     f"no fresh feedback from motor '{s.config.joint}' for {silent:.0f} ms "
                     f"({s.silent_cycles} cycles; {why})",
                     s.config.joint,
+                    silent_since=s.last_seen,
                 )
         return None
 

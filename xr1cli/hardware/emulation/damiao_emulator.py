@@ -5,7 +5,7 @@ TCP port), answers every command with feedback, keeps the motors' watchdogs and 
 A :class:`Faults` table, changeable while running, injects what real buses do to a host: lost, late, garbage and
 misaddressed replies, motor faults, a motor that stops answering, a motor that loses power (disabled), a state
 nibble the protocol does not define, error frames, bus-off, an emulator that stops reading (full queues: the host's
-sends fail).
+sends fail), an emulator whose thread stalls (as a loaded host starves it: its :attr:`Emulator.clock` records it).
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from xr1cli.hardware.bus.ports import Port, PortServing, VirtualPort
 from xr1cli.hardware.bus.transport import CAN_ERR_BUSOFF
 from xr1cli.hardware.config import HardwareDescription, load_hardware
 from xr1cli.hardware.damiao import protocol as dm
+from xr1cli.hardware.emulation.clock import EmulatorClock
 from xr1cli.hardware.emulation.damiao_motor import EmulatedMotor
 from xr1cli.hardware.emulation.plant import MujocoPlant
 from xr1cli.robots.description import RobotDescription
@@ -42,6 +43,7 @@ class Faults:
     error_frames: int = 0  # one-shot: emit this many error frames (virtual bus only)
     bus_off: bool = False  # one-shot: emit a bus-off error frame (virtual bus only)
     stop_reading: bool = False  # stop reading the bus: the host's queue to us fills and its sends time out
+    stall: float = 0.0  # [s] one-shot: the emulator's thread hangs this long (an emulator its host starved)
     # (can_id, kind) -> how many of the next answers of that kind to lose; kinds: "read", "write", "refresh",
     # "enable", "disable", "clear", "zero", "command" (a loaded bus at bring-up)
     drop_first: dict[tuple[int, str], int] = field(default_factory=dict)
@@ -95,6 +97,7 @@ class Emulator(PortServing):
         self.frames_in = 0
         self.frames_out = 0
         self._t0 = time.monotonic()
+        self.clock = EmulatorClock()  # its schedule, and when its thread fell behind it (a loaded host)
 
     # -- lifecycle -------------------------------------------------------------------------------
     def start_virtual(self, channel: str | None = None, rx_queue_size: int = 1024) -> str:
@@ -121,11 +124,16 @@ class Emulator(PortServing):
             now = self.now()
             wall = time.monotonic()
             wait = min(self.plant.time + dt - now, (self._pending[0][0] - wall) if self._pending else dt)
+            self.clock.due(wall + max(wait, 0.0))  # its next physics step (or late reply) is its clock
+            if self.faults.stall > 0:
+                stall, self.faults.stall = self.faults.stall, 0.0
+                time.sleep(stall)
             if self.faults.stop_reading:
                 time.sleep(max(wait, 0.0005))
                 msg = None
             else:
                 msg = port.recv(max(min(wait, dt), 0.0))
+            self.clock.ran()
             now = self.now()
             try:
                 budget = 256  # after a stall, handle everything queued before the watchdogs look (as on a wire)
@@ -243,6 +251,11 @@ class Emulator(PortServing):
         if self._port is not None:
             self.frames_out += 1
             self._port.send(msg)
+
+    def fell_behind(self, since: float, arm: str | None = None) -> float:
+        """[s] how far its thread fell behind its own clock since ``since`` (time.monotonic()); one thread serves
+        every motor, so ``arm`` does not matter."""
+        return self.clock.behind(since)
 
     def endpoints(self) -> dict[str, tuple[str, str]]:
         """The bus it serves, by driver bus key (``damiao``): (interface, channel); empty before it starts."""

@@ -20,7 +20,8 @@ real arm sags under gravity).
 :class:`PiperFaults` injects, while running: a forced arm state, lost joints (communication bits set, their motor
 frames stop, the joint freezes), joints beyond limit (limit bits), a collision on a joint (state COLLISION, the
 driver's collision bit, the arm stops), extra driver and gripper status bits, motors that lose enable (power
-loss), a hot driver, an undefined state byte, dropped, late and garbage feedback.
+loss), a hot driver, an undefined state byte, dropped, late and garbage feedback, and a stall of the controller's
+own thread (what a loaded host does to an in-process emulator: :mod:`~xr1cli.hardware.emulation.clock` records it).
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ from dataclasses import dataclass, field
 import can
 
 from xr1cli.hardware.bus.ports import Port, PortServing, VirtualPort
+from xr1cli.hardware.emulation.clock import EmulatorClock
 from xr1cli.hardware.piper import feedback as pf
 from xr1cli.hardware.piper import protocol as pp
 
@@ -61,6 +63,7 @@ class PiperFaults:
     drop: float = 0.0  # probability that a feedback frame is lost (1.0: feedback stops)
     delay: float = 0.0  # [s] feedback frames leave this late
     garbage: float = 0.0  # probability per feedback cycle of an extra malformed frame
+    stall: float = 0.0  # [s] one-shot: the controller's thread hangs this long (an emulator its host starved)
 
 
 class PiperArmEmulator(PortServing):
@@ -108,6 +111,7 @@ class PiperArmEmulator(PortServing):
         self.interface: str | None = None
         self.channel: str | None = None
         self.frames_in = self.frames_out = self.bad_frames = self.errors = 0
+        self.clock = EmulatorClock()  # its feedback schedule, and when the thread fell behind it
         self.last_error = ""
 
     # -- lifecycle -------------------------------------------------------------------------------
@@ -123,7 +127,11 @@ class PiperArmEmulator(PortServing):
         port = self._port
         assert port is not None
         last = next_fb = time.monotonic()
+        self.clock.due(next_fb)  # the feedback cadence is the arm's own clock
         while self._running:
+            if self.faults.stall > 0:
+                stall, self.faults.stall = self.faults.stall, 0.0
+                time.sleep(stall)
             due = min(next_fb, self._pending[0][0]) if self._pending else next_fb
             msg = port.recv(max(due - time.monotonic(), 0.0))
             try:
@@ -138,10 +146,12 @@ class PiperArmEmulator(PortServing):
                     self._advance(min(now - last, 0.05))  # a stalled thread does not teleport the arm
                 last = now
                 if now >= next_fb:
+                    self.clock.ran(now)  # a feedback cycle later than its tolerance is kept as a stretch behind
                     self._feedback()
                     next_fb += self.feedback_period
                     if next_fb <= now:  # fell behind (a loaded machine): skip the missed cycles, do not burst
                         next_fb = now + self.feedback_period
+                    self.clock.due(next_fb)
                 while self._pending and self._pending[0][0] <= time.monotonic():
                     self._emit(heapq.heappop(self._pending)[2])
             except Exception as e:  # noqa: BLE001 - a controller does not crash on a bad frame; count it

@@ -112,6 +112,12 @@ class PiperStation:
         self._start_physics()
         return urls
 
+    def fell_behind(self, since: float, arm: str | None = None) -> float:
+        """[s] how far the controller thread of ``arm`` (None: of any arm) fell behind its feedback clock since
+        ``since`` (time.monotonic())."""
+        arms = [self.arms[arm]] if arm in self.arms else list(self.arms.values())
+        return max(emu.clock.behind(since) for emu in arms)
+
     def endpoints(self) -> dict[str, tuple[str, str]]:
         """Arm name -> (interface, channel) it is served on."""
         return {n: (e.interface, e.channel) for n, e in self.arms.items() if e.interface and e.channel}

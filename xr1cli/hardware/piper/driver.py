@@ -328,7 +328,8 @@ class PiperDriver(ArmDriver):
         if self._silent >= silent_cycles and now - oldest > timeout:
             return Fault(
                 f"{arm}: no fresh feedback (joint angles, gripper, status) for {(now - oldest) * 1000:.0f} ms "
-                f"({self._silent} cycles)"
+                f"({self._silent} cycles)",
+                silent_since=oldest,
             )
         if fb.status is not None and fb.status.is_fault and fb.prev_status is not None and fb.prev_status.is_fault:
             f = describe_status(fb.status, names, fb.low)
@@ -355,7 +356,8 @@ class PiperDriver(ArmDriver):
             if hot >= MAX_TEMPERATURE:
                 return Fault(f"{arm}: joint {m} ('{joint}') is hot ({hot} degC)", joint)
             if self._silent_low[m - 1] >= 2 * silent_cycles and now - float(fb.t_low[m - 1]) > 2 * timeout:
-                return Fault(f"{arm}: no motor feedback from joint {m} ('{joint}')", joint)
+                return Fault(f"{arm}: no motor feedback from joint {m} ('{joint}')", joint,
+                             silent_since=float(fb.t_low[m - 1]))  # fmt: skip
         if bad := fb.gripper_flags & fb.prev_gripper_flags & pf.GRIPPER_FAULTS:
             return Fault(f"{arm}: gripper ('{grip}') reports {bad.name}", grip)
         if self._running and pf.GripperFlag.ENABLED not in fb.gripper_flags | fb.prev_gripper_flags:

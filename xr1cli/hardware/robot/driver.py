@@ -46,6 +46,8 @@ class Fault:
     reason: str
     joint: str | None = None
     arm: str | None = None  # the arm it concerns, where no one joint is to blame (a Piper arm's state)
+    # [s] time.monotonic() of the last fresh feedback, when the fault is silence (what an emulator's lag explains)
+    silent_since: float | None = None
 
 
 class ArmDriver(abc.ABC):

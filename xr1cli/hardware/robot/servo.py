@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from xr1cli.errors import HardwareError, SafetyError, XR1Error
-from xr1cli.hardware.robot.driver import ERROR_BURST, ERROR_WINDOW, RearmAborted
+from xr1cli.hardware.robot.driver import ERROR_BURST, ERROR_WINDOW, Fault, RearmAborted
 from xr1cli.hardware.robot.estop import triggered
 
 __all__ = ["ERROR_BURST", "ERROR_WINDOW", "SafeState", "ServoMixin", "Trip"]
@@ -250,4 +250,16 @@ class ServoMixin:
         now = time.monotonic()
         for d in self.drivers:
             if (fault := d.check(now, self._silent_cycles)) is not None:
-                self.trip(fault.reason, fault.joint, fault.arm)
+                self.trip(fault.reason + self._emulator_lag(fault, now), fault.joint, fault.arm)
+
+    def _emulator_lag(self, fault: Fault, now: float) -> str:
+        """What a silence owes to an in-process emulator that fell behind its own clock, for the trip line: real
+        hardware keeps its clock, an emulator thread starved by this process's load does not. Said when the lag
+        is at least half the silence (less does not explain it); nothing without an emulator that keeps a clock."""
+        fell_behind = getattr(self.emulator, "fell_behind", None)
+        if fault.silent_since is None or fell_behind is None:
+            return ""
+        lag = fell_behind(fault.silent_since, fault.arm)
+        if lag <= 0 or lag < (now - fault.silent_since) / 2:
+            return ""
+        return f" (the emulator fell {lag * 1000:.0f} ms behind its clock)"
