@@ -5,7 +5,7 @@ TCP port), answers every command with feedback, keeps the motors' watchdogs and 
 A :class:`Faults` table, changeable while running, injects what real buses do to a host: lost, late, garbage and
 misaddressed replies, motor faults, a motor that stops answering, a motor that loses power (disabled), a state
 nibble the protocol does not define, error frames, bus-off, an emulator that stops reading (full queues: the host's
-sends fail), an emulator whose thread stalls (as a loaded host starves it: its :attr:`Emulator.clock` records it).
+sends fail), an emulator whose thread stalls (as a busy host process starves it: its :attr:`Emulator.clock` records it).
 """
 
 from __future__ import annotations
@@ -97,7 +97,7 @@ class Emulator(PortServing):
         self.frames_in = 0
         self.frames_out = 0
         self._t0 = time.monotonic()
-        self.clock = EmulatorClock()  # its schedule, and when its thread fell behind it (a loaded host)
+        self.clock = EmulatorClock()  # its schedule, and when its thread fell behind it (a busy host process)
 
     # -- lifecycle -------------------------------------------------------------------------------
     def start_virtual(self, channel: str | None = None, rx_queue_size: int = 1024) -> str:

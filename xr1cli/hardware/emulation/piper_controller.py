@@ -21,7 +21,7 @@ real arm sags under gravity).
 frames stop, the joint freezes), joints beyond limit (limit bits), a collision on a joint (state COLLISION, the
 driver's collision bit, the arm stops), extra driver and gripper status bits, motors that lose enable (power
 loss), a hot driver, an undefined state byte, dropped, late and garbage feedback, and a stall of the controller's
-own thread (what a loaded host does to an in-process emulator: :mod:`~xr1cli.hardware.emulation.clock` records it).
+own thread (what a busy host process does to an in-process emulator: :mod:`~xr1cli.hardware.emulation.clock` records it).
 """
 
 from __future__ import annotations
