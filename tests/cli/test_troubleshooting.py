@@ -178,6 +178,21 @@ def _interrupt_deploy(mp: pytest.MonkeyPatch) -> None:
     mp.setattr("xr1cli.deploy.evaluate.evaluate", evaluate)
 
 
+def _hardware(edit: tuple[str, str] | None = None) -> Callable[[Path], list[str]]:
+    """``xr1 hw check --hardware`` on a copy of ur5e's hardware.toml, ``edit`` (old, new) applied once (None: the
+    file is missing)."""
+
+    def prepare(where: Path) -> list[str]:
+        path = where / "hardware.toml"
+        if edit is not None:
+            text = (ROOT / "robots" / "ur5e" / "hardware.toml").read_text()
+            assert edit[0] in text
+            path.write_text(text.replace(*edit, 1))
+        return ["hw", "check", "--robot", "ur5e", "--offline", "--hardware", str(path)]
+
+    return prepare
+
+
 CASES = [
     Case("Ctrl-C in training after a snapshot", lambda w: _learn(w, "--steps", "6"), _interrupt_at(3)),
     Case("Ctrl-C in training before its first snapshot", lambda w: _learn(w, "--steps", "6"), _interrupt_at(1)),
@@ -200,6 +215,10 @@ CASES = [
     Case("Ctrl-C in deploy", lambda w: [
         "deploy", "--backend", "sim", "--expert", "--robot", "ur5e", "--task", "press_button", "--episodes", "1",
         "--out", str(w / "deployed")], _interrupt_deploy),
+    Case("`xr1 hw check --hardware`: a hardware.toml that is fine", _hardware(("", ""))),
+    Case("`xr1 hw check --hardware`: a misspelt key", _hardware(("kp = ", "kpp = "))),
+    Case("`xr1 hw check --hardware`: two motors on one CAN id", _hardware(("can_id = 0x02", "can_id = 0x01"))),
+    Case("`xr1 hw check --hardware`: no such file", _hardware()),
 ]  # fmt: skip
 
 
