@@ -101,9 +101,11 @@ def test_the_usage_term_moves_the_vision_encoder_only():
     model.cfg = dataclasses.replace(
         model.cfg, quantizer=dataclasses.replace(model.cfg.quantizer, vision_usage_weight=0.5)
     )
-    out = seeded_forward(model, synthetic_batch(4))
+    batch = synthetic_batch(4)
+    out = seeded_forward(model, batch)
     s, count, weight = out.terms["vision_usage_deficit"]
-    assert weight == 0.5 and int(count) == model.cfg.n_codes
+    slots = int(batch["camera_mask"].any(0).sum())
+    assert weight == 0.5 and int(count) == slots * model.cfg.n_codes  # per camera slot and code position
     (s / count).backward()
     assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in model.vision_encoder.parameters())
     assert model.quantizer.codebook.weight.grad is None
@@ -116,3 +118,21 @@ def test_checkpoints_written_before_the_options_load_without_them():
     del d["vision"]["context_drop"], d["quantizer"]["vision_usage_weight"]
     cfg = Stage1Config.from_dict(d)
     assert cfg.vision.context_drop == 0.0 and cfg.quantizer.vision_usage_weight == 0.0
+
+
+def test_the_usage_term_is_per_camera_slot():
+    """A constant front camera pays in full even when the wrist camera's codes vary: pooled over the slots, the
+    wrist's variety would hide it."""
+    model = tiny_model()
+    vq = model.vq_vision
+    with torch.no_grad():
+        vq.init_from_data(torch.randn(64, vq.dim))
+    e = vq.codebook.weight.detach()
+    rows = len(e)
+    z = torch.stack([e[3].expand(rows, 13, -1), e[:, None].expand(rows, 13, -1)], dim=1)  # (R, K=2, N, C)
+    cam = torch.ones(rows, 2, dtype=torch.bool)
+    s, count = model._usage_deficit(z, cam)
+    front = vq.usage_deficit(z[:, 0], cam[:, 0]).mean()
+    pooled = vq.usage_deficit(z.flatten(0, 1), cam.flatten()).mean()
+    assert front > 0.9
+    assert float(s / count) > float(pooled) + 0.1  # 0.50 against 0.32

@@ -109,6 +109,29 @@ def register(app: typer.Typer) -> None:
         pretrained_vision: Path = typer.Option(
             None, "--pretrained-vision", help="Local safetensors for the image encoder."
         ),
+        context_drop: float = typer.Option(
+            None,
+            "--context-drop",
+            min=0.0,
+            max=1.0,
+            show_default=PRESET_DEFAULT,
+            help="Fraction of o_t's patches the vision decoder does not see in training (what moves must come "
+            "from the codes).",
+        ),
+        vision_beta: float = typer.Option(
+            None,
+            "--vision-beta",
+            min=0.0,
+            show_default="the preset's beta",
+            help="Beta of the vision branch's codebook and commitment terms.",
+        ),
+        vision_usage_weight: float = typer.Option(
+            None,
+            "--vision-usage-weight",
+            min=0.0,
+            show_default=PRESET_DEFAULT,
+            help="Weight of the per-position usage term on the vision codes (mutual information of input and entry).",
+        ),
         run: RunOptions = RunOptions(),
     ) -> None:
         from xr1cli.models.presets import get_preset, with_overrides
@@ -136,6 +159,9 @@ def register(app: typer.Typer) -> None:
                 batch_size=run.train["batch_size"],
                 steps=run.steps,
                 pretrained_vision=str(pretrained_vision) if pretrained_vision else None,
+                context_drop=context_drop,
+                vision_beta=vision_beta,
+                vision_usage_weight=vision_usage_weight,
             )
             result = train(cfg, run.train_config(cfg), spec, out, progress=progress, stop_at=run.stop_at)
         m = result.last_metrics

@@ -195,6 +195,13 @@ class Stage1Config:
             raise UsageError(
                 f"alignment weight {self.align.weight} must be >= 0 and temperature {self.align.temperature} > 0"
             )
+        if not 0.0 <= self.vision.context_drop <= 1.0:
+            raise UsageError(f"--context-drop must be within 0..1, got {self.vision.context_drop}")
+        q = self.quantizer
+        if q.vision_usage_weight < 0 or (q.vision_beta is not None and q.vision_beta < 0):
+            raise UsageError(
+                f"--vision-usage-weight {q.vision_usage_weight} and --vision-beta {q.vision_beta} must be >= 0"
+            )
         if self.vision.image_size % self.vision.patch:
             raise UsageError(f"image size {self.vision.image_size} is not a multiple of the patch {self.vision.patch}")
         if self.quantizer.entries < 2 or self.quantizer.dim < 1:
@@ -297,6 +304,9 @@ def with_overrides(
     batch_size: int | None = None,
     steps: int | None = None,
     pretrained_vision: str | None = None,
+    context_drop: float | None = None,
+    vision_beta: float | None = None,
+    vision_usage_weight: float | None = None,
 ) -> Stage1Config:
     """Apply the ablation / size flags of ``xr1 learn-codes`` and validate the result."""
     q = cfg.quantizer
@@ -306,6 +316,8 @@ def with_overrides(
         entries=codebook_size or q.entries,
         dim=code_dim or q.dim,
         reseed_dead=q.reseed_dead if reseed_dead is None else reseed_dead,
+        vision_beta=q.vision_beta if vision_beta is None else vision_beta,
+        vision_usage_weight=q.vision_usage_weight if vision_usage_weight is None else vision_usage_weight,
     )
     a = cfg.align
     a = dataclasses.replace(
@@ -318,6 +330,7 @@ def with_overrides(
         temperature=a.temperature if align_temperature is None else align_temperature,
     )
     v = cfg.vision if pretrained_vision is None else dataclasses.replace(cfg.vision, pretrained=pretrained_vision)
+    v = v if context_drop is None else dataclasses.replace(v, context_drop=context_drop)
     steps = steps or cfg.steps
     # the preset's warm-up is capped at a fraction of the run; one the user gives is taken as it is
     warmup = min(q.warmup_steps, int(MAX_WARMUP_FRACTION * steps)) if codebook_warmup is None else codebook_warmup

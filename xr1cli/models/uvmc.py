@@ -178,12 +178,7 @@ class UVMCModel(nn.Module):
             usage, ppl = code_statistics(q_v.indices, cam[:, :, None].expand(q_v.indices.shape), cfg.quantizer.entries)
             out.metrics.update(vision_usage=usage, vision_perplexity=ppl)
             if cfg.quantizer.vision_usage_weight > 0 and not warm:
-                deficit = self.vq_vision.usage_deficit(z_v.flatten(0, 1), cam.flatten())  # (N,)
-                out.terms["vision_usage_deficit"] = (
-                    deficit.sum(),
-                    torch.tensor(cfg.n_codes),
-                    cfg.quantizer.vision_usage_weight,
-                )
+                out.terms["vision_usage_deficit"] = (*self._usage_deficit(z_v, cam), cfg.quantizer.vision_usage_weight)
         if z_m is not None:
             q_m = self.quantize_motion(z_m, batch, warm)
             out.motion, out.motion_z = q_m, z_m
@@ -202,6 +197,15 @@ class UVMCModel(nn.Module):
             # a distance posterior to entries the quantizer has not yet seeded means nothing: off in the warm-up
             out.terms["align"] = (s, count, 0.0 if warm and cfg.align.posterior == "distance" else weight)
         return out
+
+    def _usage_deficit(self, z_v: torch.Tensor, cam: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(sum, count) of the usage deficit per (camera slot, code position) over the batch's valid rows.
+
+        Per camera slot: over rows of all cameras, one camera's varied codes (the wrist's) would satisfy the term
+        while another's (the front camera's) stayed constant."""
+        slots = [k for k in range(z_v.shape[1]) if bool(cam[:, k].any())]
+        total = sum((self.vq_vision.usage_deficit(z_v[:, k], cam[:, k]).sum() for k in slots), z_v.new_zeros(()))
+        return total, torch.tensor(len(slots) * self.cfg.n_codes)
 
     def _alignment(self, out: Stage1Output, batch: Batch) -> tuple[torch.Tensor, torch.Tensor, float]:
         """The (sum, count, weight) of L_align over the robot samples with a valid camera."""
