@@ -194,3 +194,19 @@ def test_the_lerobot_export_names_state_and_action_apart(robot_path, tmp_path) -
     features = json.loads((tmp_path / "lr" / "meta" / "info.json").read_text())["features"]
     assert features["observation.state"]["names"] == ["x", "y", "z", "gripper"]
     assert features["action"]["names"] == ["dx", "dy", "dz", "gripper"]
+
+
+def test_a_lerobot_export_imports_back_with_its_own_state(robot_path, tmp_path) -> None:
+    pytest.importorskip("pyarrow")
+    from xr1cli.data.episode import read_episode
+
+    d = _robot(robot_path, EE_DELTA_ARM)
+    _ee_episodes(tmp_path / "data", d, episodes=1, n=10)
+    for command, src, out in (("export", "data", "lr"), ("import", "lr", "back")):
+        r = run_cli("data", command, str(tmp_path / src), "--format", "lerobot", "--out", str(tmp_path / out))
+        assert r.code == 0, r.err
+    (before,), (after,) = ([read_episode(p) for p in sorted((tmp_path / f).glob("*.mcap"))] for f in ("data", "back"))
+    assert after.meta.state_names == d.state_names and after.meta.action_names == d.action_names
+    np.testing.assert_array_equal(after.states, before.states.astype(np.float32))
+    np.testing.assert_array_equal(after.actions, before.actions.astype(np.float32))
+    assert run_cli("data", "validate", str(tmp_path / "back")).code == 0  # the names are the robot's

@@ -226,7 +226,8 @@ def register(app: typer.Typer) -> None:
             None,
             "--gripper",
             show_default="the values named like a gripper",
-            help="A gripper value of a new robot folder (repeat per arm; each closes an arm's values).",
+            help="A gripper value of a new robot folder, of its state or its action (repeat per arm; each closes an "
+            "arm's values).",
         ),
         no_gripper: bool = typer.Option(False, "--no-gripper", help="A new robot folder has no gripper."),
     ) -> None:
@@ -248,6 +249,9 @@ def register(app: typer.Typer) -> None:
             console.print(f"not imported (no place in an xr1 episode): {', '.join(rep.dropped)}")
         if rep.robot_folder is not None:
             grips = f"gripper values {', '.join(rep.grippers)}" if rep.grippers else "no gripper"
+            if rep.state_names:  # a [state] table of its own: say what it holds, it is not the action
+                state_grips = f"gripper values {', '.join(rep.state_grippers)}" if rep.state_grippers else "no gripper"
+                grips += f"; state {', '.join(rep.state_names)} apart from the action, {state_grips}"
             console.print(
                 f"'{rep.embodiment}' is not a robot xr1 knows: wrote the data-only robot folder {rep.robot_folder} "
                 f"(action space '{action_space}', {grips}; check it). Use it with: "

@@ -291,11 +291,13 @@ def write_data_only(
     units: tuple[str, ...] | None = None,
     title: str = "",
     state_names: tuple[str, ...] | None = None,
+    state_grippers: tuple[str, ...] | None = None,
 ) -> Path:
     """Write ``root/<name>/robot.toml`` for a data-only embodiment and return the folder (validated by loading).
 
     ``state_names``: where the state holds other values than the action (default: the same), a ``[state]``
-    table of its own, its units "unknown" (the grippers' "1").
+    table of its own, its units "unknown" (the grippers' "1"); its gripper values are ``state_grippers``
+    [default: those of ``state_names`` among ``grippers``].
 
     Raises:
         RobotDescriptionError: the layout is not xr1's (each arm's values, then its gripper), or the folder
@@ -305,10 +307,13 @@ def write_data_only(
     if (folder / "robot.toml").exists():
         raise RobotDescriptionError(f"{folder / 'robot.toml'}: exists already")
 
-    def units_of(values: tuple[str, ...]) -> tuple[str, ...]:
-        return tuple("1" if n in grippers else "unknown" for n in values)
+    if state_grippers is None:
+        state_grippers = tuple(n for n in state_names or () if n in grippers)
 
-    units = units or units_of(names)
+    def units_of(values: tuple[str, ...], grips: tuple[str, ...]) -> tuple[str, ...]:
+        return tuple("1" if n in grips else "unknown" for n in values)
+
+    units = units or units_of(names, grippers)
     lines = [
         "# A data-only embodiment (no MJCF): docs/robots.md. Check the action space and units: the source of",
         "# the data may not state them, and training assumes what they say.",
@@ -321,8 +326,8 @@ def write_data_only(
             "",
             "[state]",
             f"names = {json.dumps(list(state_names))}",
-            f"units = {json.dumps(list(units_of(state_names)))}",
-            f"grippers = {json.dumps([n for n in state_names if n in grippers])}  # 0 open .. 1 closed",
+            f"units = {json.dumps(list(units_of(state_names, state_grippers)))}",
+            f"grippers = {json.dumps(list(state_grippers))}  # 0 open .. 1 closed",
         ]
     lines += [
         "",

@@ -9,8 +9,13 @@ naming the folder and episode. xr1's own extra columns (``observation.ee_pose.<a
 An import completes or leaves ``out`` as it was: everything (the episodes, and the data-only robot folder of an
 embodiment xr1 does not know, checked before the first episode) is written into a temporary folder beside
 ``out`` (``.<out>.importing-<id>``), which becomes ``out`` at the end; a problem, Ctrl-C or a full disk removes
-it. ``out`` must not exist or be empty. The gripper values of a new robot are ``grippers`` (``--gripper``), none
-(``--no-gripper``: ``grippers=()``), or else the values whose name contains "gripper".
+it. ``out`` must not exist or be empty.
+
+The robot folder's ``[action]`` holds the action's names; a state that holds other values (other names, or
+another number of them, e.g. an end-effector pose and the displacements commanded) gets a ``[state]`` table of its
+own, and an identical one none (the single-list form of every robot xr1 knows). The gripper values of both are
+``grippers`` (``--gripper``: each a state or an action value), none (``--no-gripper``: ``grippers=()``), or else
+the values whose name contains "gripper".
 """
 
 from __future__ import annotations
@@ -42,7 +47,9 @@ class ImportReport:
     cameras: tuple[str, ...]
     dropped: tuple[str, ...]  # LeRobot features that have no place in an xr1 episode
     robot_folder: Path | None = None  # the data-only robot folder written for an unknown embodiment
-    grippers: tuple[str, ...] = ()  # that folder's gripper values
+    grippers: tuple[str, ...] = ()  # that folder's gripper values of the action
+    state_grippers: tuple[str, ...] = ()  # ... and of the state
+    state_names: tuple[str, ...] = ()  # the state's values, where they are not the action's; () where they are
 
 
 def _slug(text: str) -> str:
@@ -76,11 +83,11 @@ def import_lerobot(
         task: The xr1 task name [default: the folder name].
         action_space: Declared in the data-only robot folder written for an unknown embodiment
             (``out/robots/<embodiment>``); LeRobot datasets do not say what their actions mean.
-        grippers: That folder's gripper values (``()``: a robot without a gripper) [default: the values whose
-            name contains "gripper"; none found is an error naming the options].
+        grippers: That folder's gripper values, of the state or the action (``()``: a robot without a gripper)
+            [default: the values whose name contains "gripper"; none found is an error naming the options].
 
     Raises:
-        UsageError: ``out`` holds files, or the gripper values are not action values.
+        UsageError: ``out`` holds files, or a gripper value is neither a state nor an action value.
         DataError: the dataset is not readable or not consistent (info.json's counts included); ``out`` unchanged.
     """
     require()
@@ -88,12 +95,8 @@ def import_lerobot(
     ds = layout.open_dataset(src)
     tasks = layout.read_tasks(ds)
     state, action = _vector_feature(ds, layout.STATE_KEY), _vector_feature(ds, layout.ACTION_KEY)
-    if state.shape != action.shape:
-        raise DataError(
-            f"{ds.info_path}: state has {state.shape[0]} values, action {action.shape[0]}: an xr1 state has the "
-            "action's layout (docs/episodes.md)"
-        )
     names = action.names or tuple(f"a{i}" for i in range(action.shape[0]))
+    state_names = _state_names(state, names)
     cams = {key: layout.camera_name(key) for key in ds.camera_keys}
     if len(set(cams.values())) != len(cams):
         raise DataError(f"{ds.info_path}: camera keys {list(cams)} give duplicate xr1 camera names")
@@ -109,7 +112,7 @@ def import_lerobot(
         raise UsageError(f"--out {out} exists and is not a folder")
     if out.is_dir() and any(out.iterdir()):
         raise UsageError(f"--out {out} is not empty: an import writes a new folder (choose another --out)")
-    grippers = _grippers(names, grippers, embodiment)
+    state_grippers, grippers = _grippers(state_names, names, grippers, embodiment)
     meta = EpisodeMeta(
         embodiment=embodiment,
         task=task or _slug(src.resolve().name),
@@ -118,14 +121,15 @@ def import_lerobot(
         fps=float(ds.fps),
         source=IMPORTED,
         cameras=tuple(cams.values()),
-        state_names=names,
+        state_names=state_names,
         action_names=names,
     )
     tmp = out.parent / f".{out.name}.importing-{uuid.uuid4().hex[:8]}"
     with writing("creating", tmp):
         tmp.mkdir(parents=True)
     try:
-        robot_folder = _robot_folder(embodiment, tmp, names, grippers, tuple(cams.values()), ds, action_space)
+        vectors = _Vectors(state_names, state_grippers, names, grippers)
+        robot_folder = _robot_folder(embodiment, tmp, vectors, tuple(cams.values()), ds, action_space)
         written = _import_episodes(ds, src, tmp, meta, cams, columns, tasks, ee_keys)
         with writing("moving the imported episodes to", out):
             if out.is_dir():
@@ -143,6 +147,8 @@ def import_lerobot(
         dropped,
         robot_folder=None if robot_folder is None else out / "robots" / robot_folder.name,
         grippers=grippers,
+        state_grippers=state_grippers,
+        state_names=() if vectors.single_list else state_names,
     )
 
 
@@ -211,33 +217,63 @@ def _check_totals(ds: Dataset, tasks: dict[int, str]) -> None:
             raise DataError(f"{ds.info_path}: {key} is {stated}, {where} has {found}")
 
 
-def _grippers(names: tuple[str, ...], grippers: tuple[str, ...] | None, embodiment: str) -> tuple[str, ...]:
-    """The gripper values asked for (checked), or those named like a gripper; none found for a robot xr1 does not
-    know is a UsageError (its robot folder must say whether it has a gripper)."""
+def _state_names(state: Feature, action_names: tuple[str, ...]) -> tuple[str, ...]:
+    """The state's own names; an unnamed state of the action's size takes the action's (the single-list form)."""
+    if state.names:
+        return state.names
+    if state.shape == (len(action_names),):
+        return action_names
+    return tuple(f"s{i}" for i in range(state.shape[0]))
+
+
+@dataclass(frozen=True)
+class _Vectors:
+    """The values of the state and of the action, with their grippers (each in its vector's order)."""
+
+    state_names: tuple[str, ...]
+    state_grippers: tuple[str, ...]
+    action_names: tuple[str, ...]
+    action_grippers: tuple[str, ...]
+
+    @property
+    def single_list(self) -> bool:
+        """The state holds the action's values: one list describes both (no ``[state]`` table)."""
+        return self.state_names == self.action_names
+
+
+def _grippers(
+    state_names: tuple[str, ...], action_names: tuple[str, ...], grippers: tuple[str, ...] | None, embodiment: str
+) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(the state's, the action's) gripper values: those asked for (checked, each a value of either vector), or
+    those named like a gripper; none in either vector, for a robot xr1 does not know, is a UsageError (its robot
+    folder must say whether it has a gripper)."""
     from xr1cli.robots.description import robot_names
 
     if grippers is None:
-        guessed = tuple(n for n in names if "gripper" in n.lower())
-        if not guessed and embodiment not in robot_names():
+        named_so = tuple(tuple(n for n in names if "gripper" in n.lower()) for names in (state_names, action_names))
+        if not any(named_so) and embodiment not in robot_names():
+            if state_names == action_names:
+                values = f"no action value of '{embodiment}' is named like a gripper ({', '.join(action_names)})"
+            else:
+                values = (
+                    f"no state or action value of '{embodiment}' is named like a gripper (state: "
+                    f"{', '.join(state_names)}; action: {', '.join(action_names)})"
+                )
             raise UsageError(
-                f"no action value of '{embodiment}' is named like a gripper ({', '.join(names)}): name its gripper "
-                "values with --gripper NAME (repeat per arm), or pass --no-gripper for a robot without one"
+                f"{values}: name its gripper values with --gripper NAME (repeat per arm), or pass --no-gripper for "
+                "a robot without one"
             )
-        return guessed
+        return named_so[0], named_so[1]
+    known = dict.fromkeys((*action_names, *state_names))
     for g in grippers:
-        if g not in names:
-            raise unknown_choice("gripper value (--gripper)", g, names)
-    return tuple(n for n in names if n in grippers)  # in the action's order
+        if g not in known:
+            raise unknown_choice("gripper value (--gripper)", g, known)
+    # in each vector's order
+    return tuple(n for n in state_names if n in grippers), tuple(n for n in action_names if n in grippers)
 
 
 def _robot_folder(
-    embodiment: str,
-    out: Path,
-    names: tuple[str, ...],
-    grippers: tuple[str, ...],
-    cameras: tuple[str, ...],
-    ds: Dataset,
-    space: str,
+    embodiment: str, out: Path, vectors: _Vectors, cameras: tuple[str, ...], ds: Dataset, space: str
 ) -> Path | None:
     """An embodiment xr1 does not know gets a data-only robot folder beside the episodes (out/robots/<name>).
 
@@ -256,19 +292,32 @@ def _robot_folder(
         return write_data_only(
             out / "robots",
             embodiment,
-            names=names,
-            grippers=grippers,
+            names=vectors.action_names,
+            grippers=vectors.action_grippers,
             cameras=tuple(Camera(c, r) for c, r in zip(cameras, roles, strict=True)),
             control_hz=float(ds.fps),
             action_space=space,
             title=f"{embodiment}, imported from the LeRobot dataset {ds.root.resolve().name}",
+            state_names=vectors.state_names,
+            state_grippers=vectors.state_grippers,
         )
     except RobotDescriptionError as e:
-        problem = str(e).split(" [action]: ", 1)[-1]  # without the temporary robot.toml's path: it is gone
+        toml = str(out / "robots" / embodiment / "robot.toml")
+        problem = "; ".join(_problem(line.removeprefix(toml), vectors.single_list) for line in str(e).splitlines())
         raise RobotDescriptionError(
             f"no robot folder can describe '{embodiment}': {problem}; name its gripper values with --gripper NAME, "
             "or --no-gripper for a robot without one (nothing was imported)"
         ) from None
+
+
+def _problem(line: str, single_list: bool) -> str:
+    """A problem of the temporary robot.toml without its path (it is gone), naming the vector where there are
+    two tables."""
+    for table in ("state", "action"):
+        prefix = f" [{table}]: "
+        if line.startswith(prefix):
+            return line.removeprefix(prefix) if single_list else f"the {table}'s {line.removeprefix(prefix)}"
+    return line.strip().removeprefix(": ")
 
 
 @dataclass
