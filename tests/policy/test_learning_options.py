@@ -84,6 +84,7 @@ def test_state_noise_perturbs_the_training_state_reproducibly() -> None:
         "actions": torch.zeros(b, cfg.chunk, cfg.max_dim),
         "action_time_mask": torch.ones(b, cfg.chunk, dtype=torch.bool),
         "dim_mask": torch.arange(cfg.max_dim)[None].expand(b, -1) < 7,
+        "state_mask": torch.arange(cfg.max_dim)[None].expand(b, -1) < 7,
         "has_actions": torch.ones(b, dtype=torch.bool),
     }
     ctx = StepContext(3, 0, b, DistInfo(), torch.device("cpu"))

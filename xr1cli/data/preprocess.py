@@ -12,7 +12,8 @@ therefore self-contained, and inference cannot drift from training.
   (:func:`image_tensor`).
 - State: the raw (D,) vector, per arm its joints [rad] (a data-only robot: its declared state values) then its
   gripper [0, 1] (an observation is laid out with :attr:`InputLayout.arm_dofs` and ``free_values``), normalized with the statistics and zero-padded to ``max_dim``
-  (:func:`state_features`); ``dim_mask`` marks the embodiment's ``action_dim`` entries (:func:`dim_mask`).
+  (:func:`state_features`); ``dim_mask`` marks the embodiment's ``action_dim`` entries and ``state_mask`` its
+  state's (:func:`dim_mask` of each: a data-only robot's state may be longer or shorter than its action).
 """
 
 from __future__ import annotations
@@ -192,9 +193,10 @@ def state_features(stats: DatasetStats, embodiment: str, state: np.ndarray, max_
     return out
 
 
-def dim_mask(action_dim: int, max_dim: int) -> np.ndarray:
-    """(max_dim,) bool: the embodiment's action (and state) dims."""
-    return np.arange(max_dim) < action_dim
+def dim_mask(dim: int, max_dim: int) -> np.ndarray:
+    """(max_dim,) bool: the first ``dim`` entries, a vector's own (the action's: ``dim_mask``, the state's:
+    ``state_mask``); the rest is padding."""
+    return np.arange(max_dim) < dim
 
 
 def observation_inputs(
@@ -217,4 +219,5 @@ def observation_inputs(
         "camera_is_wrist": torch.from_numpy(wrist_mask(layout.camera_is_wrist, k)[None]),
         "state": torch.from_numpy(state_features(stats, emb, raw, max_dim)[None]),
         "dim_mask": torch.from_numpy(dim_mask(layout.action_dim, max_dim)[None]),
+        "state_mask": torch.from_numpy(dim_mask(len(raw), max_dim)[None]),
     }

@@ -10,7 +10,9 @@ Batch (from :func:`collate_windows`), with B samples, K = ``max_cameras`` slots,
   in description order (see :func:`embodiment_slots`); a camera one episode lacks is a masked zero slot.
 - ``state`` (B, max_dim) float32 normalized, zero-padded; ``actions`` (B, chunk, max_dim) a_t .. a_{t+chunk-1}
   normalized, zero past the episode end and past the embodiment's dimension; ``action_time_mask`` (B, chunk)
-  bool; ``dim_mask`` (B, max_dim) bool; ``has_actions`` (B,) bool (False for human video: state/actions zero).
+  bool; ``dim_mask`` (B, max_dim) bool: the action's dims; ``state_mask`` (B, max_dim) bool: the state's (a
+  data-only robot's state may be longer or shorter than its action); ``has_actions`` (B,) bool (False for human
+  video: state/actions zero, both masks all False).
 - ``instruction`` list[str]; ``embodiment`` list[str]; ``dataset`` (B,) int64: index of the mixed dataset.
 
 An episode's JPEG payloads are read once and kept compressed in an LRU cache bounded by ``cache_bytes`` (one per
@@ -110,6 +112,7 @@ class _Episode:
     state: np.ndarray  # (T, max_dim) float32, normalized, zero-padded
     actions: np.ndarray  # (T, max_dim) float32, normalized, zero-padded
     dim: int  # action dimension (0: human video)
+    state_dim: int  # state dimension (0: human video); a data-only robot's may differ from the action's
     gap: int
     phases: tuple[str, ...] = ()  # (T,) /phase labels, or () where unknown
 
@@ -238,19 +241,19 @@ class WindowDataset(Dataset):
         t = info.n_frames
         state = np.zeros((t, cfg.max_dim), np.float32)
         actions = np.zeros((t, cfg.max_dim), np.float32)
-        dim = 0
+        dim = state_dim = 0
         phases: tuple[str, ...] = ()
         if not info.meta.is_human_video:
             ep = read_episode(info.path, images=False)
             phases = tuple(ep.phases)
-            dim = ep.actions.shape[1]
-            if max(dim, ep.states.shape[1]) > cfg.max_dim:
-                raise UsageError(f"{info.path}: dimension {dim} exceeds max_dim {cfg.max_dim}")
+            dim, state_dim = ep.actions.shape[1], ep.states.shape[1]
+            if max(dim, state_dim) > cfg.max_dim:
+                raise UsageError(f"{info.path}: dimension {max(dim, state_dim)} exceeds max_dim {cfg.max_dim}")
             emb = info.meta.embodiment
             state = state_features(self.stats, emb, ep.states, cfg.max_dim)
             actions[:, :dim] = self.stats.normalize(emb, "action", ep.actions)
         gap = cfg.gap_frames(info.meta.fps, info.meta.is_human_video)
-        return _Episode(info, slots, present, wrist, state, actions, dim, gap, phases)
+        return _Episode(info, slots, present, wrist, state, actions, dim, state_dim, gap, phases)
 
     def __len__(self) -> int:
         return int(self.samples.shape[0])
@@ -340,6 +343,7 @@ class WindowDataset(Dataset):
             "actions": actions,
             "action_time_mask": time_mask & has_actions,
             "dim_mask": dim_mask(ep.dim, cfg.max_dim),
+            "state_mask": dim_mask(ep.state_dim, cfg.max_dim),
             "has_actions": has_actions,
             "instruction": ep.info.meta.instruction,
             "embodiment": ep.info.meta.embodiment,
@@ -355,7 +359,7 @@ def collate_windows(samples: list[dict[str, Any]]) -> dict[str, Any]:
         if key in samples[0]:
             out[key] = image_tensor(np.stack([s[key] for s in samples]), mask)
     out["camera_mask"] = mask
-    for key in ("camera_is_wrist", "state", "actions", "action_time_mask", "dim_mask"):
+    for key in ("camera_is_wrist", "state", "actions", "action_time_mask", "dim_mask", "state_mask"):
         out[key] = torch.from_numpy(np.stack([s[key] for s in samples]))
     out["has_actions"] = torch.tensor([s["has_actions"] for s in samples], dtype=torch.bool)
     out["instruction"] = [s["instruction"] for s in samples]

@@ -51,7 +51,8 @@ class PolicyLoss:
             jitter = (torch.randn(ctx.global_batch, cfg.max_dim, generator=gen)[ctx.rows] * cfg.state_noise).to(
                 ctx.device
             )
-            batch = {**batch, "state": batch["state"] + jitter * batch["dim_mask"]}
+            # on the state's own values (a data-only robot's may be longer or shorter than its action), not padding
+            batch = {**batch, "state": batch["state"] + jitter * batch["state_mask"]}
         return weighted_total(model(batch, noise, time, targets).terms, ctx)
 
 

@@ -99,6 +99,7 @@ class SyntheticWindows(torch.utils.data.Dataset):
             "actions": torch.from_numpy(acts),
             "action_time_mask": torch.from_numpy(time_mask),
             "dim_mask": torch.from_numpy(dim_mask),
+            "state_mask": torch.from_numpy(dim_mask.copy()),  # the state holds the action's values here
             "has_actions": torch.tensor(bool(has_actions)),
             "instruction": f"move the square {['right', 'down', 'left', 'up'][phase]}",
             "embodiment": emb,
