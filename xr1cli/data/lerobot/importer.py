@@ -124,11 +124,11 @@ def import_lerobot(
         state_names=state_names,
         action_names=names,
     )
+    vectors = _Vectors(state_names, state_grippers, names, grippers)
     tmp = out.parent / f".{out.name}.importing-{uuid.uuid4().hex[:8]}"
     with writing("creating", tmp):
         tmp.mkdir(parents=True)
     try:
-        vectors = _Vectors(state_names, state_grippers, names, grippers)
         robot_folder = _robot_folder(embodiment, tmp, vectors, tuple(cams.values()), ds, action_space)
         written = _import_episodes(ds, src, tmp, meta, cams, columns, tasks, ee_keys)
         with writing("moving the imported episodes to", out):
