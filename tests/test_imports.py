@@ -24,7 +24,7 @@ import xr1cli
 
 ROOT = Path(xr1cli.__file__).parent
 
-# Circles that run through xr1cli/models or xr1cli/train, whose files are edited elsewhere (issue 14): each entry
+# Circles that run through xr1cli/models or xr1cli/train, whose files are edited elsewhere: each entry
 # is the set of modules of one circle, sorted. An allowed circle that disappears fails the test too, so that this
 # list only shrinks.
 ALLOWED: set[tuple[str, ...]] = set()
@@ -164,7 +164,7 @@ def reachable(graph: dict[str, set[str]], start: str) -> set[str]:
 
 
 def test_inference_reaches_no_training_module():
-    """The inference API loads checkpoints and builds its inputs without the training stack (issue 14)."""
+    """The inference API loads checkpoints and builds its inputs without the training stack."""
     graph = import_graph()
     assert "xr1cli.train.loop" in reachable(graph, "xr1cli.cli.policy_train")  # the walk finds training where it is
     training = sorted(m for m in reachable(graph, "xr1cli.policy") if m.split(".")[:2] == ["xr1cli", "train"])

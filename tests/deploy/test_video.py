@@ -1,4 +1,4 @@
-"""Deploy videos for people (issue 14, part 8): filmed apart from the policy, at a watchable size, with overlays."""
+"""Deploy videos for people: filmed apart from the policy, at a watchable size, with overlays."""
 
 import json
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 # Assembled from parts so that this file does not match itself.
-PATTERN = re.compile(r"\bsession[s]? [0-9]+|\bissue #[0-9]+|" + "quiet" + " host|" + "loaded" + " host", re.IGNORECASE)
+PATTERN = re.compile(r"\bsession[s]? [0-9]+|\bissues? #?[0-9]+|" + "quiet" + " host|" + "loaded" + " host", re.IGNORECASE)
 TREES = ("docs", "xr1cli", "tests", "benchmarks", "records")
 FILES = ("README.md", "CHANGELOG.md")
 SKIP_SUFFIXES = {".png", ".mcap", ".safetensors", ".pyc", ".mp4", ".jpg", ".parquet", ".gz", ".zip", ".bin"}
@@ -41,6 +41,7 @@ def test_the_pattern_finds_what_it_must() -> None:
         "since sess" + "ion 8",
         "Sess" + "ions 6-7 shipped",
         "the commit iss" + "ue #12 measured",
+        "main before iss" + "ue 15",
         "on a Quiet" + " Host",
     )
     for line in hits:

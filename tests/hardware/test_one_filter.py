@@ -1,4 +1,4 @@
-"""One safety filter per run (issue 14): a command beyond the step cap is limited once — by the loop's filter, the
+"""One safety filter per run: a command beyond the step cap is limited once — by the loop's filter, the
 same on the simulation and on CAN motors (python-can's virtual bus, emulated motors) — and neither backend caps the
 step again."""
 

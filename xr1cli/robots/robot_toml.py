@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from xr1cli.errors import RobotDescriptionError
-from xr1cli.robots.description import (
+from xr1cli.robots.spec import (
     ACTION_SPACES,
     CAMERA_ROLES,
     DELTA_SPACES,
