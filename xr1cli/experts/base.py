@@ -1,7 +1,12 @@
 """Scripted experts: a task's plan as task-space waypoints, executed through the IK at the control rate.
 
-An expert looks at the scene once, at reset, through the task's ``keypoints()`` (named world poses), and returns a
-plan: a list of :class:`Segment`. :class:`xr1cli.experts.policy.ExpertPolicy` executes it.
+An expert looks at the scene once, when it starts, through the task's ``keypoints()`` (named world poses), and
+returns a plan: a list of :class:`Segment`. :class:`xr1cli.experts.policy.ExpertPolicy` executes it.
+
+An expert can start at reset or from any state a policy left mid-task (a correction, docs/recording.md): there it
+first runs its :meth:`Expert.recover` segments (let go of what a hand holds, lift the hands clear of the table),
+then plans from the keypoints as the recovery left them. Plans therefore read where the hands are *now* from
+``ee_poses`` and where they belong (parking, the side an arm works from) from ``home_poses``.
 """
 
 from __future__ import annotations
@@ -38,15 +43,21 @@ class Segment:
 
 @dataclass
 class PlanContext:
-    """What an expert may look at: the keypoints, the robot, and the arms' poses at reset."""
+    """What an expert may look at: the keypoints, the robot, and the arms' poses when the plan starts."""
 
     description: RobotDescription
     keypoints: dict[str, np.ndarray]  # name -> (7,) world pose
-    ee_poses: dict[str, np.ndarray]  # arm -> (7,) world_T_ee at reset
+    ee_poses: dict[str, np.ndarray]  # arm -> (7,) world_T_ee now (at reset: the home pose)
     finger_axes: dict[str, np.ndarray]  # arm -> (3,) the fingers' closing direction in the ee frame
     rng: np.random.Generator
     # (arm, world_T_ee (7,) or a path of them (N, 7)) -> whether the IK gets there, in turn
     reachable: Callable[[str, np.ndarray], bool] | None = None
+    home_poses: dict[str, np.ndarray] = field(default_factory=dict)  # arm -> (7,) world_T_ee at the home keyframe
+    grippers: dict[str, float] = field(default_factory=dict)  # arm -> measured opening now, 0 open .. 1 closed
+
+    def home(self, arm: str) -> np.ndarray:
+        """Where ``arm``'s hand rests (7,): the home pose (default: where it is now)."""
+        return self.home_poses.get(arm, self.ee_poses[arm])
 
     def grasp_down(
         self,
@@ -59,7 +70,8 @@ class PlanContext:
         """A top-down grasp orientation (wxyz) for ``arm``.
 
         Args:
-            object_quat: The object's orientation; its faces are assumed square about z (a cube: any quarter turn).
+            object_quat: The object's orientation; its faces are assumed square (a cube: any quarter turn, on any
+                face).
             across: World direction (3,) the fingers must close along (e.g. across a handle). Default: one of the
                 object's horizontal axes.
             at_point: Where the grasp happens (3,), or every point the hand visits with it (N, 3). When given,
@@ -73,7 +85,10 @@ class PlanContext:
             want = float(np.arctan2(across[1], across[0]))
             candidates = [want - finger_yaw_in_ee, want - finger_yaw_in_ee + np.pi]
         else:
-            obj_x = quat_to_mat(object_quat)[:, 0]
+            # The object's most horizontal axis: a cube knocked onto its side (a policy's doing) still has two,
+            # and its quarter turns give the same candidates whichever is taken.
+            axes = quat_to_mat(object_quat)
+            obj_x = axes[:, int(np.argmin(np.abs(axes[2])))]
             base = float(np.arctan2(obj_x[1], obj_x[0])) - finger_yaw_in_ee
             candidates = [base + k * np.pi / 2 for k in range(4)]
         current = quat_to_mat(self.ee_poses[arm][3:])[:, 0]
@@ -112,6 +127,29 @@ def at(xyz: np.ndarray, quat: np.ndarray) -> np.ndarray:
     return np.concatenate([np.asarray(xyz, dtype=np.float64), quat])
 
 
+CLEAR_HEIGHT = 0.12  # [m] above the table: a hand this high clears every task's objects, a stacked cube included
+HELD = 0.1  # a gripper measured more closed than this may hold something
+
+
+def release_and_lift(ctx: PlanContext, release: float | None = OPEN) -> list[Segment]:
+    """Segments that make a mid-task state one a plan can start from: open every gripper that is closed to
+    ``release`` (None: leave the grippers as they are), then lift every hand below ``CLEAR_HEIGHT`` straight up
+    to it. Empty at reset (hands open and high), so a plan from reset is unchanged.
+
+    Opening first and lifting after lets a hand off a handle or out from around a cube without dragging it; an
+    object that drops settles while the hand rises, and the plan then reads where it came to rest."""
+    segments = []
+    closed = {a: release for a, g in ctx.grippers.items() if release is not None and g > max(HELD, release + HELD)}
+    if closed:
+        segments.append(Segment("recover release", gripper=closed, settle=4))
+    clear_z = ctx.description.workspace.table_center[2] + CLEAR_HEIGHT
+    low = {a: p for a, p in ctx.ee_poses.items() if p[2] < clear_z}
+    if low:
+        lifted = {a: at([p[0], p[1], clear_z], p[3:]) for a, p in low.items()}
+        segments.append(Segment("recover lift", lifted, max_speed=0.15, settle=4))
+    return segments
+
+
 def _wrap(angle: float) -> float:
     return float((angle + np.pi) % (2 * np.pi) - np.pi)
 
@@ -126,4 +164,9 @@ class Expert(abc.ABC):
 
     @abc.abstractmethod
     def plan(self, ctx: PlanContext) -> list[Segment]:
-        """The whole plan, computed from the keypoints at reset."""
+        """The whole plan, computed from the keypoints when it starts (at reset, or after :meth:`recover`)."""
+
+    def recover(self, ctx: PlanContext) -> list[Segment]:
+        """What to do first when taking over mid-task (empty at reset): by default let go (open) and lift clear,
+        :func:`release_and_lift`. The keypoints are read again once these segments have run."""
+        return release_and_lift(ctx, OPEN)

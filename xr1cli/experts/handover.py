@@ -37,7 +37,8 @@ class HandoverExpert(Expert):
 
         grasp_quat = ctx.grasp_down(giver, cube[3:])
         give_quat = ctx.grasp_down(giver, np.array([1.0, 0.0, 0.0, 0.0]), across=x)
-        approach = np.array([0.0, np.sign(meet[1] - ctx.ee_poses[taker][1]) or -1.0, 0.0])
+        # from the taker's own side of the meeting point: its home, wherever a policy left the hand
+        approach = np.array([0.0, np.sign(meet[1] - ctx.home(taker)[1]) or -1.0, 0.0])
         take_quat = ctx.orient(taker, approach, x)
         take = meet + [0.0, 0.0, TAKER_OFFSET]
 
@@ -85,7 +86,7 @@ class HandoverExpert(Expert):
         quat = ctx.grasp_down(giver, cube[3:])
         middle = np.concatenate([[meet[0], meet[1], cube[2]], cube[3:]])  # cube centre on the table, same yaw
         plan = skills.pick(ctx, giver, cube, quat) + skills.place(ctx, giver, middle, quat)
-        withdraw = ctx.ee_poses[giver]  # the giver goes back to where it started, out of the taker's way
+        withdraw = ctx.home(giver)  # the giver goes back home, out of the taker's way
         plan.append(Segment("give withdraw", {giver: withdraw}, max_speed=0.2))
         # The cube turned with the giver's hand: its yaw now is the hand's, up to a quarter turn (a cube).
         take_quat = ctx.grasp_down(taker, quat)

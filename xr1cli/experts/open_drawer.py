@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from xr1cli.experts import skills
-from xr1cli.experts.base import CLOSED, Expert, PlanContext, Segment, at
+from xr1cli.experts.base import CLOSED, Expert, PlanContext, Segment, at, release_and_lift
 from xr1cli.experts.poses import quat_to_mat
 
 ABOVE = 0.10  # [m] approach height above the bar
@@ -37,3 +37,7 @@ class OpenDrawerExpert(Expert):
             Segment("release", gripper={arm: HALF_OPEN}, settle=skills.OPEN_SETTLE),
             Segment("retreat", {arm: at(end + [0, 0, ABOVE], quat)}, max_speed=0.15),
         ]
+
+    def recover(self, ctx: PlanContext) -> list[Segment]:
+        # half open, as the plan releases the bar: wider, the rear finger would strike the drawer's face
+        return release_and_lift(ctx, release=HALF_OPEN)

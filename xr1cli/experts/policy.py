@@ -9,6 +9,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import mujoco
 import numpy as np
 
@@ -57,12 +59,29 @@ class ExpertPolicy:
         space = action_space(description)
         self._gripper_rate = float(space.max_velocity[description.arms[0].dof])  # [1/s]
         self._finger_axes = finger_axes(description, self.ik)
+        home = self.ik.home_qpos[self.ik.qpos_indices]
+        self._home_poses = {a: self.ik.ee_pose(a, home) for a in self.ik.arm_names}
         self.segments: list[Segment] = []
         self.done = True
         self._probe: DiffIK | None = None
 
     def reset(self, obs: Observation, keypoints: dict[str, np.ndarray], seed: int = 0) -> list[Segment]:
         """Plan from the keypoints and the robot's measured joints; return the plan."""
+        return self._start(obs, keypoints, seed, self.expert.plan)
+
+    def recover(self, obs: Observation, keypoints: dict[str, np.ndarray], seed: int = 0) -> list[Segment]:
+        """Taking over mid-task: schedule only the expert's recovery from this state (:meth:`Expert.recover`: let
+        go, lift clear; empty where there is nothing to recover from). Run its :attr:`n_steps` actions, then
+        :meth:`reset` from the state they leave, with the keypoints read again."""
+        return self._start(obs, keypoints, seed, self.expert.recover)
+
+    def _start(
+        self,
+        obs: Observation,
+        keypoints: dict[str, np.ndarray],
+        seed: int,
+        plan: Callable[[PlanContext], list[Segment]],
+    ) -> list[Segment]:
         self.ik.reset(obs.joint_positions)
         self.gripper = {arm.name: float(g) for arm, g in zip(self.description.arms, obs.gripper, strict=True)}
         ctx = PlanContext(
@@ -72,8 +91,10 @@ class ExpertPolicy:
             finger_axes=self._finger_axes,
             rng=np.random.default_rng(seed),
             reachable=self._reachable,
+            home_poses=self._home_poses,
+            grippers=dict(self.gripper),
         )
-        self.segments = self.expert.plan(ctx)
+        self.segments = plan(ctx)
         self._targets = {a: self.ik.ee_pose(a) for a in self.ik.arm_names}
         self.schedule: list[Step] = self._schedule()
         self._steps = iter(self.schedule)
@@ -83,7 +104,7 @@ class ExpertPolicy:
         return self.segments
 
     def _reachable(self, arm: str, targets: np.ndarray, tol: float = 0.01, rot_tol: float = 0.1) -> bool:
-        """Whether the IK, started from the reset configuration, brings ``arm`` through ``targets`` (N, 7) (or one
+        """Whether the IK, started from the configuration the plan starts at, brings ``arm`` through ``targets`` (N, 7) (or one
         (7,) pose) in turn, each within ``tol`` [m] and ``rot_tol`` [rad] (other arms hold). Plans use it to
         choose between strategies."""
         if self._probe is None:

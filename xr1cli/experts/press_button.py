@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from xr1cli.experts import skills
-from xr1cli.experts.base import CLOSED, Expert, PlanContext, Segment, at
+from xr1cli.experts.base import CLOSED, Expert, PlanContext, Segment, at, release_and_lift
 
 ABOVE = 0.08  # [m] approach height above the cap
 PRESS_EXTRA = 0.002  # [m] the fingertips aim this far below the pressed keypoint (the hard stop is deeper)
@@ -28,3 +28,7 @@ class PressButtonExpert(Expert):
             Segment("press", {arm: at(pressed - [0, 0, PRESS_EXTRA], quat)}, max_speed=0.04, settle=HOLD),
             Segment("release", {arm: at(top + [0, 0, ABOVE], quat)}, max_speed=0.15),
         ]
+
+    def recover(self, ctx: PlanContext) -> list[Segment]:
+        # the plan presses with closed fingers: only lift clear (off the button, out from beside its base)
+        return release_and_lift(ctx, release=None)

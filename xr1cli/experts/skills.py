@@ -15,7 +15,7 @@ OPEN_SETTLE = 4  # [control steps] after the gripper command reaches "open"
 
 
 def nearest_arm(ctx: PlanContext, point: np.ndarray) -> str:
-    """The arm whose end-effector at reset is closest (in y) to ``point`` (the grasp: placing is more tolerant)."""
+    """The arm whose end-effector is closest (in y) to ``point`` now (the grasp: placing is more tolerant)."""
     arms = [a.name for a in ctx.description.arms]
     return min(arms, key=lambda a: abs(ctx.ee_poses[a][1] - point[1]))
 
@@ -45,12 +45,15 @@ PARK_OUT = 0.12  # [m] an idle arm moves this far outward (away from the workspa
 
 
 def park_others(ctx: PlanContext, arm: str) -> dict[str, np.ndarray]:
-    """Targets that move every arm but ``arm`` outward from the workspace centre, clear of the working hand."""
+    """Targets that move every arm but ``arm`` outward from the workspace centre, clear of the working hand.
+
+    Measured from each arm's home pose, not from where it is: a plan that starts mid-task parks an arm in the
+    same place as one from reset, however often it is replanned."""
     cy = ctx.description.workspace.reach_center[1]
     out = {}
     for other in ctx.description.arms:
         if other.name != arm:
-            p = ctx.ee_poses[other.name].copy()
+            p = ctx.home(other.name).copy()
             p[1] += PARK_OUT * (1.0 if p[1] >= cy else -1.0)
             out[other.name] = p
     return out
