@@ -1,5 +1,5 @@
 """`xr1 record`: demonstrations by keyboard or leader-arm teleoperation or scripted experts, one MCAP episode per
-trial."""
+trial; with ``--policy``, the expert's corrections of a trained policy (DAgger, docs/recording.md)."""
 
 from __future__ import annotations
 
@@ -32,6 +32,25 @@ def _teleop(value: str) -> str:
     return checks.choice("teleop", TELEOPS)(value)  # type: ignore[return-value]
 
 
+def _takeover(value: str | None) -> str | None:
+    """``--takeover-after A:B`` [s]: checked here, so a malformed range answers before anything loads."""
+    if value is not None:
+        from xr1cli.teleop.corrections import Takeover
+
+        checks._answer(lambda: Takeover.parse(value))
+    return value
+
+
+def _chunking(value: str | None) -> str | None:
+    return None if value is None else checks.chunking(value)
+
+
+def _engine(value: str | None) -> str | None:
+    from xr1cli.models.policy.engine import ENGINES
+
+    return checks.choice("inference engine", ENGINES)(value)
+
+
 EXAMPLES = examples(
     (
         "100 demonstrations of the task's scripted expert (successful trials are kept)",
@@ -42,6 +61,13 @@ EXAMPLES = examples(
         "xr1 record --robot ur5e --task pick_place --teleop keyboard --episodes 5 --out demos-keyboard",
     ),
     (
+        "Corrections (DAgger): the policy drives for 1.5-6 s, then the expert takes over; its steps are written",
+        (
+            "xr1 record --robot ur5e --task pick_place --policy checkpoints/finetune --episodes 50",
+            "--takeover-after 1.5:6 --out corrections",
+        ),
+    ),
+    (
         "Leader arms replaying the expert on emulated buses: leader teleoperation without hardware",
         ("xr1 record --robot agilex_dual --task handover --teleop leader --emulate", "--episodes 2 --out /tmp/try"),
     ),
@@ -50,7 +76,11 @@ EXAMPLES = examples(
 
 def register(app: typer.Typer) -> None:
     @app.command(
-        help="Record demonstrations: keyboard or leader-arm teleoperation, or scripted experts.", epilog=EXAMPLES
+        help="Record demonstrations: keyboard or leader-arm teleoperation, or scripted experts.\n\n"
+        "With --policy: corrections (DAgger). A trained policy drives each trial until the takeover, then the "
+        "scripted expert takes over from the state it left; only the expert's steps are written (source "
+        "'correction').",
+        epilog=EXAMPLES,
     )
     def record(
         robot: str = typer.Option(
@@ -105,6 +135,37 @@ def register(app: typer.Typer) -> None:
         interface: str | None = can_options.INTERFACE,
         channel: str | None = can_options.CHANNEL,
         emulator_control: str | None = can_options.EMULATOR_CONTROL,
+        policy: Path | None = typer.Option(
+            None,
+            "--policy",
+            callback=checks.checkpoint,
+            help="Scripted: a stage-2 or stage-3 checkpoint drives each trial first; the expert's takeover from the "
+            "state it leaves is recorded (corrections).",
+        ),
+        takeover_after: str | None = typer.Option(
+            None,
+            "--takeover-after",
+            callback=_takeover,
+            metavar="A:B",
+            show_default="the task's, e.g. pick_place 1.5:6",
+            help="--policy: the expert takes over after k control steps, k uniform within A..B seconds (drawn from "
+            "the trial's seed); one value A: always after A seconds.",
+        ),
+        chunking: str | None = typer.Option(
+            None,
+            "--chunking",
+            callback=_chunking,
+            metavar="MODE[:K]",
+            show_default="guided:10",
+            help="--policy: how its chunks are executed, as `xr1 deploy --chunking`.",
+        ),
+        engine: str | None = typer.Option(
+            None,
+            "--engine",
+            callback=_engine,
+            show_default="eager",
+            help="--policy: what runs it, eager (PyTorch) | onnx (ONNX Runtime, extra [onnx]).",
+        ),
     ) -> None:
         from xr1cli.teleop.recorder import RecordConfig, record, validate
 
@@ -125,12 +186,16 @@ def register(app: typer.Typer) -> None:
             interface=interface,
             channel=channel,
             emulator_control=emulator_control,
+            policy=policy,
+            takeover_after=takeover_after,
+            chunking=chunking,
+            engine=engine,
         )
         validate(config)
         if teleop in ("keyboard", "leader"):  # real time: a bar would only repeat what the operator sees
             summary = record(config, on_interrupt=_ask_keep)
         else:
-            label = f"{teleop} {robot}/{task}"
+            label = f"{'corrections' if policy is not None else teleop} {robot}/{task}"
             with TaskProgress(label, episodes, unit="trial", stream=err_console.file, fields={"kept": 0}) as bar:
 
                 def progress(done: int, kept: int, total: int) -> None:
@@ -142,11 +207,15 @@ def register(app: typer.Typer) -> None:
                     return _ask_keep()
 
                 summary = record(config, progress=progress, on_interrupt=ask_keep)
-        console.print(
-            f"kept {len(summary.kept)} episode(s) ({summary.succeeded} successful) of {summary.trials} trial(s)"
-            f" in {out}" + (" — interrupted" if summary.interrupted else ""),
-            highlight=False,
-        )
+        line = f"kept {len(summary.kept)} episode(s) ({summary.succeeded} successful) of {summary.trials} trial(s)"
+        if policy is not None:
+            failed = "kept" if keep_failed else "discarded"
+            line = (
+                f"kept {len(summary.kept)} correction episode(s) ({summary.succeeded} successful) of "
+                f"{summary.trials} trial(s): {summary.solved_by_policy} solved by the policy before the takeover,"
+                f" {summary.expert_failures} expert failure(s) ({failed})"
+            )
+        console.print(f"{line} in {out}" + (" — interrupted" if summary.interrupted else ""), highlight=False)
         if summary.fault:
             raise HardwareError(summary.fault)
         if summary.interrupted:

@@ -25,7 +25,7 @@ class EpisodeMeta:
     instruction: str
     seed: int
     fps: float  # frames per second; frame i has timestamp i / fps [s]
-    source: str  # scripted | teleop | policy | human-video
+    source: str  # scripted | teleop | policy | human-video | imported | correction
     cameras: tuple[str, ...]
     state_names: tuple[str, ...] = ()
     action_names: tuple[str, ...] = ()

@@ -23,7 +23,7 @@ from mcap_protobuf.schema import build_file_descriptor_set
 
 FORMAT_VERSION = 1
 PROFILE = "xr1"
-SOURCES = ("scripted", "teleop", "policy", "human-video", "imported")
+SOURCES = ("scripted", "teleop", "policy", "human-video", "imported", "correction")
 HUMAN_VIDEO = "human-video"
 
 META_RECORD = "xr1.episode"

@@ -5,6 +5,8 @@ writer's fixed clock), whatever the wall clock did. A scripted trial runs the ta
 (or the task's time limit) and labels every frame with the expert's segment (``/phase``); a keyboard trial runs
 until the operator saves, discards or quits; a leader-arm trial (:mod:`xr1cli.teleop.leader`) follows the leader
 arms read from their CAN buses (or emulated ones replaying the expert) until the time limit or the task is done.
+A correction trial (scripted with a ``policy``, :mod:`xr1cli.teleop.corrections`) lets a trained policy drive
+first and records the expert taking over from the state it left.
 
 Every trial runs on a deploy target (:mod:`xr1cli.deploy.targets`): a robot and its scene, whose reset starts the
 episode and whose success labels it. Scripted and keyboard trials record in simulation; leader-arm trials also on
@@ -23,7 +25,7 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -39,6 +41,7 @@ if TYPE_CHECKING:
     from xr1cli.experts.policy import ExpertPolicy
     from xr1cli.hardware.config import HardwareDescription
     from xr1cli.sim.backend import SimRobot
+    from xr1cli.teleop.corrections import CorrectionSession
 
 TELEOPS = ("keyboard", "scripted", "leader")
 BACKENDS = ("sim", "can")
@@ -64,6 +67,10 @@ class RecordConfig:
     interface: str | None = None  # can: override every follower bus's python-can interface
     channel: str | None = None  # can: override the follower bus's channel (a robot with one bus)
     emulator_control: str | None = None  # can: 127.0.0.1:PORT of `xr1 hw emulate --task T` (emulated followers)
+    policy: Path | None = None  # scripted: a checkpoint drives first, the expert's takeover is recorded (corrections)
+    takeover_after: str | None = None  # policy: "A:B" [s] (default: the task's, corrections.DEFAULT_TAKEOVER_S)
+    chunking: str | None = None  # policy: its chunk execution (default guided:10, as xr1 deploy)
+    engine: str | None = None  # policy: eager | onnx (default eager)
 
 
 @dataclass
@@ -74,6 +81,8 @@ class RecordSummary:
     discarded: int = 0
     interrupted: bool = False
     fault: str = ""  # the hardware fault (one line) that ended the session, if one did
+    solved_by_policy: int = 0  # corrections: trials the policy solved before the takeover (not written)
+    expert_failures: int = 0  # corrections: trials the expert failed from the takeover state (kept with keep_failed)
 
 
 # Progress callback: (trials done, episodes kept, trials asked for).
@@ -120,7 +129,38 @@ def validate(config: RecordConfig) -> RobotDescription:
         raise UsageError(f"--out {config.out} exists and is not a folder")
     if config.teleop == "leader":
         leader_hardware(description, config.hardware)
+    _validate_corrections(config)
     return description
+
+
+def _validate_corrections(config: RecordConfig) -> None:
+    from xr1cli.sim.tasks import get_task
+
+    if config.policy is None:
+        given = [o for o, v in (("--takeover-after", config.takeover_after), ("--chunking", config.chunking),
+                                ("--engine", config.engine)) if v is not None]  # fmt: skip
+        if given:
+            raise UsageError(f"{', '.join(given)}: for corrections, with --policy CKPT")
+        return
+    if config.teleop != "scripted":
+        raise NotAvailableError(
+            f"--policy with --teleop {config.teleop}: a person taking over from the policy (the intervention "
+            "episode) is not available yet; --teleop scripted records the expert's corrections"
+        )
+    if not (config.policy / "config.json").is_file():
+        raise UsageError(f"--policy {config.policy}: not a checkpoint folder (no config.json)")
+    from xr1cli.deploy.chunking import ChunkSpec
+    from xr1cli.models.policy.engine import check_engine
+    from xr1cli.teleop.corrections import Takeover
+
+    takeover = Takeover.parse(config.takeover_after) if config.takeover_after is not None else None
+    limit = get_task(config.task).time_limit_s
+    if takeover is not None and takeover.end >= limit:
+        raise UsageError(f"--takeover-after {takeover}: past {config.task}'s time limit of {limit:g} s")
+    if config.chunking is not None:
+        ChunkSpec.check(config.chunking)
+    if config.engine is not None:
+        check_engine(config.engine)
 
 
 def leader_hardware(description: RobotDescription, path: Path | None) -> HardwareDescription:
@@ -159,7 +199,8 @@ def record(
     summary = RecordSummary()
     with contextlib.ExitStack() as stack:
         target = stack.enter_context(_target(config))
-        trial = _trial(config, description, target, stack)
+        corrections = _corrections(config, description, target)
+        trial = corrections.trial if corrections is not None else _trial(config, description, target, stack)
         scene = target.scene
         for i in range(config.episodes):
             seed = config.seed + i
@@ -167,6 +208,8 @@ def record(
             try:
                 episode = scene.reset(seed)
                 meta = make_meta(description, target.robot, episode, _source(config))
+                if corrections is not None:
+                    meta = replace(meta, extra=corrections.metadata(seed))
                 writer = EpisodeWriter(config.out, meta)
                 with writer:
                     try:
@@ -179,6 +222,10 @@ def record(
                         break
                     summary.trials += 1
                     _close(writer, summary, outcome)
+                    if outcome.solved_before_takeover:
+                        summary.solved_by_policy += 1
+                    elif corrections is not None and not outcome.success:
+                        summary.expert_failures += 1
             except KeyboardInterrupt:  # between trials: nothing in progress to keep
                 summary.interrupted = True
                 break
@@ -237,6 +284,25 @@ def _trial(config: RecordConfig, description: RobotDescription, target: Target, 
     return KeyboardSession(sim, preview=config.preview or config.out / "preview.png").trial
 
 
+def _corrections(config: RecordConfig, description: RobotDescription, target: Target) -> CorrectionSession | None:
+    """The correction trials' session (a policy loaded once), where ``config.policy`` asks for corrections."""
+    if config.policy is None:
+        return None
+    from xr1cli.teleop.corrections import DEFAULT_CHUNKING, DEFAULT_ENGINE, CorrectionSession, Takeover
+
+    given = config.takeover_after
+    return CorrectionSession(
+        target.film,
+        description,
+        config.task,
+        config.policy,
+        Takeover.parse(given) if given is not None else Takeover.for_task(config.task),
+        chunking=config.chunking or DEFAULT_CHUNKING,
+        engine=config.engine or DEFAULT_ENGINE,
+        keep_failed=config.keep_failed,
+    )
+
+
 def _kept(summary: RecordSummary, out: Path, writer: EpisodeWriter | None) -> str:
     """What a failed write left: '3 complete episodes kept in OUT; the partial one is ...; recover it with ...'."""
     n = len(summary.kept)
@@ -251,6 +317,8 @@ def _kept(summary: RecordSummary, out: Path, writer: EpisodeWriter | None) -> st
 
 
 def _source(config: RecordConfig) -> str:  # leader teleop is teleoperation like the keyboard's
+    if config.policy is not None:
+        return "correction"
     return "scripted" if config.teleop == "scripted" else "teleop"
 
 

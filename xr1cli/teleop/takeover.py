@@ -31,23 +31,28 @@ Actor = Callable[[Observation], np.ndarray]
 
 
 def drive(sim: SimRobot, actor: Actor, steps: int) -> tuple[bool, int, str]:
-    """Step ``actor`` on ``sim`` for up to ``steps`` control steps from the current state.
+    """Step ``actor`` on ``sim`` for ``steps`` control steps from the current state.
 
-    Returns (solved, steps run, why it stopped early: "" or the safety error's text). The task counts as solved
+    Returns (solved, steps run, why the actor stopped: "" or the safety error's text). The task counts as solved
     as soon as its predicate holds (a latching task: once it held), and driving stops there. A SafetyError from the
-    actor (a non-finite action) ends the drive at that step: the robot holds and the expert can take over.
+    actor (a non-finite action) stops the actor: the robot holds where it is for the remaining steps, as deploy's
+    robot holds when its safety filter stops an episode, so the expert still takes over at ``steps``.
     """
     obs = sim.observe()
+    stopped = ""
+    hold: np.ndarray | None = None
     for step in range(steps):
-        try:
-            action = actor(obs)
-        except SafetyError as e:
-            return False, step, f"safety: {e}"
-        sim.act(action)
+        if hold is None:
+            try:
+                action = actor(obs)
+            except SafetyError as e:
+                stopped = f"safety: {e}"
+                hold = obs.state(sim.description)
+        sim.act(action if hold is None else hold)
         obs = sim.observe()
         if sim.success():
-            return True, step + 1, ""
-    return False, steps, ""
+            return True, step + 1, stopped
+    return False, steps, stopped
 
 
 def expert_from_here(

@@ -1,7 +1,8 @@
 """What a recording trial is: a callable that runs one episode and says how it ended.
 
 Both the session that drives trials (:mod:`xr1cli.teleop.recorder`) and the trials themselves (the keyboard's,
-:mod:`xr1cli.teleop.keyboard`; the leader arms', :mod:`xr1cli.teleop.leader`; the scripted expert's) use these; keeping them here means neither imports the other
+:mod:`xr1cli.teleop.keyboard`; the leader arms', :mod:`xr1cli.teleop.leader`; the scripted expert's; the
+corrections', :mod:`xr1cli.teleop.corrections`) use these; keeping them here means neither imports the other
 for them.
 """
 
@@ -23,6 +24,7 @@ class Outcome:
     quit: bool = False
     note: str = ""
     fault: str = ""  # a hardware fault ended the trial (leader teleop): the session stops and reports this line
+    solved_before_takeover: bool = False  # a correction trial whose policy solved the task: nothing to correct
 
 
 # A trial runs one episode from the reset state (the scene's reset returned ``episode``), writing its steps.
