@@ -61,7 +61,7 @@ class Takeover:
         if len(values) == 1:
             values *= 2
         if len(values) != 2 or not all(np.isfinite(values)) or not 0 <= values[0] <= values[1]:
-            raise UsageError(f"--takeover-after takes A:B seconds with 0 <= A <= B (or one value A), got '{text}'")
+            raise UsageError(f"expected A:B seconds with 0 <= A <= B (or one value A), got '{text}'")
         return cls(values[0], values[1])
 
     @classmethod
@@ -147,7 +147,9 @@ class CorrectionSession:
             writer.add_step(obs.images, obs.state(self.description), action, obs.ee_poses, phase=phase)
 
         success, _ = expert_from_here(self.sim, self.expert, seed, self.sim.max_steps, write)
-        note = f"the expert took over at step {k} ({k / self.description.control_hz:g} s) from {self.checkpoint.resolve()}"
+        note = (
+            f"the expert took over at step {k} ({k / self.description.control_hz:g} s) from {self.checkpoint.resolve()}"
+        )
         if stopped:
             note += f"; the policy had stopped before ({stopped}) and the robot held"
         return Outcome(success=success, keep=success or self.keep_failed, note=note)

@@ -137,8 +137,8 @@ def _validate_corrections(config: RecordConfig) -> None:
     from xr1cli.sim.tasks import get_task
 
     if config.policy is None:
-        given = [o for o, v in (("--takeover-after", config.takeover_after), ("--chunking", config.chunking),
-                                ("--engine", config.engine)) if v is not None]  # fmt: skip
+        options = {"--takeover-after": config.takeover_after, "--chunking": config.chunking, "--engine": config.engine}
+        given = [name for name, value in options.items() if value is not None]
         if given:
             raise UsageError(f"{', '.join(given)}: for corrections, with --policy CKPT")
         return
@@ -153,7 +153,10 @@ def _validate_corrections(config: RecordConfig) -> None:
     from xr1cli.models.policy.engine import check_engine
     from xr1cli.teleop.corrections import Takeover
 
-    takeover = Takeover.parse(config.takeover_after) if config.takeover_after is not None else None
+    try:
+        takeover = Takeover.parse(config.takeover_after) if config.takeover_after is not None else None
+    except UsageError as e:
+        raise UsageError(f"--takeover-after: {e}") from None
     limit = get_task(config.task).time_limit_s
     if takeover is not None and takeover.end >= limit:
         raise UsageError(f"--takeover-after {takeover}: past {config.task}'s time limit of {limit:g} s")
