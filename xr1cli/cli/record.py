@@ -61,7 +61,7 @@ EXAMPLES = examples(
         "xr1 record --robot ur5e --task pick_place --teleop keyboard --episodes 5 --out demos-keyboard",
     ),
     (
-        "Corrections (DAgger): the policy drives for 1.5-6 s, then the expert takes over; its steps are written",
+        "Corrections (DAgger): a policy drives 1.5-6 s, then the expert takes over and is recorded",
         (
             "xr1 record --robot ur5e --task pick_place --policy checkpoints/finetune --episodes 50",
             "--takeover-after 1.5:6 --out corrections",
