@@ -79,22 +79,31 @@ def test_at_reset_there_is_nothing_to_recover_from() -> None:
             assert expert.n_steps == 0
 
 
-def test_a_hand_closed_low_lets_go_then_lifts_clear() -> None:
+def test_a_hand_holding_the_cube_carries_on_and_one_closed_on_nothing_lets_go() -> None:
     d = load_robot("ur5e")
-    expert = ExpertPolicy(d, make_expert("pick_place"))
+    table = d.workspace.table_center[2]
     with SimRobot(d, task="pick_place", render=False) as sim:
-        obs = sim.reset(2)
-        expert.reset(obs, sim.keypoints(), 2)
-        while expert.segment_name != "lift":  # holding the cube, just off the table
-            sim.act(expert.act())
-        obs = sim.observe()
-        assert obs.gripper[0] > 0.3
-        segments = expert.recover(obs, sim.keypoints(), 2)
-        assert [s.name for s in segments] == ["recover release", "recover lift"]
-        assert segments[0].gripper == {"arm": 0.0}
-        table = d.workspace.table_center[2]
-        assert segments[1].targets["arm"][2] == pytest.approx(table + CLEAR_HEIGHT)
-        np.testing.assert_allclose(segments[1].targets["arm"][:2], obs.ee_poses["arm"][:2], atol=1e-3)
+        for offset, holds in ((0.0, True), (0.07, False)):  # the grasp on the cube, or 7 cm beside it
+            stand_in = DriftingExpert(sim, ExpertPolicy(d, make_expert("pick_place")), offset=(offset, offset))
+            sim.reset(2)
+            stand_in.reset(2)
+            while stand_in.expert.segment_name != "lift":  # closed, just off the table
+                sim.act(stand_in(sim.observe()))
+            obs = sim.observe()
+            expert = ExpertPolicy(d, make_expert("pick_place"))
+            segments = expert.recover(obs, sim.keypoints(), 2)
+            lift = segments[-1]
+            assert lift.name == "recover lift" and lift.targets["arm"][2] == pytest.approx(table + CLEAR_HEIGHT)
+            np.testing.assert_allclose(lift.targets["arm"][:2], obs.ee_poses["arm"][:2], atol=1e-3)
+            if holds:  # it keeps its grip, and the plan places the cube instead of picking it again
+                assert obs.gripper[0] < 0.9 and [s.name for s in segments] == ["recover lift"]
+                for _ in range(expert.n_steps):
+                    sim.act(expert.act())
+                plan = expert.reset(sim.observe(), sim.keypoints(), 2)
+                assert [s.name for s in plan] == ["transport", "lower", "release", "retreat"]
+            else:
+                assert obs.gripper[0] > 0.9 and [s.name for s in segments] == ["recover release", "recover lift"]
+                assert segments[0].gripper == {"arm": 0.0}
         press = ExpertPolicy(d, make_expert("press_button"))
         # the button is pressed with closed fingers: its expert only lifts
         assert [s.name for s in press.recover(obs, sim.keypoints(), 2)] == ["recover lift"]

@@ -129,17 +129,36 @@ def at(xyz: np.ndarray, quat: np.ndarray) -> np.ndarray:
 
 CLEAR_HEIGHT = 0.12  # [m] above the table: a hand this high clears every task's objects, a stacked cube included
 HELD = 0.1  # a gripper measured more closed than this may hold something
+EMPTY = 0.9  # ... and one measured more closed than this closed on nothing
+HOLD_RADIUS = 0.04  # [m] an object whose centre is this close to a closed hand's TCP is in it
 
 
-def release_and_lift(ctx: PlanContext, release: float | None = OPEN) -> list[Segment]:
+def holding(ctx: PlanContext, obj: str) -> str | None:
+    """The arm whose fingers hold keypoint ``obj`` now (closed on something, the object's centre at the TCP), or
+    None. At reset no hand holds anything."""
+    if obj not in ctx.keypoints:
+        return None
+    for arm, g in ctx.grippers.items():
+        near = np.linalg.norm(ctx.ee_poses[arm][:3] - ctx.keypoints[obj][:3]) < HOLD_RADIUS
+        if HELD < g < EMPTY and near:
+            return arm
+    return None
+
+
+def release_and_lift(ctx: PlanContext, release: float | None = OPEN, keep: tuple[str, ...] = ()) -> list[Segment]:
     """Segments that make a mid-task state one a plan can start from: open every gripper that is closed to
-    ``release`` (None: leave the grippers as they are), then lift every hand below ``CLEAR_HEIGHT`` straight up
-    to it. Empty at reset (hands open and high), so a plan from reset is unchanged.
+    ``release`` (None: leave the grippers as they are; ``keep``: arms whose grippers stay, e.g. one holding what the
+    plan carries on with), then lift every hand below ``CLEAR_HEIGHT`` straight up to it. Empty at reset (hands
+    open and high), so a plan from reset is unchanged.
 
     Opening first and lifting after lets a hand off a handle or out from around a cube without dragging it; an
     object that drops settles while the hand rises, and the plan then reads where it came to rest."""
     segments = []
-    closed = {a: release for a, g in ctx.grippers.items() if release is not None and g > max(HELD, release + HELD)}
+    closed = {
+        a: release
+        for a, g in ctx.grippers.items()
+        if release is not None and a not in keep and g > max(HELD, release + HELD)
+    }
     if closed:
         segments.append(Segment("recover release", gripper=closed, settle=4))
     clear_z = ctx.description.workspace.table_center[2] + CLEAR_HEIGHT
@@ -166,7 +185,13 @@ class Expert(abc.ABC):
     def plan(self, ctx: PlanContext) -> list[Segment]:
         """The whole plan, computed from the keypoints when it starts (at reset, or after :meth:`recover`)."""
 
+    # Keypoints of objects the plan carries on with when a hand holds one at takeover (its plan() then places it
+    # instead of picking it again): that hand keeps its grip through the recovery.
+    carries: tuple[str, ...] = ()
+
     def recover(self, ctx: PlanContext) -> list[Segment]:
-        """What to do first when taking over mid-task (empty at reset): by default let go (open) and lift clear,
-        :func:`release_and_lift`. The keypoints are read again once these segments have run."""
-        return release_and_lift(ctx, OPEN)
+        """What to do first when taking over mid-task (empty at reset): by default let go (open) of everything but
+        what the plan carries on with, and lift clear (:func:`release_and_lift`). The keypoints are read again once
+        these segments have run."""
+        keep = tuple(arm for obj in self.carries if (arm := holding(ctx, obj)) is not None)
+        return release_and_lift(ctx, OPEN, keep)

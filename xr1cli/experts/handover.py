@@ -16,7 +16,8 @@ import numpy as np
 
 from xr1cli.errors import UsageError
 from xr1cli.experts import skills
-from xr1cli.experts.base import CLOSED, OPEN, Expert, PlanContext, Segment, at
+from xr1cli.experts.base import CLOSED, OPEN, Expert, PlanContext, Segment, at, holding, release_and_lift
+from xr1cli.experts.poses import quat_to_mat
 
 GIVER_OFFSET = 0.013  # [m] the giver's TCP sits this far above the cube centre
 TAKER_OFFSET = -0.013  # [m] the taker's TCP sits this far below it
@@ -33,6 +34,9 @@ class HandoverExpert(Expert):
             raise UsageError(f"task 'handover' needs 2 arms; robot '{ctx.description.name}' has 1")
         giver, taker = ctx.description.arms[0].name, ctx.description.arms[1].name
         cube, meet, goal = ctx.keypoints["cube"], ctx.keypoints["handover"][:3], ctx.keypoints["place"]
+        if holding(ctx, "cube") == taker:  # a takeover after the exchange: the taker carries on to the zone
+            sideways = abs(quat_to_mat(ctx.ee_poses[taker][3:])[2, 2]) < 0.7  # its approach axis is not vertical
+            return skills.carry_on(ctx, taker, cube, goal, min_release_height=CARRY_DROP if sideways else 0.0)
         x = np.array([1.0, 0.0, 0.0])
 
         grasp_quat = ctx.grasp_down(giver, cube[3:])
@@ -78,6 +82,11 @@ class HandoverExpert(Expert):
             Segment("retreat", {taker: at(release - TAKER_APPROACH * approach, take_quat)}, max_speed=0.12),
         ]
         return plan
+
+    def recover(self, ctx: PlanContext) -> list[Segment]:
+        # Only the taker keeps the cube (plan() carries on from there); the giver's plan starts with its pick.
+        taker = ctx.description.arms[-1].name
+        return release_and_lift(ctx, OPEN, keep=(taker,) if holding(ctx, "cube") == taker else ())
 
     def _relay(
         self, ctx: PlanContext, giver: str, taker: str, cube: np.ndarray, meet: np.ndarray, goal: np.ndarray

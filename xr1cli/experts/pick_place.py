@@ -8,6 +8,7 @@ from xr1cli.experts.base import Expert, PlanContext, Segment
 
 class PickPlaceExpert(Expert):
     task = "pick_place"
+    carries = ("cube",)
 
     def plan(self, ctx: PlanContext) -> list[Segment]:
         return skills.pick_and_place(ctx)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from xr1cli.experts.base import CLOSED, OPEN, PlanContext, Segment, at
+from xr1cli.experts.base import CLOSED, OPEN, PlanContext, Segment, at, holding
 
 APPROACH = 0.10  # [m] pre-grasp / pre-place height above the grasp point
 LIFT = 0.14  # [m] carrying height above the grasp point
@@ -94,7 +94,26 @@ def place(ctx: PlanContext, arm: str, place_pose: np.ndarray, quat: np.ndarray) 
 
 
 def pick_and_place(ctx: PlanContext, obj: str = "cube", goal: str = "place") -> list[Segment]:
-    """Pick keypoint ``obj`` with the arm that suits it and ``goal`` best, and set it down at keypoint ``goal``."""
+    """Pick keypoint ``obj`` with the arm that suits it and ``goal`` best, and set it down at keypoint ``goal``.
+
+    A hand that holds ``obj`` already (a takeover mid-task) carries it on to ``goal`` instead (:func:`carry_on`)."""
     obj_pose, goal_pose = ctx.keypoints[obj], ctx.keypoints[goal]
+    held = holding(ctx, obj)
+    if held is not None:
+        return carry_on(ctx, held, obj_pose, goal_pose)
     arm, quat = plan_grasp(ctx, obj_pose, goal_pose)
     return pick(ctx, arm, obj_pose, quat) + place(ctx, arm, goal_pose, quat)
+
+
+def carry_on(
+    ctx: PlanContext, arm: str, obj: np.ndarray, goal: np.ndarray, min_release_height: float = 0.0
+) -> list[Segment]:
+    """Place ``obj`` (7,), which ``arm`` holds however it was grasped, at ``goal`` (7,): :func:`place` with the
+    hand where it is on the object (its orientation now, the TCP's offset from the object's centre), so the
+    object's centre, not the TCP, comes down on ``goal``. ``min_release_height`` [m]: the TCP stays at least this
+    far above ``goal`` at release (a sideways hand clearing the table)."""
+    hand = ctx.ee_poses[arm]
+    target = goal.copy()
+    target[:3] += hand[:3] - obj[:3] - [0.0, 0.0, GRASP_DEPTH]
+    target[2] = max(target[2], goal[2] + min_release_height - GRASP_DEPTH - RELEASE_DROP)
+    return place(ctx, arm, target, hand[3:])

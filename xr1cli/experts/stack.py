@@ -8,6 +8,7 @@ from xr1cli.experts.base import Expert, PlanContext, Segment
 
 class StackExpert(Expert):
     task = "stack"
+    carries = ("cube",)
 
     def plan(self, ctx: PlanContext) -> list[Segment]:
         return skills.pick_and_place(ctx)
