@@ -130,7 +130,9 @@ def at(xyz: np.ndarray, quat: np.ndarray) -> np.ndarray:
 CLEAR_HEIGHT = 0.12  # [m] above the table: a hand this high clears every task's objects, a stacked cube included
 HELD = 0.1  # a gripper measured more closed than this may hold something
 EMPTY = 0.9  # ... and one measured more closed than this closed on nothing
-HOLD_RADIUS = 0.04  # [m] an object whose centre is this close to a closed hand's TCP is in it
+# [m] an object whose centre is this close to a closed hand's TCP is held securely: the handover's grasps sit 13 mm
+# off the cube's centre by design; cubes pinched 19 mm off it slipped out when carried on (benchmarks/expert_takeover.py)
+HOLD_RADIUS = 0.016
 
 
 def holding(ctx: PlanContext, obj: str) -> str | None:

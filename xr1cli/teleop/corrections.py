@@ -29,10 +29,9 @@ DEFAULT_CHUNKING = "guided:10"  # deploy's default (xr1cli.deploy.chunking), so 
 DEFAULT_ENGINE = "eager"
 TAKEOVER_STREAM = 0x7A4E0  # mixed with the trial seed: the takeover draw is independent of the scene's streams
 
-# [s] after reset, per task: where the policy's first grasp (press: its touch) happens, with a margin either side.
-# The expert reaches its grasp at 1.2-1.6 s (press_button: touch at 1.3-1.6 s; handover: the giver's grasp at
-# 1.0-1.2 s and the taker's at 6.5-8.9 s) and closes 1.2 s later; fine-tuned policies move more slowly
-# (docs/recording.md, "Corrections from the expert").
+# [s] after reset, per task: windows over the first grasp (press_button: the press), where policies fail, and what
+# follows it (docs/recording.md, "Corrections from the expert", has the expert's phase times they are set from and
+# the shipped base's first grasp on pick_place: its gripper closed first at 1.9-2.3 s, beside the cube).
 DEFAULT_TAKEOVER_S: dict[str, tuple[float, float]] = {
     "press_button": (1.0, 4.0),
     "pick_place": (1.5, 6.0),
