@@ -130,18 +130,23 @@ def at(xyz: np.ndarray, quat: np.ndarray) -> np.ndarray:
 CLEAR_HEIGHT = 0.12  # [m] above the table: a hand this high clears every task's objects, a stacked cube included
 HELD = 0.1  # a gripper measured more closed than this may hold something
 EMPTY = 0.9  # ... and one measured more closed than this closed on nothing
-# [m] an object whose centre is this close to a closed hand's TCP is held securely: the handover's grasps sit 13 mm
-# off the cube's centre by design; cubes pinched 19 mm off it slipped out when carried on (benchmarks/expert_takeover.py)
-HOLD_RADIUS = 0.016
+HOLD_RADIUS = 0.04  # [m] an object whose centre is this close to a closed hand's TCP is in it
+# [m] ... and held securely where the fingers pinch it at most this far off its centre, across the fingers' width
+# (neither along their closing axis nor the approach): the handover's taker holds the cube 13 mm below its centre by
+# design; cubes pinched 19 mm off it slipped out when carried on (benchmarks/expert_takeover.py)
+HOLD_OFF_CENTRE = 0.018
 
 
 def holding(ctx: PlanContext, obj: str) -> str | None:
-    """The arm whose fingers hold keypoint ``obj`` now (closed on something, the object's centre at the TCP), or
-    None. At reset no hand holds anything."""
+    """The arm whose fingers hold keypoint ``obj`` securely now (closed on something, the object's centre between
+    the fingers, near the TCP), or None. At reset no hand holds anything."""
     if obj not in ctx.keypoints:
         return None
     for arm, g in ctx.grippers.items():
-        near = np.linalg.norm(ctx.ee_poses[arm][:3] - ctx.keypoints[obj][:3]) < HOLD_RADIUS
+        hand = ctx.ee_poses[arm]
+        offset = quat_to_mat(hand[3:]).T @ (ctx.keypoints[obj][:3] - hand[:3])  # in the ee frame
+        width = np.cross([0.0, 0.0, 1.0], ctx.finger_axes[arm])  # ee z is the approach
+        near = np.linalg.norm(offset) < HOLD_RADIUS and abs(float(offset @ width)) < HOLD_OFF_CENTRE
         if HELD < g < EMPTY and near:
             return arm
     return None

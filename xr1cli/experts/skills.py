@@ -12,6 +12,7 @@ GRASP_DEPTH = 0.0  # [m] the TCP goes to the object centre (plus this, up)
 RELEASE_DROP = 0.006  # [m] the object is let go this far above its resting place
 CLOSE_SETTLE = 6  # [control steps] after the gripper command reaches "closed"
 OPEN_SETTLE = 4  # [control steps] after the gripper command reaches "open"
+CARRY_SPEED = 0.12  # [m/s] transporting an object a hand held already at takeover (its grasp may be off-centre)
 
 
 def nearest_arm(ctx: PlanContext, point: np.ndarray) -> str:
@@ -116,4 +117,6 @@ def carry_on(
     target = goal.copy()
     target[:3] += hand[:3] - obj[:3] - [0.0, 0.0, GRASP_DEPTH]
     target[2] = max(target[2], goal[2] + min_release_height - GRASP_DEPTH - RELEASE_DROP)
-    return place(ctx, arm, target, hand[3:])
+    segments = place(ctx, arm, target, hand[3:])
+    segments[0].max_speed = CARRY_SPEED  # an object pinched off its centre slips out of a fast transport
+    return segments
