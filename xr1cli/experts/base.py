@@ -154,8 +154,8 @@ def holding(ctx: PlanContext, obj: str) -> str | None:
 
 def release_and_lift(ctx: PlanContext, release: float | None = OPEN, keep: tuple[str, ...] = ()) -> list[Segment]:
     """Segments that make a mid-task state one a plan can start from: open every gripper that is closed to
-    ``release`` (None: leave the grippers as they are; ``keep``: arms whose grippers stay, e.g. one holding what the
-    plan carries on with), then lift every hand below ``CLEAR_HEIGHT`` straight up to it. Empty at reset (hands
+    ``release`` (None: leave the grippers as they are; ``keep``: arms that hold what the plan carries on with: they
+    keep their grip and stay where they are), then lift every other hand below ``CLEAR_HEIGHT`` straight up to it. Empty at reset (hands
     open and high), so a plan from reset is unchanged.
 
     Opening first and lifting after lets a hand off a handle or out from around a cube without dragging it; an
@@ -169,7 +169,7 @@ def release_and_lift(ctx: PlanContext, release: float | None = OPEN, keep: tuple
     if closed:
         segments.append(Segment("recover release", gripper=closed, settle=4))
     clear_z = ctx.description.workspace.table_center[2] + CLEAR_HEIGHT
-    low = {a: p for a, p in ctx.ee_poses.items() if p[2] < clear_z}
+    low = {a: p for a, p in ctx.ee_poses.items() if p[2] < clear_z and a not in keep}  # a holding hand: the plan
     if low:
         lifted = {a: at([p[0], p[1], clear_z], p[3:]) for a, p in low.items()}
         segments.append(Segment("recover lift", lifted, max_speed=0.15, settle=4))

@@ -12,6 +12,7 @@ GRASP_DEPTH = 0.0  # [m] the TCP goes to the object centre (plus this, up)
 RELEASE_DROP = 0.006  # [m] the object is let go this far above its resting place
 CLOSE_SETTLE = 6  # [control steps] after the gripper command reaches "closed"
 OPEN_SETTLE = 4  # [control steps] after the gripper command reaches "open"
+AT_GOAL = 0.012  # [m] a held object's centre this close to its goal is there: it is let go where it is
 CARRY_SPEED = 0.12  # [m/s] transporting an object a hand held already at takeover (its grasp may be off-centre)
 
 
@@ -114,6 +115,8 @@ def carry_on(
     object's centre, not the TCP, comes down on ``goal``. ``min_release_height`` [m]: the TCP stays at least this
     far above ``goal`` at release (a sideways hand clearing the table)."""
     hand = ctx.ee_poses[arm]
+    if np.linalg.norm(obj[:3] - goal[:3]) < AT_GOAL:  # set down where it belongs already: let go and retreat
+        return place(ctx, arm, obj, hand[3:])[2:]
     target = goal.copy()
     target[:3] += hand[:3] - obj[:3] - [0.0, 0.0, GRASP_DEPTH]
     target[2] = max(target[2], goal[2] + min_release_height - GRASP_DEPTH - RELEASE_DROP)
