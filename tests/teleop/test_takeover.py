@@ -92,18 +92,17 @@ def test_a_hand_holding_the_cube_carries_on_and_one_closed_on_nothing_lets_go() 
             obs = sim.observe()
             expert = ExpertPolicy(d, make_expert("pick_place"))
             segments = expert.recover(obs, sim.keypoints(), 2)
-            lift = segments[-1]
-            assert lift.name == "recover lift" and lift.targets["arm"][2] == pytest.approx(table + CLEAR_HEIGHT)
-            np.testing.assert_allclose(lift.targets["arm"][:2], obs.ee_poses["arm"][:2], atol=1e-3)
-            if holds:  # it keeps its grip, and the plan places the cube instead of picking it again
-                assert obs.gripper[0] < 0.9 and [s.name for s in segments] == ["recover lift"]
-                for _ in range(expert.n_steps):
-                    sim.act(expert.act())
-                plan = expert.reset(sim.observe(), sim.keypoints(), 2)
-                assert [s.name for s in plan] == ["transport", "lower", "release", "retreat"]
-            else:
+            if holds:  # it keeps its grip where it is, and the plan places the cube instead of picking it again
+                assert obs.gripper[0] < 0.9 and segments == []
+                plan = expert.reset(obs, sim.keypoints(), 2)
+                assert [s.name for s in plan] == ["close", "lift", "transport", "lower", "release", "retreat"]
+                assert plan[2].max_speed is not None and plan[2].max_speed < expert.expert.max_speed
+            else:  # it lets go, then lifts straight up
                 assert obs.gripper[0] > 0.9 and [s.name for s in segments] == ["recover release", "recover lift"]
                 assert segments[0].gripper == {"arm": 0.0}
+                lift = segments[1].targets["arm"]
+                assert lift[2] == pytest.approx(table + CLEAR_HEIGHT)
+                np.testing.assert_allclose(lift[:2], obs.ee_poses["arm"][:2], atol=1e-3)
         press = ExpertPolicy(d, make_expert("press_button"))
         # the button is pressed with closed fingers: its expert only lifts
         assert [s.name for s in press.recover(obs, sim.keypoints(), 2)] == ["recover lift"]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from xr1cli.experts.base import CLOSED, OPEN, PlanContext, Segment, at, holding
+from xr1cli.experts.base import CLEAR_HEIGHT, CLOSED, OPEN, PlanContext, Segment, at, holding
 
 APPROACH = 0.10  # [m] pre-grasp / pre-place height above the grasp point
 LIFT = 0.14  # [m] carrying height above the grasp point
@@ -122,4 +122,8 @@ def carry_on(
     target[2] = max(target[2], goal[2] + min_release_height - GRASP_DEPTH - RELEASE_DROP)
     segments = place(ctx, arm, target, hand[3:])
     segments[0].max_speed = CARRY_SPEED  # an object pinched off its centre slips out of a fast transport
-    return segments
+    clear_z = ctx.description.workspace.table_center[2] + CLEAR_HEIGHT
+    if hand[2] < clear_z:  # straight up first: carried off low, it would drag along the table
+        segments.insert(0, Segment("lift", {arm: at([hand[0], hand[1], clear_z], hand[3:])}, max_speed=0.15))
+    # the grip first: a policy may have been closing the hand when the expert took over
+    return [Segment("close", gripper={arm: CLOSED}, settle=CLOSE_SETTLE), *segments]
