@@ -16,7 +16,8 @@ import numpy as np
 
 from xr1cli.errors import UsageError
 from xr1cli.experts import skills
-from xr1cli.experts.base import CLOSED, OPEN, Expert, PlanContext, Segment, at
+from xr1cli.experts.base import CLOSED, OPEN, Expert, PlanContext, Segment, at, holding, release_and_lift
+from xr1cli.experts.poses import quat_to_mat
 
 GIVER_OFFSET = 0.013  # [m] the giver's TCP sits this far above the cube centre
 TAKER_OFFSET = -0.013  # [m] the taker's TCP sits this far below it
@@ -33,11 +34,15 @@ class HandoverExpert(Expert):
             raise UsageError(f"task 'handover' needs 2 arms; robot '{ctx.description.name}' has 1")
         giver, taker = ctx.description.arms[0].name, ctx.description.arms[1].name
         cube, meet, goal = ctx.keypoints["cube"], ctx.keypoints["handover"][:3], ctx.keypoints["place"]
+        if holding(ctx, "cube") == taker:  # a takeover after the exchange: the taker carries on to the zone
+            sideways = abs(quat_to_mat(ctx.ee_poses[taker][3:])[2, 2]) < 0.7  # its approach axis is not vertical
+            return skills.carry_on(ctx, taker, cube, goal, min_release_height=CARRY_DROP if sideways else 0.0)
         x = np.array([1.0, 0.0, 0.0])
 
         grasp_quat = ctx.grasp_down(giver, cube[3:])
         give_quat = ctx.grasp_down(giver, np.array([1.0, 0.0, 0.0, 0.0]), across=x)
-        approach = np.array([0.0, np.sign(meet[1] - ctx.ee_poses[taker][1]) or -1.0, 0.0])
+        # from the taker's own side of the meeting point: its home, wherever a policy left the hand
+        approach = np.array([0.0, np.sign(meet[1] - ctx.home(taker)[1]) or -1.0, 0.0])
         take_quat = ctx.orient(taker, approach, x)
         take = meet + [0.0, 0.0, TAKER_OFFSET]
 
@@ -78,6 +83,11 @@ class HandoverExpert(Expert):
         ]
         return plan
 
+    def recover(self, ctx: PlanContext) -> list[Segment]:
+        # Only the taker keeps the cube (plan() carries on from there); the giver's plan starts with its pick.
+        taker = ctx.description.arms[-1].name
+        return release_and_lift(ctx, OPEN, keep=(taker,) if holding(ctx, "cube") == taker else ())
+
     def _relay(
         self, ctx: PlanContext, giver: str, taker: str, cube: np.ndarray, meet: np.ndarray, goal: np.ndarray
     ) -> list[Segment]:
@@ -85,7 +95,7 @@ class HandoverExpert(Expert):
         quat = ctx.grasp_down(giver, cube[3:])
         middle = np.concatenate([[meet[0], meet[1], cube[2]], cube[3:]])  # cube centre on the table, same yaw
         plan = skills.pick(ctx, giver, cube, quat) + skills.place(ctx, giver, middle, quat)
-        withdraw = ctx.ee_poses[giver]  # the giver goes back to where it started, out of the taker's way
+        withdraw = ctx.home(giver)  # the giver goes back home, out of the taker's way
         plan.append(Segment("give withdraw", {giver: withdraw}, max_speed=0.2))
         # The cube turned with the giver's hand: its yaw now is the hand's, up to a quarter turn (a cube).
         take_quat = ctx.grasp_down(taker, quat)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from xr1cli.experts.base import CLOSED, OPEN, PlanContext, Segment, at
+from xr1cli.experts.base import CLEAR_HEIGHT, CLOSED, OPEN, PlanContext, Segment, at, holding
 
 APPROACH = 0.10  # [m] pre-grasp / pre-place height above the grasp point
 LIFT = 0.14  # [m] carrying height above the grasp point
@@ -12,10 +12,12 @@ GRASP_DEPTH = 0.0  # [m] the TCP goes to the object centre (plus this, up)
 RELEASE_DROP = 0.006  # [m] the object is let go this far above its resting place
 CLOSE_SETTLE = 6  # [control steps] after the gripper command reaches "closed"
 OPEN_SETTLE = 4  # [control steps] after the gripper command reaches "open"
+AT_GOAL = 0.012  # [m] a held object's centre this close to its goal is there: it is let go where it is
+CARRY_SPEED = 0.12  # [m/s] transporting an object a hand held already at takeover (its grasp may be off-centre)
 
 
 def nearest_arm(ctx: PlanContext, point: np.ndarray) -> str:
-    """The arm whose end-effector at reset is closest (in y) to ``point`` (the grasp: placing is more tolerant)."""
+    """The arm whose end-effector is closest (in y) to ``point`` now (the grasp: placing is more tolerant)."""
     arms = [a.name for a in ctx.description.arms]
     return min(arms, key=lambda a: abs(ctx.ee_poses[a][1] - point[1]))
 
@@ -45,12 +47,15 @@ PARK_OUT = 0.12  # [m] an idle arm moves this far outward (away from the workspa
 
 
 def park_others(ctx: PlanContext, arm: str) -> dict[str, np.ndarray]:
-    """Targets that move every arm but ``arm`` outward from the workspace centre, clear of the working hand."""
+    """Targets that move every arm but ``arm`` outward from the workspace centre, clear of the working hand.
+
+    Measured from each arm's home pose, not from where it is: a plan that starts mid-task parks an arm in the
+    same place as one from reset, however often it is replanned."""
     cy = ctx.description.workspace.reach_center[1]
     out = {}
     for other in ctx.description.arms:
         if other.name != arm:
-            p = ctx.ee_poses[other.name].copy()
+            p = ctx.home(other.name).copy()
             p[1] += PARK_OUT * (1.0 if p[1] >= cy else -1.0)
             out[other.name] = p
     return out
@@ -91,7 +96,34 @@ def place(ctx: PlanContext, arm: str, place_pose: np.ndarray, quat: np.ndarray) 
 
 
 def pick_and_place(ctx: PlanContext, obj: str = "cube", goal: str = "place") -> list[Segment]:
-    """Pick keypoint ``obj`` with the arm that suits it and ``goal`` best, and set it down at keypoint ``goal``."""
+    """Pick keypoint ``obj`` with the arm that suits it and ``goal`` best, and set it down at keypoint ``goal``.
+
+    A hand that holds ``obj`` already (a takeover mid-task) carries it on to ``goal`` instead (:func:`carry_on`)."""
     obj_pose, goal_pose = ctx.keypoints[obj], ctx.keypoints[goal]
+    held = holding(ctx, obj)
+    if held is not None:
+        return carry_on(ctx, held, obj_pose, goal_pose)
     arm, quat = plan_grasp(ctx, obj_pose, goal_pose)
     return pick(ctx, arm, obj_pose, quat) + place(ctx, arm, goal_pose, quat)
+
+
+def carry_on(
+    ctx: PlanContext, arm: str, obj: np.ndarray, goal: np.ndarray, min_release_height: float = 0.0
+) -> list[Segment]:
+    """Place ``obj`` (7,), which ``arm`` holds however it was grasped, at ``goal`` (7,): :func:`place` with the
+    hand where it is on the object (its orientation now, the TCP's offset from the object's centre), so the
+    object's centre, not the TCP, comes down on ``goal``. ``min_release_height`` [m]: the TCP stays at least this
+    far above ``goal`` at release (a sideways hand clearing the table)."""
+    hand = ctx.ee_poses[arm]
+    if np.linalg.norm(obj[:3] - goal[:3]) < AT_GOAL:  # set down where it belongs already: let go and retreat
+        return place(ctx, arm, obj, hand[3:])[2:]
+    target = goal.copy()
+    target[:3] += hand[:3] - obj[:3] - [0.0, 0.0, GRASP_DEPTH]
+    target[2] = max(target[2], goal[2] + min_release_height - GRASP_DEPTH - RELEASE_DROP)
+    segments = place(ctx, arm, target, hand[3:])
+    segments[0].max_speed = CARRY_SPEED  # an object pinched off its centre slips out of a fast transport
+    clear_z = ctx.description.workspace.table_center[2] + CLEAR_HEIGHT
+    if hand[2] < clear_z:  # straight up first: carried off low, it would drag along the table
+        segments.insert(0, Segment("lift", {arm: at([hand[0], hand[1], clear_z], hand[3:])}, max_speed=0.15))
+    # the grip first: a policy may have been closing the hand when the expert took over
+    return [Segment("close", gripper={arm: CLOSED}, settle=CLOSE_SETTLE), *segments]
