@@ -136,3 +136,18 @@ def test_the_usage_term_is_per_camera_slot():
     pooled = vq.usage_deficit(z.flatten(0, 1), cam.flatten()).mean()
     assert front > 0.9
     assert float(s / count) > float(pooled) + 0.1  # 0.50 against 0.32
+
+
+def test_learn_codes_options_reach_the_config_and_bad_values_are_refused():
+    import pytest
+
+    from xr1cli.errors import UsageError
+    from xr1cli.models.presets import with_overrides
+
+    cfg = with_overrides(get_preset("cpu"), context_drop=0.75, beta=0.05, vision_beta=0.01, vision_usage_weight=1.0)
+    assert cfg.vision.context_drop == 0.75
+    assert (cfg.quantizer.beta, cfg.quantizer.beta_vision, cfg.quantizer.vision_usage_weight) == (0.05, 0.01, 1.0)
+    assert with_overrides(get_preset("cpu"), beta=0.05).quantizer.beta_vision == 0.05  # follows beta unless set
+    for bad in ({"context_drop": 1.5}, {"vision_usage_weight": -1.0}, {"beta": -0.1}):
+        with pytest.raises(UsageError):
+            with_overrides(get_preset("cpu"), **bad)

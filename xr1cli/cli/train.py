@@ -118,11 +118,18 @@ def register(app: typer.Typer) -> None:
             help="Fraction of o_t's patches the vision decoder does not see in training (what moves must come "
             "from the codes).",
         ),
+        vq_beta: float = typer.Option(
+            None,
+            "--vq-beta",
+            min=0.0,
+            show_default=PRESET_DEFAULT,
+            help="Beta of both VQ terms (codebook and commitment) on both branches; the paper's is 0.25.",
+        ),
         vision_beta: float = typer.Option(
             None,
             "--vision-beta",
             min=0.0,
-            show_default="the preset's beta",
+            show_default="--vq-beta",
             help="Beta of the vision branch's codebook and commitment terms.",
         ),
         vision_usage_weight: float = typer.Option(
@@ -160,6 +167,7 @@ def register(app: typer.Typer) -> None:
                 steps=run.steps,
                 pretrained_vision=str(pretrained_vision) if pretrained_vision else None,
                 context_drop=context_drop,
+                beta=vq_beta,
                 vision_beta=vision_beta,
                 vision_usage_weight=vision_usage_weight,
             )

@@ -305,6 +305,7 @@ def with_overrides(
     steps: int | None = None,
     pretrained_vision: str | None = None,
     context_drop: float | None = None,
+    beta: float | None = None,
     vision_beta: float | None = None,
     vision_usage_weight: float | None = None,
 ) -> Stage1Config:
@@ -316,6 +317,7 @@ def with_overrides(
         entries=codebook_size or q.entries,
         dim=code_dim or q.dim,
         reseed_dead=q.reseed_dead if reseed_dead is None else reseed_dead,
+        beta=q.beta if beta is None else beta,
         vision_beta=q.vision_beta if vision_beta is None else vision_beta,
         vision_usage_weight=q.vision_usage_weight if vision_usage_weight is None else vision_usage_weight,
     )
