@@ -198,9 +198,10 @@ class Stage1Config:
         if not 0.0 <= self.vision.context_drop <= 1.0:
             raise UsageError(f"--context-drop must be within 0..1, got {self.vision.context_drop}")
         q = self.quantizer
-        if q.vision_usage_weight < 0 or (q.vision_beta is not None and q.vision_beta < 0):
+        if q.vision_usage_weight < 0 or q.beta < 0 or (q.vision_beta is not None and q.vision_beta < 0):
             raise UsageError(
-                f"--vision-usage-weight {q.vision_usage_weight} and --vision-beta {q.vision_beta} must be >= 0"
+                f"--vision-usage-weight {q.vision_usage_weight}, --vq-beta {q.beta} and --vision-beta "
+                f"{q.vision_beta} must be >= 0"
             )
         if self.vision.image_size % self.vision.patch:
             raise UsageError(f"image size {self.vision.image_size} is not a multiple of the patch {self.vision.patch}")
