@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import cv2
@@ -128,8 +129,10 @@ def test_stats_cached_outside_the_data_reloaded_and_recomputed(robot_dir, tmp_pa
     assert stored["embodiments"]["ur5e"]["state"]["count"] == 32
     both = np.concatenate([read_episode(p).states for p in (robot_dir / "a.mcap", robot_dir / "more" / "b.mcap")])
     np.testing.assert_allclose(stats.per_embodiment["ur5e"]["state"].mean, both.mean(0), atol=1e-12)
-    spread = np.ptp(both, axis=0)  # the floor is relative to the data; a constant dimension is only centred
-    expected = np.where(spread <= 1e-6, 1.0, np.maximum(both.std(0), 1e-3 * spread))
+    # ur5e's joints are in rad and its gripper normalized: their unit floor is 1e-2 (UNIT_FLOORS); over that the
+    # floor is relative to the data; a constant dimension is only centred
+    spread = np.ptp(both, axis=0)
+    expected = np.where(spread <= 1e-6, 1.0, np.maximum(both.std(0), np.maximum(1e-2, 1e-3 * spread)))
     np.testing.assert_allclose(stored["embodiments"]["ur5e"]["state"]["std"], expected, atol=1e-12)
     reloaded = DatasetStats.load(cached)
     np.testing.assert_array_equal(
@@ -230,3 +233,20 @@ def test_the_folders_of_a_mix_share_one_bounded_cache(tmp_path):
     assert first.cache.nbytes == sum(len(b) for cam in first._jpeg(0) for b in cam) + sum(
         len(b) for cam in second._jpeg(0) for b in cam
     )
+
+
+def test_the_std_floor_follows_each_dimension_unit():
+    """A joint that barely moves [rad] is normalized with the unit's floor, as the statistics before ranges were;
+    a delta in m per step, a unit with no floor, keeps its real std however small."""
+    from xr1cli.data.stats import Moments, StdFloor
+
+    rng = np.random.default_rng(0)
+    x = np.stack([rng.normal(0, 7e-5, 500), rng.normal(0, 0.3, 500), rng.normal(0, 2e-3, 500)], axis=1)
+    moments = dataclasses.replace(Moments.of(x), units=("rad", "rad", "m/step"))
+    std = StdFloor().apply(moments)
+    assert std[0] == 1e-2  # not 7e-5: its noise would be blown up 140 times
+    np.testing.assert_allclose(std[1:], x[:, 1:].std(0))
+    assert StdFloor().apply(dataclasses.replace(moments, units=None))[0] < 1e-3  # without units: the range rule
+    back = StdFloor.from_json(StdFloor().to_json())
+    assert back == StdFloor()
+    assert Moments.from_json(moments.to_json(StdFloor())).units == ("rad", "rad", "m/step")

@@ -27,15 +27,22 @@ STATS_FILE = "xr1_stats.json"  # beside the episodes: only read (written by vers
 CACHE_ENV = "XR1_CACHE_DIR"
 
 
+# Units whose scale is known: a std below these is noise, not motion (a joint that barely moves in every
+# demonstration). The floor keeps such a dimension from being blown up to unit scale; units not listed here
+# (deltas per step, "unknown") keep their real std down to ``relative`` x their range.
+UNIT_FLOORS: tuple[tuple[str, float], ...] = (("rad", 1e-2), ("1", 1e-2), ("m", 1e-3))
+
+
 @dataclass(frozen=True)
 class StdFloor:
-    """The smallest std a dimension is normalized with, relative to its own data so it never replaces a real one.
+    """The smallest std a dimension is normalized with.
 
-    Per dimension, ``floor = max(absolute, relative * (max - min))`` over the data, and the std used is
-    ``max(std, floor)``. A std is at least range / sqrt(2 n), so the relative floor only guards against a few
-    outliers in a very long dataset: the deltas of an end-effector arm (a few mm per step) keep their real std,
-    whatever their unit. A dimension that does not vary (range <= ``absolute``) is only centred (std 1): dividing
-    by its zero std would blow up any other value met later.
+    Per dimension, ``floor = max(unit floor, relative * (max - min))`` over the data, the unit floor being
+    ``per_unit[unit]`` where the dimension's unit is listed (:data:`UNIT_FLOORS`: 1e-2 for [rad] and the
+    normalized gripper, 1e-3 for [m]) and ``absolute`` otherwise; the std used is ``max(std, floor)``. A std is at
+    least range / sqrt(2 n), so for units without a listed floor (the deltas of an end-effector arm, a few mm per
+    step) the real std is kept, whatever its scale. A dimension that does not vary (range <= ``absolute``) is only
+    centred (std 1): dividing by its zero std would blow up any other value met later.
 
     ``relative = 0`` is the rule of statistics written before ranges were kept: a std of at least ``absolute``
     for every dimension (1e-2, read as [rad] or [normalized gripper]); their checkpoints keep normalizing as they
@@ -44,24 +51,28 @@ class StdFloor:
 
     absolute: float = 1e-6  # [the dimension's unit]
     relative: float = 1e-3  # x the dimension's range in the data
+    per_unit: tuple[tuple[str, float], ...] = UNIT_FLOORS
 
     def apply(self, moments: Moments) -> np.ndarray:
         """(D,) the std to normalize ``moments``' dimensions with."""
         std = np.sqrt(moments.var)
         if self.relative == 0 or moments.low is None or moments.high is None:
             return np.maximum(std, self.absolute)
+        units = dict(self.per_unit)
+        by_unit = np.array([units.get(u, self.absolute) for u in moments.units or ()] or [self.absolute])
         spread = moments.high - moments.low
-        floored = np.maximum(std, np.maximum(self.absolute, self.relative * spread))
+        floored = np.maximum(std, np.maximum(by_unit, self.relative * spread))
         return np.where(spread <= self.absolute, 1.0, floored)
 
-    def to_json(self) -> dict[str, float]:
-        return {"absolute": self.absolute, "relative": self.relative}
+    def to_json(self) -> dict[str, Any]:
+        return {"absolute": self.absolute, "relative": self.relative, "per_unit": dict(self.per_unit)}
 
     @staticmethod
     def from_json(d: Any) -> StdFloor:
         if isinstance(d, int | float):
             return StdFloor(float(d), 0.0)  # the legacy absolute floor
-        return StdFloor(float(d["absolute"]), float(d["relative"]))
+        per_unit = tuple((str(k), float(v)) for k, v in d.get("per_unit", {}).items())
+        return StdFloor(float(d["absolute"]), float(d["relative"]), per_unit)
 
 
 STD_FLOOR = StdFloor()
@@ -77,6 +88,7 @@ class Moments:
     var: np.ndarray  # (D,), population variance (unfloored)
     low: np.ndarray | None = None  # (D,) smallest value in the data; None in statistics written without ranges
     high: np.ndarray | None = None  # (D,) largest
+    units: tuple[str, ...] | None = None  # (D,) each dimension's unit, where the robot declares them
 
     def std(self, floor: StdFloor = STD_FLOOR) -> np.ndarray:
         return floor.apply(self)
@@ -93,11 +105,12 @@ class Moments:
         n = sum(p.count for p in parts)
         mean = sum(p.count * p.mean for p in parts) / n
         var = sum(p.count * (p.var + (p.mean - mean) ** 2) for p in parts) / n
+        units = parts[0].units if all(p.units == parts[0].units for p in parts) else None
         if any(p.low is None or p.high is None for p in parts):
-            return Moments(n, mean, var)
+            return Moments(n, mean, var, units=units)
         low = np.minimum.reduce([p.low for p in parts])  # type: ignore[misc]
         high = np.maximum.reduce([p.high for p in parts])  # type: ignore[misc]
-        return Moments(n, mean, var, low, high)
+        return Moments(n, mean, var, low, high, units)
 
     def to_json(self, floor: StdFloor) -> dict[str, Any]:
         out = {
@@ -108,6 +121,8 @@ class Moments:
         }
         if self.low is not None and self.high is not None:
             out.update(min=self.low.tolist(), max=self.high.tolist())
+        if self.units is not None:
+            out["units"] = list(self.units)
         return out
 
     @staticmethod
@@ -115,7 +130,8 @@ class Moments:
         def array(key: str) -> np.ndarray | None:
             return np.asarray(d[key], dtype=np.float64) if key in d else None
 
-        return Moments(int(d["count"]), array("mean"), array("var"), array("min"), array("max"))  # type: ignore[arg-type]
+        units = tuple(d["units"]) if "units" in d else None
+        return Moments(int(d["count"]), array("mean"), array("var"), array("min"), array("max"), units)  # type: ignore[arg-type]
 
 
 @dataclass
@@ -211,8 +227,23 @@ def compute_stats(index: DatasetIndex, std_floor: StdFloor = STD_FLOOR) -> Datas
                     f"{e.path}: {name} dimension {x.shape[1]} differs from other '{e.meta.embodiment}' episodes"
                 )
             streams[name].append(Moments.of(x))
-    pooled = {emb: {n: Moments.pooled(ms) for n, ms in s.items()} for emb, s in per.items()}
+    pooled = {emb: {n: _with_units(Moments.pooled(ms), emb, n) for n, ms in s.items()} for emb, s in per.items()}
     return DatasetStats(pooled, std_floor, fingerprint(index))
+
+
+def _with_units(m: Moments, embodiment: str, stream: str) -> Moments:
+    """``m`` with the units the robot declares for ``stream`` (none where the robot is unknown or they misfit)."""
+    from dataclasses import replace
+
+    from xr1cli.errors import XR1Error
+    from xr1cli.robots.description import load_robot
+
+    try:
+        robot = load_robot(embodiment)
+    except XR1Error:
+        return m
+    units = tuple(robot.state_units if stream == "state" else robot.action_units)
+    return replace(m, units=units) if len(units) == len(m.mean) else m
 
 
 def cache_dir() -> Path:
