@@ -437,6 +437,10 @@ HELDOUT_IDS = (
     "heldout-gap-scratch-20",
     "heldout-gap-nouvmc-20",
 )
+STAGE1_CHOOSING_IDS = tuple(
+    f"stage1-choosing-{r}"
+    for r in ("b", "k1", "k2", "k3", "k4", "k5", "k6", "k7", "k8", "k10", "k12", "k13", "k14", "k15")
+)
 FRESH_IDS = (
     "fresh-every-weight",
     "fresh-image-encoder",
@@ -510,6 +514,49 @@ TABLES: dict[str, Table | Line] = {
     "base-model-card": _standard("demo-press-button", "task-open-drawer", "heldout-gap-nouvmc-50", "task-pick-place"),
     "nouvmc-model-card": _standard("curve-nouvmc-1000", "heldout-nouvmc-base-50", "heldout-nouvmc-base-20"),
     "codes-model-card": _standard("stage1-perplexity", "stage1-vision-code-use", "stage1-phase-retrieval"),
+    # docs/recording.md
+    "expert-takeover": Table(
+        tuple(
+            f"expert-takeover-{r}"
+            for r in (
+                "ur5e-pick-place",
+                "ur5e-stack",
+                "ur5e-open-drawer",
+                "ur5e-press-button",
+                "ur5e-dual-pick-place",
+                "ur5e-dual-stack",
+                "ur5e-dual-open-drawer",
+                "ur5e-dual-press-button",
+                "ur5e-dual-handover",
+                "agilex-dual-handover",
+            )
+        ),  # fmt: skip
+        (
+            field("label", "robot"),
+            field("task"),
+            field("drift", "expert success after `drift`"),
+            field("random", "after `random`"),
+            measured_column(),
+        ),
+    ),
+    # docs/stage1.md
+    "stage1-levers": Table(
+        STAGE1_CHOOSING_IDS,
+        (
+            field("label", "run"),
+            field("options", "learn-codes options"),
+            field("steps"),
+            field("seed"),
+            field("train_front", "front camera, training windows: constant positions, entries (median), sequences"),
+            field("train_wrist", "wrist camera"),
+            field("train_motion", "motion"),
+            field("fresh_front", "front camera, fresh press_button windows"),
+            field("fresh_motion", "motion, fresh"),
+            field("retrieval", "MC->VC own window / chance"),
+            field("phase", "MC->VC same task and phase (chance)"),
+            measured_column(),
+        ),
+    ),
     # docs/policy.md
     "policy-stem": Line(
         ("stem-conv-press-button", "stem-resnet-press-button"),
