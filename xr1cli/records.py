@@ -439,7 +439,26 @@ HELDOUT_IDS = (
 )
 STAGE1_CHOOSING_IDS = tuple(
     f"stage1-choosing-{r}"
-    for r in ("b", "k1", "k2", "k3", "k4", "k5", "k6", "k7", "k8", "k10", "k12", "k13", "k14", "k15")
+    for r in (
+        "b",
+        "b1200",
+        "k1",
+        "k2",
+        "k3",
+        "k4",
+        "k5",
+        "k6",
+        "k7",
+        "k8",
+        "k10",
+        "k12",
+        "k13",
+        "k14",
+        "k15",
+        "k15l",
+        "k15s1",
+        "bs1",
+    )
 )
 FRESH_IDS = (
     "fresh-every-weight",

@@ -151,3 +151,12 @@ def test_learn_codes_options_reach_the_config_and_bad_values_are_refused():
     for bad in ({"context_drop": 1.5}, {"vision_usage_weight": -1.0}, {"beta": -0.1}):
         with pytest.raises(UsageError):
             with_overrides(get_preset("cpu"), **bad)
+
+
+def test_the_cpu_preset_trains_its_vision_codes_against_collapse_and_the_paper_preset_as_the_paper():
+    """The cpu preset's defaults are the measured recipe (docs/stage1.md: with them no code position of the front
+    camera is constant on fresh windows, two training seeds; without them 4 of 13 were); paper keeps Eq. (1)."""
+    cpu, paper = get_preset("cpu"), get_preset("paper")
+    assert cpu.vision.context_drop == 0.75
+    assert (cpu.quantizer.beta, cpu.quantizer.beta_vision, cpu.quantizer.vision_usage_weight) == (0.05, 0.05, 1.0)
+    assert (paper.vision.context_drop, paper.quantizer.beta, paper.quantizer.vision_usage_weight) == (0.0, 0.25, 0.0)

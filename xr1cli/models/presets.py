@@ -242,10 +242,15 @@ PRESETS: tuple[Stage1Config, ...] = (
     ),
     Stage1Config(
         name="cpu",
-        vision=VisionConfig(96, 12, vit(96, 2, 4), vit(96, 2, 4), vit(96, 2, 4), residual=True),
+        # against vision codes that do not depend on the image (docs/stage1.md, "The vision branch's own
+        # levers"): the decoder sees a quarter of o_t in training, beta 0.05 (the paper's 0.25 held the codes where
+        # the codebook was seeded), the per-camera usage term
+        vision=VisionConfig(96, 12, vit(96, 2, 4), vit(96, 2, 4), vit(96, 2, 4), residual=True, context_drop=0.75),
         motion=MotionConfig(96, vit(96, 2, 4)),
         expert=ExpertConfig(vit(128, 3, 4)),
-        quantizer=QuantizerConfig(entries=128, dim=64, init="data", normalize=True, warmup_steps=300),
+        quantizer=QuantizerConfig(
+            entries=128, dim=64, beta=0.05, init="data", normalize=True, warmup_steps=300, vision_usage_weight=1.0
+        ),
         align=AlignConfig(detach_motion=True),
         batch_size=16,
         steps=3000,
