@@ -44,6 +44,7 @@ def test_demo_quick_runs_end_to_end_and_resumes(tmp_path):
     assert r.code == 0, r.err
     results = json.loads((tmp_path / "deploy" / "results.json").read_text())
     assert results["aggregate"]["episodes"] == 2
+    assert results["engine"] == "eager"  # what computed the chunks is in the results
     assert "unseen seeds succeeded" in (tmp_path / "summary.md").read_text()
     again = run_cli("demo", "--quick", "--from-scratch", "--out", str(tmp_path))
     assert again.code == 0 and again.out.count("already done") == 4

@@ -177,6 +177,7 @@ def register(app: typer.Typer) -> None:
             videos=videos,
             video_height=video_height,
             sampling=None if expert else sampling.to_json(),
+            engine=None if expert else engine,
         )
         if not expert:
             # Rendering (and on CAN the servo and bus threads) needs a core of its own: with torch on every core,

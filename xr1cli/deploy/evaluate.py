@@ -52,6 +52,7 @@ class DeployConfig:
     save_rollouts: bool = True
     max_step: float | None = None  # extra per-step joint-change cap [rad]; default: the velocity limits
     sampling: dict[str, Any] | None = None  # a policy's Sampling.to_json() (recorded in results.json; None: an expert)
+    engine: str | None = None  # the policy's inference engine (recorded in results.json; None: an expert)
 
 
 def evaluate(
@@ -84,6 +85,7 @@ def evaluate(
         source=source_label,
         chunking=config.chunking,
         sampling=config.sampling,
+        engine=config.engine,
         perturb=list(config.perturb),
         instruction_mode="seeded paraphrase",
     )

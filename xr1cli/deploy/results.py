@@ -67,6 +67,7 @@ class DeployResults:
     perturb: list[str]
     instruction_mode: str
     sampling: dict[str, Any] | None = None  # how a flow policy's chunks were sampled (None: an expert)
+    engine: str | None = None  # what computed a policy's chunks: eager | onnx (None: an expert)
     episodes: list[EpisodeResult] = field(default_factory=list)
 
     @property
