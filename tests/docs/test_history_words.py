@@ -11,7 +11,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 # Assembled from parts so that this file does not match itself.
-PATTERN = re.compile(r"\bsession[s]? [0-9]+|\bissues? #?[0-9]+|" + "quiet" + " host|" + "loaded" + " host", re.IGNORECASE)
+PATTERN = re.compile(
+    r"\bsession[s]? [0-9]+|\bissues? #?[0-9]+|" + "quiet" + " host|" + "loaded" + " host", re.IGNORECASE
+)
 TREES = ("docs", "xr1cli", "tests", "benchmarks", "records")
 FILES = ("README.md", "CHANGELOG.md")
 SKIP_SUFFIXES = {".png", ".mcap", ".safetensors", ".pyc", ".mp4", ".jpg", ".parquet", ".gz", ".zip", ".bin"}

@@ -102,7 +102,9 @@ class VectorQuantizer(nn.Module):
             z_e=e,
         )
 
-    def usage_deficit(self, z: torch.Tensor, valid: torch.Tensor, temperature: float = USAGE_TEMPERATURE) -> torch.Tensor:
+    def usage_deficit(
+        self, z: torch.Tensor, valid: torch.Tensor, temperature: float = USAGE_TEMPERATURE
+    ) -> torch.Tensor:
         """How little each code position says about its input over a batch: (N,) in [0, 1].
 
         ``z`` (R, N, C) encoder outputs of R rows at N code positions, ``valid`` (R,) the rows that count. With
