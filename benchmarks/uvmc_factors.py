@@ -13,7 +13,9 @@ anything; docs/deploy.md):
 
 - press_button: the demo's stage 3 (100 demonstrations, `finetune --fresh-expert --freeze-stem`, 1,000 steps),
   deployed with `guided:10` and `replan:10`;
-- held-out open_drawer: 20 demonstrations, `finetune --fresh-expert`, 1,500 steps, `guided:10`.
+- held-out open_drawer: 20 demonstrations, `finetune --fresh-expert`, 1,500 steps, `guided:10`;
+- the backbone probe (`benchmarks/backbone_probe.py`) of each base and of an untrained model of the same config:
+  how much its image pathway's features vary with the scene and how linearly they encode the button's xy.
 
 Effects (main effects and the interaction, in points of success) come with a hierarchical bootstrap that
 resamples pretraining runs within each cell, then stage-3 seeds, then evaluation episodes (shared by every cell:
@@ -67,12 +69,14 @@ class Plan:
         ("open_drawer", 20, 1500, False, ("guided:10",)),
     )
     eval_episodes: int = 50
+    probe_seeds: int = 60  # backbone probe: episodes (seeds 300000..) and frames per episode
+    probe_frames: int = 4
 
     @staticmethod
     def smoke() -> Plan:
         return Plan(
             mix=(("press_button", "ur5e", 2),), preset="tiny", codes_steps=20, pretrain_steps=10,
-            readouts=(("press_button", 2, 5, False, ("guided:10",)),), eval_episodes=1,
+            readouts=(("press_button", 2, 5, False, ("guided:10",)),), eval_episodes=1, probe_seeds=4, probe_frames=2,
         )  # fmt: skip
 
 
@@ -142,6 +146,35 @@ def readout(plan: Plan, out: Path, base: Path, spec: tuple, data: Path, seed: in
     return results
 
 
+class Probes:
+    """Read-out (c): the backbone probe of a base (BASE/probe.json) and of the untrained reference, built from the
+    first base's config (OUT/probe-untrained.json). The scenes are rendered once, and only if a result is missing."""
+
+    def __init__(self, plan: Plan, out: Path) -> None:
+        self.plan, self.out = plan, out
+        self._scenes = None
+
+    def _probe(self, path: Path, make_policy) -> dict:  # noqa: ANN001 (a callable returning the Policy)
+        from benchmarks.backbone_probe import PROBE_SEED, probe_policy, render_scenes
+
+        if not path.exists():
+            if self._scenes is None:
+                seeds = range(PROBE_SEED, PROBE_SEED + self.plan.probe_seeds)
+                self._scenes = render_scenes("ur5e", "press_button", "button", seeds, self.plan.probe_frames, 96)
+            path.write_text(json.dumps(probe_policy(make_policy(), self._scenes), indent=1))
+        return json.loads(path.read_text())
+
+    def of(self, base: Path) -> dict:
+        from xr1cli.policy import Policy
+
+        return self._probe(base / "probe.json", lambda: Policy.from_checkpoint(base))
+
+    def untrained(self, like: Path) -> dict:
+        from benchmarks.backbone_probe import untrained_policy
+
+        return self._probe(self.out / "probe-untrained.json", lambda: untrained_policy(like))
+
+
 def effects(s: np.ndarray, draws: int = 10_000, seed: int = 0) -> dict[str, tuple[float, float, float]]:
     """Main effects and interaction [points] with a hierarchical bootstrap 95 % interval.
 
@@ -175,8 +208,16 @@ def effects(s: np.ndarray, draws: int = 10_000, seed: int = 0) -> dict[str, tupl
 def run(plan: Plan, out: Path, seeds: list[int], stage3_seeds: list[int], draws: int) -> dict:
     data = [record(out / "data", t, r, n, lit=n == 60) for t, r, n in plan.mix]
     tasks = {spec[0]: record(out / "data", spec[0], "ur5e", spec[1], lit=False) for spec in plan.readouts}
-    bases = {s: pretrain_seed(plan, out, data, s) for s in seeds}
+    probes, bases = Probes(plan, out), {}
+    for s in seeds:
+        bases[s] = pretrain_seed(plan, out, data, s)
+        for base in bases[s].values():  # probed as soon as its seed's bases exist: no stage 3 waits on it
+            probes.of(base)
     report: dict = {"plan": str(plan), "seeds": seeds, "stage3_seeds": stage3_seeds, "readouts": {}}
+    report["probe"] = {
+        "untrained": probes.untrained(bases[seeds[0]][CELLS[0]]),
+        "cells": {f"{u}/{i}": [probes.of(bases[p][(u, i)]) for p in seeds] for u, i in CELLS},
+    }
     for spec in plan.readouts:
         for chunking in spec[4]:
             s = np.array([
@@ -205,6 +246,21 @@ def table(report: dict) -> str:
     return "\n".join(lines)
 
 
+def probe_table(probe: dict, features: tuple[str, ...] = ("stem flat", "backbone flat")) -> str:
+    """Read-out (c) per base, the mean over pretraining seeds, beside the untrained reference."""
+    lines = [
+        "| base | features | between episodes | R^2 x, y (all frames) | R^2 x, y (reset) |",
+        "|---|---|---|---|---|",
+    ]
+    rows = {"untrained": [probe["untrained"]], **probe["cells"]}
+    for name, runs in rows.items():
+        for feat in features:
+            between = np.mean([r[feat]["between_fraction"] for r in runs]) * 100
+            (ax, ay), (rx, ry) = (np.mean([r[feat][k] for r in runs], axis=0) for k in ("r2", "r2_reset"))
+            lines.append(f"| {name} | {feat} | {between:.1f} % | {ax:+.2f}, {ay:+.2f} | {rx:+.2f}, {ry:+.2f} |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", type=Path)
@@ -221,6 +277,7 @@ def main(argv: list[str] | None = None) -> int:
             ap.error("--out is required (or --smoke)")
         report = run(Plan(), a.out, a.seeds, a.stage3_seeds, a.draws)
     print(table(report))
+    print(probe_table(report["probe"]))
     return 0
 
 
