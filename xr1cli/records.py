@@ -458,8 +458,9 @@ STAGE1_CHOOSING_IDS = tuple(
         "k15l",
         "k15s1",
         "bs1",
+        "k16",
     )
-)
+) + ("stage1-base-recipe-defaults",)
 FRESH_IDS = (
     "fresh-every-weight",
     "fresh-image-encoder",
@@ -533,6 +534,19 @@ TABLES: dict[str, Table | Line] = {
     "base-model-card": _standard("demo-press-button", "task-open-drawer", "heldout-gap-nouvmc-50", "task-pick-place"),
     "nouvmc-model-card": _standard("curve-nouvmc-1000", "heldout-nouvmc-base-50", "heldout-nouvmc-base-20"),
     "codes-model-card": _standard("stage1-perplexity", "stage1-vision-code-use", "stage1-phase-retrieval"),
+    # docs/bench.md
+    "backbone-probe": Table(
+        ("probe-xr1-sim-base", "probe-xr1-sim-base-nouvmc", "probe-untrained"),
+        (
+            field("label", "checkpoint"),
+            field("stem_between", "stem: variance between scenes"),
+            field("between", "backbone image tokens: variance between scenes"),
+            field("r2", "R² button x, y (tokens mean-pooled, all frames)"),
+            field("r2_flat", "R² x, y (tokens flat, all frames)"),
+            field("r2_reset", "R² x, y (tokens flat, reset frames only)"),
+            measured_column(),
+        ),
+    ),
     # docs/recording.md
     "expert-takeover": Table(
         tuple(
