@@ -547,6 +547,24 @@ TABLES: dict[str, Table | Line] = {
             measured_column(),
         ),
     ),
+    # docs/results.md
+    "stage1-defaults": Table(
+        tuple(f"stage1-choosing-{r}" for r in ("b", "bs1", "k15", "k15s1", "b1200", "k15l"))
+        + ("stage1-base-recipe-defaults",),
+        (
+            field("label", "run"),
+            field("options", "learn-codes options"),
+            field("steps"),
+            field("seed"),
+            field(
+                "fresh_front",
+                "front camera, fresh press_button windows: constant positions, entries (median), sequences",
+            ),
+            field("fresh_motion", "motion, fresh"),
+            field("retrieval", "MC->VC own window / chance"),
+            measured_column(),
+        ),
+    ),
     # docs/recording.md
     "expert-takeover": Table(
         tuple(
