@@ -241,3 +241,15 @@ def test_cross_process_slcan_deploy_matches_sim(tmp_path, tolerant):
     sim = run_cli("deploy", "--backend", "sim", *EXPERT, *SEEDS, "--out", str(tmp_path / "sim"))
     assert sim.code == 0, sim.err
     assert _successes(tmp_path / "can") == _successes(tmp_path / "sim") == [True, True]
+
+
+def test_the_expert_source_imports_its_ik_stack_before_a_robot_connects():
+    """Importing the IK stack holds the interpreter for ~0.1 s; done in start() it ran with the motors enabled and
+    the Damiao motors' own 100 ms watchdogs tripped (ur5e on emulated CAN at the shipped timeouts)."""
+    code = (
+        "import sys; from xr1cli.deploy.sources import ExpertSource; before = 'mink' in sys.modules; "
+        "ExpertSource(); print(before, 'mink' in sys.modules)"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["False", "True"]

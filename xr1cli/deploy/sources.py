@@ -88,16 +88,20 @@ class ExpertSource:
     name = "scripted-expert"
 
     def __init__(self) -> None:
-        self._expert = None
-
-    def start(self, robot: Robot, scene: Scene, episode: Episode, observation: Observation) -> None:
+        # Imported now, before a robot connects: importing the IK stack (mink) holds the interpreter for ~120 ms,
+        # and in start() it ran with the motors enabled, starving the servo thread until the Damiao motors' own
+        # 100 ms watchdogs tripped (ur5e on emulated CAN, at the shipped timeouts).
         from xr1cli.experts import make_expert
         from xr1cli.experts.policy import ExpertPolicy
 
+        self._make_expert, self._policy_class = make_expert, ExpertPolicy
+        self._expert = None
+
+    def start(self, robot: Robot, scene: Scene, episode: Episode, observation: Observation) -> None:
         model = scene.model
         if model is None or not episode.keypoints:
             raise UsageError("the scripted expert needs a scene it can read (sim, or an emulated scene)")
-        self._expert = ExpertPolicy(robot.description, make_expert(episode.task), model)
+        self._expert = self._policy_class(robot.description, self._make_expert(episode.task), model)
         self._expert.reset(observation, episode.keypoints, episode.seed or 0)
 
     def predict(self, observation: Observation, guide: Guide | None = None) -> np.ndarray:
