@@ -17,8 +17,8 @@ install: $(BIN)/xr1
 demo: install
 	$(BIN)/xr1 demo
 
-# The whole suite (what CI runs): about 15 minutes on 2 cores (1,786 tests in 923 s on a clean clone, 2026-12-25,
-# nothing else running; 16.6 min with the install). One process: under pytest-xdist (-n 2) the real-time keyboard-teleop
+# The whole suite (what CI runs): 15-18 minutes on 2 cores (1,787 tests in 923-1,097 s on clean clones, 2026-12-25,
+# nothing else running; 16.6-19.7 min with the install). One process: under pytest-xdist (-n 2) the real-time keyboard-teleop
 # and Ctrl-C recording tests missed their timing on a busy machine.
 test: install
 	$(BIN)/pytest -q --durations=15
