@@ -45,16 +45,6 @@ def _untouched(out: Path) -> None:
     assert not [p for p in out.parent.iterdir() if p.name.startswith(f".{out.name}.")]  # no temporary folder
 
 
-@pytest.fixture
-def robot_path(monkeypatch):  # noqa: ANN201
-    def use(folder: Path) -> None:
-        monkeypatch.setenv("XR1_ROBOT_PATH", str(folder))
-        desc_mod._load_folder.cache_clear()
-
-    yield use
-    desc_mod._load_folder.cache_clear()
-
-
 def _train_tiny(data: Path, out: Path) -> None:
     n = torch.get_num_threads()
     torch.set_num_threads(1)

@@ -11,7 +11,6 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
-import pytest
 import torch
 
 from tests.cli.helpers import run_cli
@@ -71,16 +70,6 @@ def _line(r, code: int) -> str:  # noqa: ANN001
     assert r.code == code, (r.out, r.err)
     assert "Traceback" not in r.err and len(r.err.strip().splitlines()) == 1, r.err
     return r.err.strip()
-
-
-@pytest.fixture
-def robot_path(monkeypatch):  # noqa: ANN201
-    def use(folder: Path) -> None:
-        monkeypatch.setenv("XR1_ROBOT_PATH", str(folder))
-        desc_mod._load_folder.cache_clear()
-
-    yield use
-    desc_mod._load_folder.cache_clear()
 
 
 def _train(stage: str, *args: str) -> None:

@@ -33,16 +33,6 @@ role = "external"
 """
 
 
-@pytest.fixture
-def robot_path(tmp_path, monkeypatch):
-    root = tmp_path / "robots"
-    root.mkdir()
-    monkeypatch.setenv("XR1_ROBOT_PATH", str(root))
-    desc_mod._load_folder.cache_clear()
-    yield root
-    desc_mod._load_folder.cache_clear()
-
-
 def _write(root: Path, name: str, text: str) -> Path:
     (root / name).mkdir()
     (root / name / "robot.toml").write_text(text)

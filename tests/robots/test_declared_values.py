@@ -16,7 +16,6 @@ from tests.cli.helpers import run_cli
 from xr1cli.data.episode import EpisodeMeta, EpisodeWriter
 from xr1cli.data.preprocess import InputLayout
 from xr1cli.errors import DataError
-from xr1cli.robots import description as desc_mod
 from xr1cli.robots.description import load_robot
 from xr1cli.robots.interface import Observation, action_space
 from xr1cli.robots.safety import ActionFilter
@@ -58,17 +57,6 @@ units = ["m", "m"]
 name = "front"
 role = "external"
 """
-
-
-@pytest.fixture
-def robot_path(tmp_path, monkeypatch):
-    root = tmp_path / "robots"
-    root.mkdir()
-    monkeypatch.setenv("XR1_ROBOT_PATH", str(root))
-    monkeypatch.setenv("XR1_CACHE_DIR", str(tmp_path / "cache"))
-    desc_mod._load_folder.cache_clear()
-    yield root
-    desc_mod._load_folder.cache_clear()
 
 
 def _robot(root: Path, text: str):  # noqa: ANN202
