@@ -17,15 +17,17 @@ install: $(BIN)/xr1
 demo: install
 	$(BIN)/xr1 demo
 
-# The whole suite (what CI runs): 15-18 minutes on 2 cores (1,787 tests in 923-1,097 s on clean clones, 2026-12-25,
-# nothing else running; 16.6-19.7 min with the install). One process: under pytest-xdist (-n 2) the real-time keyboard-teleop
-# and Ctrl-C recording tests missed their timing on a busy machine.
+# The whole suite (what CI runs): the tests without wall-clock deadlines on two workers (pytest-xdist), then the
+# `realtime` ones (control loops, motor watchdogs, Ctrl-C mid-recording) in one process: beside a busy worker the
+# keyboard-teleop and Ctrl-C recording tests missed their timing.
 test: install
-	$(BIN)/pytest -q --durations=15
+	$(BIN)/pytest -q -n 2 --dist worksteal -m 'not realtime' --durations=15
+	$(BIN)/pytest -q -m realtime --durations=5
 
-# Without the tests marked slow: about 3.5 minutes.
+# Without the tests marked slow.
 test-fast: install
-	$(BIN)/pytest -q -m 'not slow'
+	$(BIN)/pytest -q -n 2 --dist worksteal -m 'not slow and not realtime'
+	$(BIN)/pytest -q -m 'not slow and realtime'
 
 lint: install
 	$(BIN)/ruff check xr1cli tests benchmarks

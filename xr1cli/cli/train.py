@@ -60,7 +60,8 @@ def register(app: typer.Typer) -> None:
             None,
             "--align-posterior",
             help="distance (soft assignment to the codebook entries, on the encoder outputs) | channel (softmax "
-            "over the channels of the quantized codes, as the reference code).",
+            "over the channels of the quantized codes, as the reference code) | contrastive (each motion code "
+            "against the batch's vision codes, InfoNCE; not in the paper).",
             show_default=PRESET_DEFAULT,
             callback=checks.align_posterior,
         ),
@@ -78,7 +79,8 @@ def register(app: typer.Typer) -> None:
             None,
             "--align-temperature",
             callback=checks.positive,
-            help="The distance posterior's temperature, per channel of squared distance.",
+            help="The distance posterior's temperature (per channel of squared distance) or the contrastive "
+            "term's (of the cosine; 0.1 is usual).",
             show_default=PRESET_DEFAULT,
         ),
         align_gradient: str = typer.Option(

@@ -13,6 +13,14 @@ The paper's text calls q "the posterior in codebook space"; two readings are off
   that is much the same for every sample (a prior), which a constant vision code does well. Distances are per
   channel (divided by C), so ``tau`` does not depend on the code size. No gradient reaches the motion branch.
 
+A third option is not in the paper: ``contrastive`` scores each robot sample's motion code (its quantized entries,
+the retrieval's query) against the vision codes (continuous, in lookup space) of every sample of the batch that
+has the same camera slot valid, with cosine similarity over the whole code sequence over ``tau``; the loss is the
+cross-entropy of the sample's own vision code (InfoNCE). The KL readings ask the vision code of a window to look
+like its motion code *position by position*; a per-position prior satisfies that for every window alike, and
+motion -> vision retrieval stays at chance. The contrastive term is low only when a window's vision code is nearer
+to its own motion code than the other windows' are, which is what the retrieval measures.
+
 Per (sample, camera) the KL over the N code positions is summed (``reduce = "sum"``, the reference) or averaged
 (``"mean"``: the term is O(1) whatever N and C, as the paper's unit-weight total L_vis + L_mo + L_align needs).
 Only robot samples (with actions) and valid cameras contribute.
@@ -39,6 +47,28 @@ def log_posterior(
         d = z.pow(2).sum(-1, keepdim=True) - 2 * z @ codebook.t() + codebook.pow(2).sum(-1)
         return F.log_softmax(-d / (z.shape[-1] * temperature), dim=-1)
     raise ValueError(f"unknown posterior {kind!r}")
+
+
+def contrastive_alignment(
+    motion: torch.Tensor, vision: torch.Tensor, valid: torch.Tensor, temperature: float = 0.1
+) -> torch.Tensor:
+    """InfoNCE per (sample, camera), motion -> vision over the batch.
+
+    Args:
+        motion: (B, N, C) motion codes (the query); vision: (B, K, N, C) vision codes per camera (the keys).
+        valid: (B, K) bool, the pairs that count; a camera slot's keys are its valid samples.
+        temperature: of the softmax over cosine similarities in [-1, 1].
+    Returns:
+        (B, K) -log softmax_b'(cos(m_b, v_b'k) / tau)[b] (zero where not valid).
+    """
+    m = F.normalize(motion.flatten(1), dim=-1)  # (B, N C)
+    v = F.normalize(vision.flatten(2), dim=-1)  # (B, K, N C)
+    logits = torch.einsum("bd,ckd->kbc", m, v) / temperature  # (K, B query, B key)
+    keys = valid.t()[:, None, :]  # (K, 1, B)
+    logits = logits.masked_fill(~keys, float("-inf"))
+    own = torch.arange(len(m), device=m.device)
+    loss = -logits.log_softmax(-1)[:, own, own].t()  # (B, K)
+    return torch.where(valid, loss, torch.zeros_like(loss))
 
 
 def alignment_kl(

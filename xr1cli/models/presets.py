@@ -18,7 +18,7 @@ from xr1cli.sample_layout import CHUNK, MAX_DIM
 UVMC_MODES = ("both", "motion-only", "vision-only")
 CODEBOOK_MODES = ("shared", "separate")
 CODEBOOK_INITS = ("uniform", "data")
-ALIGN_POSTERIORS = ("channel", "distance")
+ALIGN_POSTERIORS = ("channel", "distance", "contrastive")
 ALIGN_REDUCTIONS = ("sum", "mean")
 
 
@@ -102,13 +102,15 @@ class QuantizerConfig:
 @dataclass(frozen=True)
 class AlignConfig:
     # channel (reference code: softmax over the channels of the quantized codes) | distance (softmax of
-    # -||z - e_j||^2 / (C tau) over the entries, on the continuous encoder outputs); models/align.py
+    # -||z - e_j||^2 / (C tau) over the entries, on the continuous encoder outputs) | contrastive (InfoNCE of the
+    # motion code against the batch's vision codes, cosine / tau; not in the paper); models/align.py
     posterior: str = "channel"
     # the paper's total loss L_vis + L_mo + L_align has unit weights; the reference weighs the sum over the 13 code
     # positions 10 (130 x this), which sent ~2,600 x the reconstruction's gradient into the vision encoder
     weight: float = 1.0
     enabled: bool = True
-    temperature: float = 1.0  # distance posterior only: tau, in units of the squared distance per channel
+    # tau: distance, in units of the squared distance per channel; contrastive, of the cosine (0.1 is usual there)
+    temperature: float = 1.0
     reduce: str = "mean"  # over the code positions of a (sample, camera): mean | sum (the reference)
     # True: the motion codes are a fixed target (no alignment gradient into the motion branch). The reference and the
     # paper let it reach both; the small presets detach, because with both branches the KL has a trivial minimum

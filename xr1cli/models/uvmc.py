@@ -18,7 +18,7 @@ import torch
 from torch import nn
 
 from xr1cli.models.action_expert import ActionExpert
-from xr1cli.models.align import alignment_kl
+from xr1cli.models.align import alignment_kl, contrastive_alignment
 from xr1cli.models.flow import euler_sample, flow_loss_terms, valid_action_mask
 from xr1cli.models.layers import init_weights
 from xr1cli.models.motion import MotionEncoder
@@ -211,6 +211,12 @@ class UVMCModel(nn.Module):
         """The (sum, count, weight) of L_align over the robot samples with a valid camera."""
         a = self.cfg.align
         pair = batch["has_actions"][:, None] & batch["camera_mask"]
+        if a.posterior == "contrastive":  # the retrieval's query (the motion entries) against continuous vision
+            # z_q's forward value: the entry once the codebook is active, the encoder output in the warm-up
+            motion, vision = out.motion.z_q, self.vq_vision.lookup_space(out.vision_z)
+            per_cam = contrastive_alignment(motion.detach(), vision, pair, a.temperature)
+            cams = pair.sum(1)
+            return (per_cam.sum(1) / cams.clamp_min(1)).sum(), (cams > 0).sum(), a.weight
         if a.posterior == "distance":  # on the continuous outputs, as the quantizer looks them up
             motion, vision = self.quantizer.lookup_space(out.motion_z), self.vq_vision.lookup_space(out.vision_z)
         else:

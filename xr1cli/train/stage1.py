@@ -145,9 +145,14 @@ def _align_line(cfg: Any) -> str:
     if not cfg.align.enabled:
         return "off"
     a = cfg.align
-    into = "the vision branch (motion codes a fixed target)" if a.detach_motion else "both branches"
-    tau = f" (tau {a.temperature:g})" if a.posterior == "distance" else ""
-    return f"{a.posterior} posterior{tau}, {a.reduce} over code positions, weight {a.weight:g}, gradient into {into}"
+    fixed = a.detach_motion or a.posterior == "contrastive"  # the contrastive term never moves the motion side
+    into = "the vision branch (motion codes a fixed target)" if fixed else "both branches"
+    if a.posterior == "contrastive":
+        what = f"contrastive (InfoNCE over the batch, tau {a.temperature:g}), over whole code sequences"
+    else:
+        tau = f" (tau {a.temperature:g})" if a.posterior == "distance" else ""
+        what = f"{a.posterior} posterior{tau}, {a.reduce} over code positions"
+    return f"{what}, weight {a.weight:g}, gradient into {into}"
 
 
 def _codebook_line(model: UVMCModel, metrics: dict[str, float]) -> str:
