@@ -34,7 +34,7 @@ EXTRA_ARGS: dict[str, list[str]] = {"run_all.py": ["robot_tracking"]}
 # Smoke runs of 20-45 s on the shared 2-core machine (`make test-fast` leaves them out): each runs whole `xr1`
 # commands (record, train, deploy) that import torch and MuJoCo, or paces CAN episodes in real time.
 SLOW = {
-    "can_vs_sim.py", "demo_learning.py", "demo_seeds.py", "learning_curve.py", "stage1_choosing.py", "stage1_phases.py",
+    "can_vs_sim.py", "corrections.py", "demo_learning.py", "demo_seeds.py", "learning_curve.py", "stage1_choosing.py", "stage1_phases.py",
     "uvmc_factors.py",
 }  # fmt: skip
 
