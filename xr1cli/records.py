@@ -459,6 +459,7 @@ STAGE1_CHOOSING_IDS = tuple(
         "k15s1",
         "bs1",
         "k16",
+        "c1",
     )
 ) + ("stage1-base-recipe-defaults",)
 FRESH_IDS = (
