@@ -388,17 +388,20 @@ class Line:
             text = self.text.format_map(fields)
         except KeyError as exc:
             raise RecordError(f"line names record {exc.args[0]!r} that it does not list in ids") from None
-        paragraphs = [
-            textwrap.fill(
-                " ".join(par.split()),
-                width=WIDTH,
-                subsequent_indent="  " if par.startswith("- ") else "",
-                break_long_words=False,
-                break_on_hyphens=False,
-            )
-            for par in text.split("\n\n")
-        ]
+        paragraphs = [_fill(par) for par in text.split("\n\n")]
         return "\n\n".join(paragraphs) + "\n"
+
+
+def _fill(par: str) -> str:
+    """``par`` wrapped at :data:`WIDTH`, never inside a code span (a span split over two lines is no setting)."""
+    protected = re.sub(r"`[^`\n]*`", lambda m: m.group(0).replace(" ", "\0"), " ".join(par.split()))
+    return textwrap.fill(
+        protected,
+        width=WIDTH,
+        subsequent_indent="  " if par.startswith("- ") else "",
+        break_long_words=False,
+        break_on_hyphens=False,
+    ).replace("\0", " ")
 
 
 WIDTH = 115
