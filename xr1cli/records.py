@@ -970,6 +970,172 @@ TABLES: dict[str, Table | Line] = {
         " {experts-rate-render:result}, rendering dominating: `benchmarks/experts.py --seeds 5 --render 96`,"
         " {experts-rate-render:measured}).",
     ),
+    # docs/hardware.md
+    "press-button-cap-contact": Line(
+        ("press-button-contact-force",),
+        "The press_button rows found a bug in the task's model, not the motors: the button's cap collided with its own"
+        " base (the base is welded to the world, so MuJoCo does not filter that parent–child contact), and pressing 6"
+        " mm meant pushing the cap ~1 cm into that contact, ~{press-button-contact-force:result} at the fingers"
+        " ({press-button-contact-force:measured}). The simulation's position servos (kp 4000, 150 N·m) pushed"
+        " through; a DM8009 (TMAX 54 N·m, ~20 of them taken by the arm's weight) cannot, at any kp the protocol"
+        " allows (kp 500: 3.4–4.8 mm). The task now excludes that contact and makes its 12 mm travel limit a stiff"
+        " stop (`xr1cli/sim/tasks/press_button.py`); the expert presses on all three paths — and only with the"
+        " feed-forward. (The sim's stiffer servo still sinks the cap ~4 mm past the stop; the motors stop at it.)",
+    ),
+    "can-vs-sim-policy-intro": Line(
+        ("can-vs-sim-policy-sim",),
+        "The same trained policy on the three paths (the `make demo` checkpoint of 2026-12-12,"
+        " {can-vs-sim-policy-sim:cell.checkpoint_eval} in its own 50-seed evaluation; `benchmarks/can_vs_sim.py"
+        " --task press_button --no-expert --checkpoint demo_out/finetune --episodes 20`, same seeds 100000–100019,"
+        " with `xr1 bench` running beside it):",
+    ),
+    "can-vs-sim-policy": Table(
+        ("can-vs-sim-policy-sim", "can-vs-sim-policy-virtual", "can-vs-sim-policy-slcan"),
+        (
+            field("backend"),
+            Column("successes", lambda r, link: per_seed(r)),
+            Column("rate (95 % interval)", lambda r, link: format_result(r["result"])),
+            Column("cycle p50 / p99 [ms]", lambda r, link: f"{r['cells']['p50']} / {r['cells']['p99']}"),
+            field("missed", "missed deadlines"),
+            field("wall", "wall [s]"),
+            measured_column(),
+        ),
+    ),
+    "can-vs-sim-policy-notes": Line(
+        ("can-vs-sim-policy-sim", "can-vs-sim-policy-virtual", "can-vs-sim-policy-slcan"),
+        "Within noise of each other on every path. The seeds that succeed differ (sim"
+        " {can-vs-sim-policy-sim:cell.succeeded}; virtual {can-vs-sim-policy-virtual:cell.succeeded}; slcan"
+        " {can-vs-sim-policy-slcan:cell.succeeded}): the motors track the policy's targets through PD gains,"
+        " feed-forward and a real-time loop, not the simulation's ideal servo, so a marginal policy's rollouts"
+        " diverge; the CAN runs are paced to the wall clock (the missed deadlines are chunk predictions while other"
+        " work held both cores; the motors keep being served by the servo thread meanwhile).",
+    ),
+    "silence-measured": Table(
+        ("lossy-bus-simulated", "silence-mute-simulated", "lossy-bus-mutes"),
+        (field("label", "case (100 Hz servo, defaults)"), field("result"), field("where"), measured_column()),
+    ),
+    "lossy-bus-intro": Line(
+        ("lossy-bus-tiny-5",),
+        "Emulated 60 s runs are limited by the machine, not by the rule: on the shared 2-core machine (load average"
+        " {lossy-bus-tiny-5:cell.load} while measuring the first two rows) the in-process emulator itself went"
+        " unscheduled for {lossy-bus-tiny-5:cell.unscheduled} now and then, and that *is* a silent motor. Measured"
+        " there with `benchmarks/lossy_bus.py` (60 s deploy loop, realtime):",
+    ),
+    "lossy-bus": Table(
+        (
+            "lossy-bus-tiny-5",
+            "lossy-bus-ur5e-0",
+            "lossy-bus-ur5e-5-load6",
+            "lossy-bus-ur5e-5-load5",
+            "lossy-bus-ur5e-5-idle",
+            "lossy-bus-ur5e-5-load11",
+            "lossy-bus-ur5e-5-load13",
+        ),
+        (
+            field("run"),
+            field("rule", "this rule"),
+            field("former", "the former rule (trip after `feedback_timeout` without fresh feedback)"),
+            measured_column(),
+        ),
+    ),
+    "lossy-bus-notes": Line(
+        ("lossy-bus-ur5e-5-idle", "lossy-bus-ur5e-5-load13"),
+        "So the 60 s target is met on the simulated bus (deterministic) and in every emulated run on a machine that is"
+        " not overloaded (three of three, two of them at load 2-3); the emulated"
+        " runs that tripped did so at load 6-13, where the emulator thread itself goes unanswered for"
+        " {lossy-bus-ur5e-5-load13:cell.unanswered} — which a real motor would not, and which is the rule working: a"
+        " motor whose replies stop for `2N − 1` cycles (`90 ms`) is disabled. Reproduce:"
+        " `{lossy-bus-ur5e-5-idle:command}`.",
+    ),
+    "fault-campaign": Table(
+        tuple(
+            f"fault-campaign-{r}"
+            for r in (
+                "agilex-dual-shipped",
+                "agilex-dual-widened",
+                "agilex-dual-strict-widened",
+                "ur5e-shipped",
+                "ur5e-widened",
+            )
+        ),
+        (
+            field("robot"),
+            field("controller"),
+            field("timeouts"),
+            field("cycles"),
+            field("trips"),
+            field("lines", "trip lines"),
+            field("named"),
+            field("rearms", "re-arms ran / refused / aborted"),
+            field("unplanned", "unplanned trips"),
+            field("frames", "frames sniffed"),
+            field("violations"),
+            measured_column(),
+        ),
+    ),
+    "fault-timing": Table(
+        tuple(
+            f"fault-timing-{r}"
+            for r in (
+                "piper-reported",
+                "piper-silence",
+                "piper-stall",
+                "damiao-reported",
+                "damiao-silence",
+                "damiao-stall",
+            )
+        ),
+        (
+            field("fault", "backend, fault"),
+            field("bound", "bound (shipped `hardware.toml`)"),
+            field("guard", "guaranteed by"),
+            Column(
+                "measured worst (the campaign above, shipped timeouts)",
+                lambda r, link: (
+                    f"trip {r['cells']['trip']}, motors safe {format_result(r['result'])}"
+                    f" ({r['cells']['faults']} faults)"
+                ),
+            ),
+            measured_column(),
+        ),
+    ),
+    "fault-timing-notes": Line(
+        (
+            "fault-timing-damiao-stall",
+            "fault-timing-damiao-silence",
+            "fault-timing-piper-reported",
+            "fault-campaign-agilex-dual-strict-widened",
+        ),
+        "Read with it: a Damiao host stall trips the robot only when the host runs again"
+        " ({fault-timing-damiao-stall:cell.trip} = the campaign's `300 ms` stall), but the motors were safe after their"
+        " own `can_timeout` (`100 ms`); a silent Damiao motor hears no disable either and stops by the same timeout"
+        " ({fault-timing-damiao-silence:result}), the others are disabled at the trip (≤"
+        " {fault-timing-damiao-silence:cell.trip}). Every Piper fault had both arms safe within"
+        " {fault-timing-piper-reported:result} of the fault (the worst, an over-temperature, when the host ran late:"
+        " the same fault took {fault-timing-piper-reported:cell.other} in its other cycles). In one cycle against the"
+        " strict controller, late feedback was preceded by a starved host: the watchdog tripped first and said so"
+        ' ("named" {fault-campaign-agilex-dual-strict-widened:cell.named} of'
+        " {fault-campaign-agilex-dual-strict-widened:cell.cycles}).",
+    ),
+    "host-stall": Line(
+        ("host-stall-gaps",),
+        "The host's own scheduling is not the motors' fault. On the shared 2-core machine these tests run on, the whole"
+        " process (servo thread and in-process emulator alike) was left unscheduled for up to"
+        " ~{host-stall-gaps:result} ({host-stall-gaps:cell.gaps}, load average {host-stall-gaps:cell.load};"
+        ' {host-stall-gaps:measured}). With a pure wall-clock rule ("no fresh feedback for `50 ms`") every such stall'
+        " tripped the robot, blaming whichever motor was checked first. So a motor counts as silent only after"
+        " `feedback_timeout` **and** `ceil(feedback_timeout × servo_hz)` consecutive cycles in which it was asked"
+        " without any answer (the silence rule above): a stall is one late cycle, not five. A motor that really stops"
+        " answering trips the robot as before (5 cycles = `50 ms` at `servo_hz = 100`); if the host itself runs"
+        " slower, detection stretches with it (at 20 Hz: `250 ms`), while commands keep going to that motor.",
+    ),
+    "can-bus-cost": Line(
+        ("can-cycle",),
+        "On a 1 Mbit/s bus a command + reply takes about `0.11–0.13 ms` of bus time per motor (two 8-byte frames): 14"
+        " motors cap at about `530–640 Hz`. Measured: one servo cycle of 14 motors on python-can's `virtual` bus,"
+        " {can-cycle:result} ({can-cycle:measured}; `benchmarks/can_cycle.py`). One bus per robot is supported;"
+        " robots wired to two buses need two `CanRobot`s or a multi-bus transport (not built).",
+    ),
 }
 
 
