@@ -1136,6 +1136,81 @@ TABLES: dict[str, Table | Line] = {
         " {can-cycle:result} ({can-cycle:measured}; `benchmarks/can_cycle.py`). One bus per robot is supported;"
         " robots wired to two buses need two `CanRobot`s or a multi-bus transport (not built).",
     ),
+    # docs/piper.md
+    "slcan-hosts": Line(
+        ("slcan-read", "slcan-read-python-can-loaded"),
+        '**SLCAN hosts.** An `interface = "slcan"` bus is opened as `BufferedSlcanBus` (`hardware/bus/slcan.py`):'
+        " python-can's slcan bus with one change, reading everything the port holds at once instead of one byte per"
+        " call. python-can's reader tops out at {slcan-read:cell.python_can} with nothing else running here"
+        " (~{slcan-read-python-can-loaded:result} at load 7, {slcan-read-python-can-loaded:measured}) and spends"
+        " {slcan-read:cell.python_can_cpu} of CPU per frame over `socket://`: the Cobot Magic's two arms send `2 × 17`"
+        " frames per `5 ms` = `6,800 frames/s` into one process, which would need {slcan-read:cell.python_can_load}"
+        " CPU-seconds per second. The buffered one reads ~{slcan-read:result} at {slcan-read:cell.cpu} per frame"
+        " ({slcan-read:cell.core} of a core for both arms), splitting everything one read brought in into lines at"
+        " once (`benchmarks/slcan_read.py`, {slcan-read:measured}: {slcan-read:cell.ratio} in one run). Across"
+        " processes:",
+    ),
+    "piper-slcan-handover": Line(
+        ("piper-slcan-handover",),
+        "The scripted handover succeeded **{piper-slcan-handover:seeds} at the shipped timeouts** this way (seeds"
+        " 100000-100007, `hardware.toml` as shipped: `feedback_timeout` `50 ms`, `stream_timeout` `70 ms`;"
+        " {piper-slcan-handover:measured}), as in simulation; `tests/hardware/test_piper_slcan.py` runs one episode."
+        " (The trip at these timeouts on 2026-12-18 (commit 05ac8b9), in the second episode, was the emulator's scene"
+        " reset: the other process sent no feedback while it reset, and the host counted that as a silent arm."
+        " `CanRobot.reposition` now stays paused until feedback is back,"
+        " `test_feedback_that_pauses_after_a_reset_is_not_a_silent_arm`.)",
+    ),
+    "piper-press-button-intro": Line(
+        ("piper-press-button",),
+        "**A trained policy on the emulated arms**: the shipped `xr1-sim-base` fine-tuned on the 60 press_button"
+        " demonstrations of agilex_dual it was pretrained with, with a fresh action expert as `xr1 demo` does (`xr1"
+        " finetune --from checkpoints/xr1-sim-base --fresh-expert --data press_button-agilex_dual --steps 1500 --seed"
+        " 0`: {piper-press-button:cell.train_cost}), then deployed on the same 20 unseen seeds (100000-100019,"
+        " `replan:10`) in simulation and on the emulated Piper arms at the shipped timeouts (`xr1 deploy --backend"
+        " can --emulate`; machine otherwise idle):",
+    ),
+    "piper-press-button": Table(
+        ("piper-press-button-sim", "piper-press-button"),
+        (
+            field("backend"),
+            Column("success (95 % interval)", lambda r, link: pooled(r)),
+            field("reach", "median reach"),
+            field("paired", "paired with sim"),
+            measured_column(),
+        ),
+    ),
+    "piper-press-button-notes": Line(
+        ("piper-press-button", "piper-press-button-rerun"),
+        "No trip in 20 episodes; control cycle median {piper-press-button:cell.p50}, p99 {piper-press-button:cell.p99}"
+        " (the first inference of each episode). Rerun with a training job beside it, the same command tripped once,"
+        " in episode 9: no fresh feedback from arm 'right' for `feedback_timeout` (`50 ms`)"
+        " ({piper-press-button-rerun:seeds} until then; {piper-press-button-rerun:measured}). In-process emulation"
+        " runs the two emulated arms, the MuJoCo scene and the policy in one process on the two cores, so at the"
+        " shipped timeouts it needs an otherwise idle machine (the tests widen them to `1 s`).",
+    ),
+    "leader-emulate": Line(
+        ("leader-tracking-sim",),
+        "- **`--emulate`**: per leader, a `PiperLeaderEmulator` on a private in-process `virtual` bus sends"
+        " 0x155-0x157 + 0x159 every `5 ms` (`LEADER_PERIOD`), replaying the task's **scripted expert** for the"
+        " trial's seed (its actions, computed open-loop from the reset scene, interpolated linearly between control"
+        " steps; the gripper command as the leader's stroke). A leader-teleop recording of the emulated leaders"
+        " therefore performs the task: {leader-tracking-sim:cell.episodes} episodes successful (press_button seeds 0-3"
+        " and 0 again, pick_place 0-1, handover 0-1; {leader-tracking-sim:measured}).",
+    ),
+    "leader-tracking": Line(
+        ("leader-tracking-sim", "leader-tracking-sim-beside-training"),
+        "**Tracking, measured** (`tests/teleop/test_leader_teleop.py`, `--emulate`, 9 episodes of press_button,"
+        " pick_place, handover; joints only, after the first `0.5 s`; {leader-tracking-sim:measured}): every recorded"
+        " action lies within {leader-tracking-sim:cell.action} of the replayed expert trajectory"
+        " ({leader-tracking-sim-beside-training:result} with two trainings running beside the test,"
+        " {leader-tracking-sim-beside-training:measured}: a stalled loop sees the leader several samples on and the"
+        " rate limit spreads the catch-up; pinned: 0.06 rad, `ON_TRAJECTORY`, while a swapped arm, joint or gripper"
+        " mapping is 0.1-1 rad off); the follower's joint positions one frame later are within"
+        " **{leader-tracking-sim:result}** of the leader angles of a frame (pinned: 0.05 rad, `LAG1_BOUND`); at the"
+        " same frame within {leader-tracking-sim:cell.same_frame} (pinned: 0.15 rad, `SAME_FRAME_BOUND`; this"
+        " includes one control period of leader motion, up to ~2 rad/s × `50 ms`). The leader reading lags the replay"
+        " by ~{leader-tracking-sim:cell.lag} (frame age + scheduling).",
+    ),
 }
 
 
