@@ -1211,6 +1211,34 @@ TABLES: dict[str, Table | Line] = {
         " includes one control period of leader motion, up to ~2 rad/s × `50 ms`). The leader reading lags the replay"
         " by ~{leader-tracking-sim:cell.lag} (frame age + scheduling).",
     ),
+    # docs/results.md
+    "results-limits": Line(
+        ("freeze-pick-place-stem-frozen", "task-pick-place-6000", "task-stack"),
+        "**Not reached:** >= 80 % on pick_place, stack and handover. pick_place's first grasp lands 2-3 cm beside the"
+        " cube (a 4.5 cm cube is ~5 px in the 96-px front camera) and its image stem must train"
+        " ({freeze-pick-place-stem-frozen:seeds} with `--freeze-stem`, {freeze-pick-place-stem-frozen:measured});"
+        " twice the steps gave {task-pick-place-6000:pooled}, {task-pick-place-6000:cell.vs_3000}, at"
+        " {task-pick-place-6000:cell.cpu}, over the 30 CPU-minute goal, so the budget stays 3,000 steps"
+        " ({task-pick-place-6000:measured}). stack's failures run out the 20 s limit near the cubes (median closest"
+        " approach {task-stack:cell.approach}). What would move them: more steps, a larger front camera (which needs a"
+        " base pretrained at that size), a second pretraining seed per base.",
+    ),
+    "curve-wall": Line(
+        ("curve-xr1-1000", "demo-press-button"),
+        "`benchmarks/learning_curve.py --seeds 0 1 2 --keep-every 200` runs the demo's own commands from"
+        " `checkpoints/xr1-sim-base` and from `checkpoints/xr1-sim-base-nouvmc` (the same policy pretrained"
+        " identically without UVMC), keeps every 200th stage-3 step and deploys each on the same 50 seeds; x ="
+        " stage-3 wall time on both cores, from the command's launch to the checkpoint's save (so"
+        " {curve-xr1-1000:cell.wall} at step 1,000 includes start-up, data loading and the stem's one pass; stage 3"
+        " alone inside `make demo` is {demo-press-button:cell.wall}). Data: `docs/learning_curve.json`.",
+    ),
+    "scratch-pick-place-replan50": Line(
+        ("scratch-pick-place-replan50",),
+        "pick_place hovers over the cube: each re-planned chunk puts the grasp ~30 steps ahead and `replan:10` runs"
+        " only 10 of them; whole chunks (`--chunking replan:50`) grasp in {scratch-pick-place-replan50:cell.grasped}"
+        " rollouts but succeed in {scratch-pick-place-replan50:seeds} ({scratch-pick-place-replan50:measured}). The"
+        " re-planning that continues the last chunk (`guided:10`, docs/deploy.md) came out of this.",
+    ),
 }
 
 
