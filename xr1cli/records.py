@@ -1306,6 +1306,10 @@ FIGURE_DOCS = (
     "docs/robot-interface.md",
     "docs/episodes.md",
     "docs/recording.md",
+    "docs/hardware.md",
+    "docs/piper.md",
+    "docs/results.md",
+    "README.md",
 )
 # What a measured figure looks like: a time, a rate, a size, a count of successes, a ratio, a force, a percentage
 # (not the level of a confidence interval: "95 % CI", "95 % interval"; not a torque gain: "80 N·m/rad").
