@@ -388,17 +388,20 @@ class Line:
             text = self.text.format_map(fields)
         except KeyError as exc:
             raise RecordError(f"line names record {exc.args[0]!r} that it does not list in ids") from None
-        paragraphs = [
-            textwrap.fill(
-                " ".join(par.split()),
-                width=WIDTH,
-                subsequent_indent="  " if par.startswith("- ") else "",
-                break_long_words=False,
-                break_on_hyphens=False,
-            )
-            for par in text.split("\n\n")
-        ]
+        paragraphs = [_fill(par) for par in text.split("\n\n")]
         return "\n\n".join(paragraphs) + "\n"
+
+
+def _fill(par: str) -> str:
+    """``par`` wrapped at :data:`WIDTH`, never inside a code span (a span split over two lines is no setting)."""
+    protected = re.sub(r"`[^`\n]*`", lambda m: m.group(0).replace(" ", "\0"), " ".join(par.split()))
+    return textwrap.fill(
+        protected,
+        width=WIDTH,
+        subsequent_indent="  " if par.startswith("- ") else "",
+        break_long_words=False,
+        break_on_hyphens=False,
+    ).replace("\0", " ")
 
 
 WIDTH = 115
@@ -968,6 +971,275 @@ TABLES: dict[str, Table | Line] = {
         " {experts-rate-render:result}, rendering dominating: `benchmarks/experts.py --seeds 5 --render 96`,"
         " {experts-rate-render:measured}).",
     ),
+    # docs/hardware.md
+    "press-button-cap-contact": Line(
+        ("press-button-contact-force",),
+        "The press_button rows found a bug in the task's model, not the motors: the button's cap collided with its own"
+        " base (the base is welded to the world, so MuJoCo does not filter that parent–child contact), and pressing 6"
+        " mm meant pushing the cap ~1 cm into that contact, ~{press-button-contact-force:result} at the fingers"
+        " ({press-button-contact-force:measured}). The simulation's position servos (kp 4000, 150 N·m) pushed"
+        " through; a DM8009 (TMAX 54 N·m, ~20 of them taken by the arm's weight) cannot, at any kp the protocol"
+        " allows (kp 500: 3.4–4.8 mm). The task now excludes that contact and makes its 12 mm travel limit a stiff"
+        " stop (`xr1cli/sim/tasks/press_button.py`); the expert presses on all three paths — and only with the"
+        " feed-forward. (The sim's stiffer servo still sinks the cap ~4 mm past the stop; the motors stop at it.)",
+    ),
+    "can-vs-sim-policy-intro": Line(
+        ("can-vs-sim-policy-sim",),
+        "The same trained policy on the three paths (the `make demo` checkpoint of 2026-12-12,"
+        " {can-vs-sim-policy-sim:cell.checkpoint_eval} in its own 50-seed evaluation; `benchmarks/can_vs_sim.py"
+        " --task press_button --no-expert --checkpoint demo_out/finetune --episodes 20`, same seeds 100000–100019,"
+        " with `xr1 bench` running beside it):",
+    ),
+    "can-vs-sim-policy": Table(
+        ("can-vs-sim-policy-sim", "can-vs-sim-policy-virtual", "can-vs-sim-policy-slcan"),
+        (
+            field("backend"),
+            Column("successes", lambda r, link: per_seed(r)),
+            Column("rate (95 % interval)", lambda r, link: format_result(r["result"])),
+            Column("cycle p50 / p99 [ms]", lambda r, link: f"{r['cells']['p50']} / {r['cells']['p99']}"),
+            field("missed", "missed deadlines"),
+            field("wall", "wall [s]"),
+            measured_column(),
+        ),
+    ),
+    "can-vs-sim-policy-notes": Line(
+        ("can-vs-sim-policy-sim", "can-vs-sim-policy-virtual", "can-vs-sim-policy-slcan"),
+        "Within noise of each other on every path. The seeds that succeed differ (sim"
+        " {can-vs-sim-policy-sim:cell.succeeded}; virtual {can-vs-sim-policy-virtual:cell.succeeded}; slcan"
+        " {can-vs-sim-policy-slcan:cell.succeeded}): the motors track the policy's targets through PD gains,"
+        " feed-forward and a real-time loop, not the simulation's ideal servo, so a marginal policy's rollouts"
+        " diverge; the CAN runs are paced to the wall clock (the missed deadlines are chunk predictions while other"
+        " work held both cores; the motors keep being served by the servo thread meanwhile).",
+    ),
+    "silence-measured": Table(
+        ("lossy-bus-simulated", "silence-mute-simulated", "lossy-bus-mutes"),
+        (field("label", "case (100 Hz servo, defaults)"), field("result"), field("where"), measured_column()),
+    ),
+    "lossy-bus-intro": Line(
+        ("lossy-bus-tiny-5",),
+        "Emulated 60 s runs are limited by the machine, not by the rule: on the shared 2-core machine (load average"
+        " {lossy-bus-tiny-5:cell.load} while measuring the first two rows) the in-process emulator itself went"
+        " unscheduled for {lossy-bus-tiny-5:cell.unscheduled} now and then, and that *is* a silent motor. Measured"
+        " there with `benchmarks/lossy_bus.py` (60 s deploy loop, realtime):",
+    ),
+    "lossy-bus": Table(
+        (
+            "lossy-bus-tiny-5",
+            "lossy-bus-ur5e-0",
+            "lossy-bus-ur5e-5-load6",
+            "lossy-bus-ur5e-5-load5",
+            "lossy-bus-ur5e-5-idle",
+            "lossy-bus-ur5e-5-load11",
+            "lossy-bus-ur5e-5-load13",
+        ),
+        (
+            field("run"),
+            field("rule", "this rule"),
+            field("former", "the former rule (trip after `feedback_timeout` without fresh feedback)"),
+            measured_column(),
+        ),
+    ),
+    "lossy-bus-notes": Line(
+        ("lossy-bus-ur5e-5-idle", "lossy-bus-ur5e-5-load13"),
+        "So the 60 s target is met on the simulated bus (deterministic) and in every emulated run on a machine that is"
+        " not overloaded (three of three, two of them at load 2-3); the emulated"
+        " runs that tripped did so at load 6-13, where the emulator thread itself goes unanswered for"
+        " {lossy-bus-ur5e-5-load13:cell.unanswered} — which a real motor would not, and which is the rule working: a"
+        " motor whose replies stop for `2N − 1` cycles (`90 ms`) is disabled. Reproduce:"
+        " `{lossy-bus-ur5e-5-idle:command}`.",
+    ),
+    "fault-campaign": Table(
+        tuple(
+            f"fault-campaign-{r}"
+            for r in (
+                "agilex-dual-shipped",
+                "agilex-dual-widened",
+                "agilex-dual-strict-widened",
+                "ur5e-shipped",
+                "ur5e-widened",
+            )
+        ),
+        (
+            field("robot"),
+            field("controller"),
+            field("timeouts"),
+            field("cycles"),
+            field("trips"),
+            field("lines", "trip lines"),
+            field("named"),
+            field("rearms", "re-arms ran / refused / aborted"),
+            field("unplanned", "unplanned trips"),
+            field("frames", "frames sniffed"),
+            field("violations"),
+            measured_column(),
+        ),
+    ),
+    "fault-timing": Table(
+        tuple(
+            f"fault-timing-{r}"
+            for r in (
+                "piper-reported",
+                "piper-silence",
+                "piper-stall",
+                "damiao-reported",
+                "damiao-silence",
+                "damiao-stall",
+            )
+        ),
+        (
+            field("fault", "backend, fault"),
+            field("bound", "bound (shipped `hardware.toml`)"),
+            field("guard", "guaranteed by"),
+            Column(
+                "measured worst (the campaign above, shipped timeouts)",
+                lambda r, link: (
+                    f"trip {r['cells']['trip']}, motors safe {format_result(r['result'])}"
+                    f" ({r['cells']['faults']} faults)"
+                ),
+            ),
+            measured_column(),
+        ),
+    ),
+    "fault-timing-notes": Line(
+        (
+            "fault-timing-damiao-stall",
+            "fault-timing-damiao-silence",
+            "fault-timing-piper-reported",
+            "fault-campaign-agilex-dual-strict-widened",
+        ),
+        "Read with it: a Damiao host stall trips the robot only when the host runs again"
+        " ({fault-timing-damiao-stall:cell.trip} = the campaign's `300 ms` stall), but the motors were safe after their"
+        " own `can_timeout` (`100 ms`); a silent Damiao motor hears no disable either and stops by the same timeout"
+        " ({fault-timing-damiao-silence:result}), the others are disabled at the trip (≤"
+        " {fault-timing-damiao-silence:cell.trip}). Every Piper fault had both arms safe within"
+        " {fault-timing-piper-reported:result} of the fault (the worst, an over-temperature, when the host ran late:"
+        " the same fault took {fault-timing-piper-reported:cell.other} in its other cycles). In one cycle against the"
+        " strict controller, late feedback was preceded by a starved host: the watchdog tripped first and said so"
+        ' ("named" {fault-campaign-agilex-dual-strict-widened:cell.named} of'
+        " {fault-campaign-agilex-dual-strict-widened:cell.cycles}).",
+    ),
+    "host-stall": Line(
+        ("host-stall-gaps",),
+        "The host's own scheduling is not the motors' fault. On the shared 2-core machine these tests run on, the whole"
+        " process (servo thread and in-process emulator alike) was left unscheduled for up to"
+        " ~{host-stall-gaps:result} ({host-stall-gaps:cell.gaps}, load average {host-stall-gaps:cell.load};"
+        ' {host-stall-gaps:measured}). With a pure wall-clock rule ("no fresh feedback for `50 ms`") every such stall'
+        " tripped the robot, blaming whichever motor was checked first. So a motor counts as silent only after"
+        " `feedback_timeout` **and** `ceil(feedback_timeout × servo_hz)` consecutive cycles in which it was asked"
+        " without any answer (the silence rule above): a stall is one late cycle, not five. A motor that really stops"
+        " answering trips the robot as before (5 cycles = `50 ms` at `servo_hz = 100`); if the host itself runs"
+        " slower, detection stretches with it (at 20 Hz: `250 ms`), while commands keep going to that motor.",
+    ),
+    "can-bus-cost": Line(
+        ("can-cycle",),
+        "On a 1 Mbit/s bus a command + reply takes about `0.11–0.13 ms` of bus time per motor (two 8-byte frames): 14"
+        " motors cap at about `530–640 Hz`. Measured: one servo cycle of 14 motors on python-can's `virtual` bus,"
+        " {can-cycle:result} ({can-cycle:measured}; `benchmarks/can_cycle.py`). One bus per robot is supported;"
+        " robots wired to two buses need two `CanRobot`s or a multi-bus transport (not built).",
+    ),
+    # docs/piper.md
+    "slcan-hosts": Line(
+        ("slcan-read", "slcan-read-python-can-loaded"),
+        '**SLCAN hosts.** An `interface = "slcan"` bus is opened as `BufferedSlcanBus` (`hardware/bus/slcan.py`):'
+        " python-can's slcan bus with one change, reading everything the port holds at once instead of one byte per"
+        " call. python-can's reader tops out at {slcan-read:cell.python_can} with nothing else running here"
+        " (~{slcan-read-python-can-loaded:result} at load 7, {slcan-read-python-can-loaded:measured}) and spends"
+        " {slcan-read:cell.python_can_cpu} of CPU per frame over `socket://`: the Cobot Magic's two arms send `2 × 17`"
+        " frames per `5 ms` = `6,800 frames/s` into one process, which would need {slcan-read:cell.python_can_load}"
+        " CPU-seconds per second. The buffered one reads ~{slcan-read:result} at {slcan-read:cell.cpu} per frame"
+        " ({slcan-read:cell.core} of a core for both arms), splitting everything one read brought in into lines at"
+        " once (`benchmarks/slcan_read.py`, {slcan-read:measured}: {slcan-read:cell.ratio} in one run). Across"
+        " processes:",
+    ),
+    "piper-slcan-handover": Line(
+        ("piper-slcan-handover",),
+        "The scripted handover succeeded **{piper-slcan-handover:seeds} at the shipped timeouts** this way (seeds"
+        " 100000-100007, `hardware.toml` as shipped: `feedback_timeout` `50 ms`, `stream_timeout` `70 ms`;"
+        " {piper-slcan-handover:measured}), as in simulation; `tests/hardware/test_piper_slcan.py` runs one episode."
+        " (The trip at these timeouts on 2026-12-18 (commit 05ac8b9), in the second episode, was the emulator's scene"
+        " reset: the other process sent no feedback while it reset, and the host counted that as a silent arm."
+        " `CanRobot.reposition` now stays paused until feedback is back,"
+        " `test_feedback_that_pauses_after_a_reset_is_not_a_silent_arm`.)",
+    ),
+    "piper-press-button-intro": Line(
+        ("piper-press-button",),
+        "**A trained policy on the emulated arms**: the shipped `xr1-sim-base` fine-tuned on the 60 press_button"
+        " demonstrations of agilex_dual it was pretrained with, with a fresh action expert as `xr1 demo` does (`xr1"
+        " finetune --from checkpoints/xr1-sim-base --fresh-expert --data press_button-agilex_dual --steps 1500 --seed"
+        " 0`: {piper-press-button:cell.train_cost}), then deployed on the same 20 unseen seeds (100000-100019,"
+        " `replan:10`) in simulation and on the emulated Piper arms at the shipped timeouts (`xr1 deploy --backend"
+        " can --emulate`; machine otherwise idle):",
+    ),
+    "piper-press-button": Table(
+        ("piper-press-button-sim", "piper-press-button"),
+        (
+            field("backend"),
+            Column("success (95 % interval)", lambda r, link: pooled(r)),
+            field("reach", "median reach"),
+            field("paired", "paired with sim"),
+            measured_column(),
+        ),
+    ),
+    "piper-press-button-notes": Line(
+        ("piper-press-button", "piper-press-button-rerun"),
+        "No trip in 20 episodes; control cycle median {piper-press-button:cell.p50}, p99 {piper-press-button:cell.p99}"
+        " (the first inference of each episode). Rerun with a training job beside it, the same command tripped once,"
+        " in episode 9: no fresh feedback from arm 'right' for `feedback_timeout` (`50 ms`)"
+        " ({piper-press-button-rerun:seeds} until then; {piper-press-button-rerun:measured}). In-process emulation"
+        " runs the two emulated arms, the MuJoCo scene and the policy in one process on the two cores, so at the"
+        " shipped timeouts it needs an otherwise idle machine (the tests widen them to `1 s`).",
+    ),
+    "leader-emulate": Line(
+        ("leader-tracking-sim",),
+        "- **`--emulate`**: per leader, a `PiperLeaderEmulator` on a private in-process `virtual` bus sends"
+        " 0x155-0x157 + 0x159 every `5 ms` (`LEADER_PERIOD`), replaying the task's **scripted expert** for the"
+        " trial's seed (its actions, computed open-loop from the reset scene, interpolated linearly between control"
+        " steps; the gripper command as the leader's stroke). A leader-teleop recording of the emulated leaders"
+        " therefore performs the task: {leader-tracking-sim:cell.episodes} episodes successful (press_button seeds 0-3"
+        " and 0 again, pick_place 0-1, handover 0-1; {leader-tracking-sim:measured}).",
+    ),
+    "leader-tracking": Line(
+        ("leader-tracking-sim", "leader-tracking-sim-beside-training"),
+        "**Tracking, measured** (`tests/teleop/test_leader_teleop.py`, `--emulate`, 9 episodes of press_button,"
+        " pick_place, handover; joints only, after the first `0.5 s`; {leader-tracking-sim:measured}): every recorded"
+        " action lies within {leader-tracking-sim:cell.action} of the replayed expert trajectory"
+        " ({leader-tracking-sim-beside-training:result} with two trainings running beside the test,"
+        " {leader-tracking-sim-beside-training:measured}: a stalled loop sees the leader several samples on and the"
+        " rate limit spreads the catch-up; pinned: 0.06 rad, `ON_TRAJECTORY`, while a swapped arm, joint or gripper"
+        " mapping is 0.1-1 rad off); the follower's joint positions one frame later are within"
+        " **{leader-tracking-sim:result}** of the leader angles of a frame (pinned: 0.05 rad, `LAG1_BOUND`); at the"
+        " same frame within {leader-tracking-sim:cell.same_frame} (pinned: 0.15 rad, `SAME_FRAME_BOUND`; this"
+        " includes one control period of leader motion, up to ~2 rad/s × `50 ms`). The leader reading lags the replay"
+        " by ~{leader-tracking-sim:cell.lag} (frame age + scheduling).",
+    ),
+    # docs/results.md
+    "results-limits": Line(
+        ("freeze-pick-place-stem-frozen", "task-pick-place-6000", "task-stack"),
+        "**Not reached:** >= 80 % on pick_place, stack and handover. pick_place's first grasp lands 2-3 cm beside the"
+        " cube (a 4.5 cm cube is ~5 px in the 96-px front camera) and its image stem must train"
+        " ({freeze-pick-place-stem-frozen:seeds} with `--freeze-stem`, {freeze-pick-place-stem-frozen:measured});"
+        " twice the steps gave {task-pick-place-6000:pooled}, {task-pick-place-6000:cell.vs_3000}, at"
+        " {task-pick-place-6000:cell.cpu}, over the 30 CPU-minute goal, so the budget stays 3,000 steps"
+        " ({task-pick-place-6000:measured}). stack's failures run out the 20 s limit near the cubes (median closest"
+        " approach {task-stack:cell.approach}). What would move them: more steps, a larger front camera (which needs a"
+        " base pretrained at that size), a second pretraining seed per base.",
+    ),
+    "curve-wall": Line(
+        ("curve-xr1-1000", "demo-press-button"),
+        "`benchmarks/learning_curve.py --seeds 0 1 2 --keep-every 200` runs the demo's own commands from"
+        " `checkpoints/xr1-sim-base` and from `checkpoints/xr1-sim-base-nouvmc` (the same policy pretrained"
+        " identically without UVMC), keeps every 200th stage-3 step and deploys each on the same 50 seeds; x ="
+        " stage-3 wall time on both cores, from the command's launch to the checkpoint's save (so"
+        " {curve-xr1-1000:cell.wall} at step 1,000 includes start-up, data loading and the stem's one pass; stage 3"
+        " alone inside `make demo` is {demo-press-button:cell.wall}). Data: `docs/learning_curve.json`.",
+    ),
+    "scratch-pick-place-replan50": Line(
+        ("scratch-pick-place-replan50",),
+        "pick_place hovers over the cube: each re-planned chunk puts the grasp ~30 steps ahead and `replan:10` runs"
+        " only 10 of them; whole chunks (`--chunking replan:50`) grasp in {scratch-pick-place-replan50:cell.grasped}"
+        " rollouts but succeed in {scratch-pick-place-replan50:seeds} ({scratch-pick-place-replan50:measured}). The"
+        " re-planning that continues the last chunk (`guided:10`, docs/deploy.md) came out of this.",
+    ),
 }
 
 
@@ -1035,6 +1307,10 @@ FIGURE_DOCS = (
     "docs/robot-interface.md",
     "docs/episodes.md",
     "docs/recording.md",
+    "docs/hardware.md",
+    "docs/piper.md",
+    "docs/results.md",
+    "README.md",
 )
 # What a measured figure looks like: a time, a rate, a size, a count of successes, a ratio, a force, a percentage
 # (not the level of a confidence interval: "95 % CI", "95 % interval"; not a torque gain: "80 N·m/rad").
