@@ -1,7 +1,8 @@
 """What UVMC adds, separated from the action expert's start: the 2 x 2 of docs/bench.md ("UVMC and the expert").
 
-Factors, at the base model's recipe (docs/base-model.md: the 12 robot x task pairings, `cpu` presets, stage 1
-600 steps, stage 2 2,000 steps):
+Factors, at the base model's recipe (docs/base-model.md: the 12 robot x task pairings, `cpu` presets, stage 2
+2,000 steps) with stage 1 at 1,500 steps (at 600 the fixed stage 1 left front-camera code positions constant on
+fresh windows; docs/stage1.md):
 
 - L_uvmc on (`pretrain --uvmc both`) or off (`--uvmc none`);
 - the stage-2 action expert from the stage-1 motion decoder (`--expert-init stage1`) or random (`random`).
@@ -25,7 +26,7 @@ Usage: `.venv/bin/python benchmarks/uvmc_factors.py --out DIR [--seeds 0 1] [--s
 [--readouts press_button open_drawer]`; `--smoke`: tiny presets, a few steps, two pairings, one seed (the suite's
 check that this script runs). Every unit is a folder: rerun with the same --out to continue where it stopped.
 Writes OUT/factors.json and prints the table. On the 2-core development VM the full plan is roughly: recording
-20 min, stage 1 2 x 6 min, stage 2 8 x 12-20 min, stage 3 and deploys 32 x 4-8 min.
+20 min, stage 1 2 x 20 min, stage 2 8 x 12-20 min, stage 3 and deploys 32 x 4-8 min.
 """
 
 from __future__ import annotations
@@ -61,7 +62,7 @@ CELLS = tuple(product(("both", "none"), ("stage1", "random")))  # (uvmc, expert 
 class Plan:
     mix: tuple[tuple[str, str, int], ...] = BASE_MIX
     preset: str = "cpu"
-    codes_steps: int = 600
+    codes_steps: int = 1500
     pretrain_steps: int = 2000
     # read-out -> (demonstrations, stage-3 steps, freeze stem, chunkings)
     readouts: tuple[tuple[str, int, int, bool, tuple[str, ...]], ...] = (

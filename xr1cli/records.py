@@ -464,7 +464,7 @@ STAGE1_CHOOSING_IDS = tuple(
         "k16",
         "c1",
     )
-) + ("stage1-base-recipe-defaults",)
+) + ("stage1-base-recipe-defaults", "stage1-base-recipe-1500")
 FRESH_IDS = (
     "fresh-every-weight",
     "fresh-image-encoder",
@@ -554,7 +554,7 @@ TABLES: dict[str, Table | Line] = {
     # docs/results.md
     "stage1-defaults": Table(
         tuple(f"stage1-choosing-{r}" for r in ("b", "bs1", "k15", "k15s1", "b1200", "k15l"))
-        + ("stage1-base-recipe-defaults",),
+        + ("stage1-base-recipe-defaults", "stage1-base-recipe-1500"),
         (
             field("label", "run"),
             field("options", "learn-codes options"),
