@@ -138,6 +138,16 @@ def test_finetune_freeze_stem_keeps_the_stem_and_feeds_the_embeddings_it_compute
     assert refused.code == 2 and "is a stage-1 checkpoint" in refused.err
 
 
+def test_finetune_image_shift_is_kept_in_the_checkpoint_and_refused_with_a_frozen_stem(tmp_path, pretrained, single):
+    args = ["finetune", "--from", str(pretrained), "--data", str(single), "--steps", "1", "--no-progress"]
+    r = run_cli(*args, "--out", str(tmp_path / "shift"), "--image-shift", "3")
+    assert r.code == 0, r.err
+    assert open_checkpoint(tmp_path / "shift", "stage3").config["model"]["image_shift"] == 3
+    refused = run_cli(*args, "--out", str(tmp_path / "x"), "--image-shift", "3", "--freeze-stem")
+    assert refused.code == 2 and "--image-shift" in refused.err and "Traceback" not in refused.err
+    assert not (tmp_path / "x").exists()
+
+
 def test_finetune_directly_from_stage1_is_the_dt_variant(tmp_path, stage1, single):
     out = tmp_path / "dt"
     r = run_cli(

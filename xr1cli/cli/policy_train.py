@@ -87,6 +87,15 @@ STATE_NOISE = typer.Option(
     show_default=PRESET_DEFAULT,
     help="Training noise on the normalized state (std)." + _KEPT,
 )
+IMAGE_SHIFT = typer.Option(
+    None,
+    "--image-shift",
+    metavar="PX",
+    min=0,
+    show_default=PRESET_DEFAULT,
+    help="Training augmentation: shift every camera image by up to PX pixels (its border repeated), a new shift "
+    "per sample and step. Not with --freeze-stem." + _KEPT,
+)
 ALLOW_INACTIVE = typer.Option(
     False, "--allow-inactive-codes", help="Accept a stage-1 checkpoint whose codebook never quantized (refused)."
 )
@@ -157,6 +166,7 @@ def register(app: typer.Typer) -> None:
             callback=checks.choice("--expert-init", ("stage1", "random")),
         ),
         state_noise: float = STATE_NOISE,
+        image_shift: int = IMAGE_SHIFT,
         action_head: str = ACTION_HEAD,
         allow_inactive_codes: bool = ALLOW_INACTIVE,
         language_model: Path = LANGUAGE_MODEL,
@@ -171,7 +181,7 @@ def register(app: typer.Typer) -> None:
         spec_data = data_spec(data, weight)
         if codes is not None and not codes.exists():
             raise DataError(f"stage-1 checkpoint not found: {codes}")
-        given = _given(state_noise=state_noise, action_head=action_head)
+        given = _given(state_noise=state_noise, image_shift=image_shift, action_head=action_head)
         cfg = _preset(preset, uvmc, language_model, given)
         spec = pretrain_spec(cfg, spec_data, str(codes.resolve()) if codes else None, allow_inactive_codes, expert_init)
         _report("stage 2", _train(spec, out, run))
@@ -215,6 +225,7 @@ def register(app: typer.Typer) -> None:
             "both", "--uvmc", help="Latent tokens when --from is a stage-1 checkpoint.", callback=checks.policy_uvmc
         ),
         state_noise: float = STATE_NOISE,
+        image_shift: int = IMAGE_SHIFT,
         action_head: str = ACTION_HEAD,
         allow_inactive_codes: bool = ALLOW_INACTIVE,
         language_model: Path = LANGUAGE_MODEL,
@@ -229,7 +240,7 @@ def register(app: typer.Typer) -> None:
         if source is None:
             raise UsageError("finetune needs --from CKPT (a stage-1, stage-2 or stage-3 checkpoint)")
         spec_data = data_spec(data, weight)
-        given = _given(state_noise=state_noise, action_head=action_head)
+        given = _given(state_noise=state_noise, image_shift=image_shift, action_head=action_head)
         cfg = _preset(preset, uvmc, language_model, given)
         spec = finetune_spec(
             str(source.resolve()),

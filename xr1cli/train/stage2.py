@@ -25,6 +25,7 @@ from xr1cli.models.policy.targets import IndexedWindows, Stage1Targets, collate_
 from xr1cli.train.codes import require_active_codebook
 from xr1cli.train.config import TrainConfig
 from xr1cli.train.flow_stage import flow_draws, metrics_lines, weighted_total
+from xr1cli.train.augment import random_shift, shift_offsets
 from xr1cli.train.image_features import ImageFeatures
 from xr1cli.train.loop import Batch, Stage, StepContext, TrainResult, seeded, train
 from xr1cli.train.stage1 import DataSpec, load_windows, read_run_config
@@ -53,6 +54,13 @@ class PolicyLoss:
             )
             # on the state's own values (a data-only robot's may be longer or shorter than its action), not padding
             batch = {**batch, "state": batch["state"] + jitter * batch["state_mask"]}
+        if cfg.image_shift > 0 and "image_t" in batch:  # the cached stem features of --freeze-stem cannot move
+            images = batch["image_t"]  # (B, K, C, H, W)
+            b, k = images.shape[:2]
+            gen = torch.Generator().manual_seed(ctx.step_seed + 2)  # for the global batch, like the flow noise
+            offsets = shift_offsets(ctx.global_batch * k, cfg.image_shift, gen).view(ctx.global_batch, k, 2)[ctx.rows]
+            moved = random_shift(images.flatten(0, 1), cfg.image_shift, offsets.reshape(b * k, 2))
+            batch = {**batch, "image_t": moved.view(images.shape)}
         return weighted_total(model(batch, noise, time, targets).terms, ctx)
 
 
@@ -299,7 +307,7 @@ def finetune_spec(
     From stage 1 it is the paper's "DT" (Table 5): a fresh ``cfg`` backbone, the expert from the motion decoder,
     trained on the task data with L_uvmc + L_act (the stage-1 codes are what DT is about; ``--uvmc none`` turns
     L_uvmc off). ``overrides`` (PolicyConfig fields the user gave) replace a policy checkpoint's training-only
-    options that no weight depends on (state_noise, action_head)."""
+    options that no weight depends on (state_noise, image_shift, action_head)."""
     ck = open_checkpoint(source)
     if ck.stage == STAGE1 and fresh_expert:
         raise UsageError(f"--fresh-expert: {source} is a stage-1 checkpoint; its motion decoder is the expert's start")
@@ -315,6 +323,11 @@ def finetune_spec(
         raise CheckpointError(f"{source} is a {ck.stage} checkpoint; finetune starts from stage1, stage2 or stage3")
     model = PolicyConfig.from_dict(ck.config["model"], source)
     model = dataclasses.replace(model, **(overrides or {})).validate()
+    if freeze_stem and model.image_shift > 0:
+        raise UsageError(
+            "--freeze-stem caches the image stem's output of the unshifted frames, so --image-shift cannot move them:"
+            " use one of the two (--image-shift 0 turns the shift off)"
+        )
     stage1 = ck.config.get("stage1")
     if stage1 is not None and not Path(stage1).is_absolute():  # a shipped model names its codes beside it
         stage1 = str((Path(source) / stage1).resolve())

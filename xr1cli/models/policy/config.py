@@ -108,6 +108,7 @@ class PolicyConfig:
     steps: int = 1000
     lr: float = 1e-4
     state_noise: float = 0.0  # training only: std of Gaussian noise on the normalized proprio state
+    image_shift: int = 0  # training only: random shift of every camera image by up to this many pixels
     # flow (the paper) or regression: the expert's flow velocity at t = 1 from a zero start, read as -actions
     # (what a flow model predicts there), trained with L1 and sampled in one pass (docs/policy.md)
     action_head: str = "flow"
@@ -131,7 +132,7 @@ class PolicyConfig:
         dropped where they hold the value that meant "off", and refused in one line otherwise (``source``: the
         checkpoint the config is from, for that line)."""
         d = _without_removed(d, source)
-        d = checked_fields(PolicyConfig, {"state_noise": 0.0, "action_head": "flow", **d}, "model")  # came later
+        d = checked_fields(PolicyConfig, {"state_noise": 0.0, "image_shift": 0, "action_head": "flow", **d}, "model")  # came later
         im = checked_fields(
             ImageConfig, {"stem": "linear", "pool": "attention", **d["image"]}, "model.image"
         )  # came later
@@ -168,6 +169,8 @@ class PolicyConfig:
             raise UsageError(f"a resnet image stem needs patch {RESNET_STRIDE}, got {self.image.patch}")
         if self.image.stem == "conv" and self.image.patch % 4:
             raise UsageError(f"a conv image stem needs a patch divisible by 4, got {self.image.patch}")
+        if not 0 <= self.image_shift < self.image.image_size // 2:
+            raise UsageError(f"--image-shift must be 0..{self.image.image_size // 2 - 1} px, got {self.image_shift}")
         if self.image.image_size % self.image.patch:
             raise UsageError(f"image size {self.image.image_size} is not a multiple of the patch {self.image.patch}")
         for what, v in (("backbone", self.backbone), ("expert", self.expert.transformer)):
