@@ -22,10 +22,10 @@ from xr1cli.models.policy.expert import init_from_motion_decoder
 from xr1cli.models.policy.language import build_vocabulary
 from xr1cli.models.policy.model import XR1Policy
 from xr1cli.models.policy.targets import IndexedWindows, Stage1Targets, collate_indexed
+from xr1cli.train.augment import random_shift, shift_offsets
 from xr1cli.train.codes import require_active_codebook
 from xr1cli.train.config import TrainConfig
 from xr1cli.train.flow_stage import flow_draws, metrics_lines, weighted_total
-from xr1cli.train.augment import random_shift, shift_offsets
 from xr1cli.train.image_features import ImageFeatures
 from xr1cli.train.loop import Batch, Stage, StepContext, TrainResult, seeded, train
 from xr1cli.train.stage1 import DataSpec, load_windows, read_run_config

@@ -132,7 +132,9 @@ class PolicyConfig:
         dropped where they hold the value that meant "off", and refused in one line otherwise (``source``: the
         checkpoint the config is from, for that line)."""
         d = _without_removed(d, source)
-        d = checked_fields(PolicyConfig, {"state_noise": 0.0, "image_shift": 0, "action_head": "flow", **d}, "model")  # came later
+        d = checked_fields(
+            PolicyConfig, {"state_noise": 0.0, "image_shift": 0, "action_head": "flow", **d}, "model"
+        )  # came later
         im = checked_fields(
             ImageConfig, {"stem": "linear", "pool": "attention", **d["image"]}, "model.image"
         )  # came later
