@@ -82,20 +82,21 @@ def _base_config() -> dict:
 
 
 def test_configs_with_the_removed_options_off_load_as_before():
-    """actions / image_shift / image.keypoints were removed (they did not help: docs/demo.md); older configs hold
-    them, and with the values that meant "off" they load unchanged."""
+    """actions / image.keypoints were removed (they did not help: docs/demo.md); older configs hold them, and with
+    the values that meant "off" they load unchanged. The shipped bases also hold image_shift (an option again)."""
     model = _base_config()["model"]
     assert (model["actions"], model["image_shift"], model["image"]["keypoints"]) == ("absolute", 0, 0)
     cfg = PolicyConfig.from_dict(model)
     assert cfg.name == model["name"] and "actions" not in cfg.to_dict() and "keypoints" not in cfg.to_dict()["image"]
+    assert cfg.image_shift == 0
     tiny = get_policy_preset("tiny")
     old = tiny.to_dict()
-    old.update(actions="absolute", image_shift=0)
+    old.update(actions="absolute")
     old["image"]["keypoints"] = 0
     assert PolicyConfig.from_dict(old) == tiny
     assert old["actions"] == "absolute" and old["image"]["keypoints"] == 0  # the caller's dict is left as it was
-    old["image_shift"] = 4  # training-only augmentation: weights trained with it run as any others
-    assert PolicyConfig.from_dict(old) == tiny
+    old["image_shift"] = 4  # training-only augmentation: kept, so that a fine-tune of this checkpoint keeps it
+    assert PolicyConfig.from_dict(old) == dataclasses.replace(tiny, image_shift=4)
 
 
 @pytest.mark.parametrize(

@@ -66,13 +66,12 @@ REMOVED_OPTIONS: tuple[tuple[str | None, str, object, str], ...] = (
     (None, "actions", "absolute", "--actions {}"),
     ("image", "keypoints", 0, "keypoint tokens (model.image.keypoints = {})"),
 )
-TRAINING_ONLY_REMOVED = ("image_shift",)  # it affected training only: its weights run as any others
 
 
 def _without_removed(d: dict[str, Any], source: str | Path | None) -> dict[str, Any]:
     """A copy of a ``model`` config without the fields of :data:`REMOVED_OPTIONS`; a CheckpointError where one
     is on (``source`` names the checkpoint)."""
-    d = {k: dict(v) if isinstance(v, dict) else v for k, v in d.items() if k not in TRAINING_ONLY_REMOVED}
+    d = {k: dict(v) if isinstance(v, dict) else v for k, v in d.items()}
     for table, key, off, option in REMOVED_OPTIONS:
         fields = d if table is None else d.get(table)
         if not isinstance(fields, dict) or key not in fields:
