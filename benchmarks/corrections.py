@@ -12,7 +12,7 @@ choosing block, 100000..: this decides a recipe); the difference is paired over 
 
 Usage: `.venv/bin/python benchmarks/corrections.py --out DIR [--task pick_place] [--demos 100] [--more 50]
 [--seeds 0 1] [--episodes 50] [--record ID]`. Every unit is a folder: rerun with the same --out to continue.
-`--smoke`: press_button, one demonstration and one correction, a few steps, one seed, in a temporary folder.
+`--smoke`: press_button, one demonstration and one correction (taken over after 0.2 s), a few steps, one seed,\nin a temporary folder.
 On the 2-core development VM at pick_place's recipe (3,000 steps): about 11 min per fine-tune, 5 per deploy.
 """
 
@@ -76,14 +76,18 @@ def deploy(ckpt: Path, task: str, episodes: int) -> list[float]:
     return [float(e["success"]) for e in sorted(runs, key=lambda e: e["seed"])]
 
 
-def run(out: Path, task: str, demos: int, more: int, seeds: list[int], episodes: int, steps: int | None) -> dict:
+def run(
+    out: Path, task: str, demos: int, more: int, seeds: list[int], episodes: int, steps: int | None,
+    takeover: str | None = None,
+) -> dict:  # fmt: skip
     budget = BASE_BUDGETS[task]
     steps = steps or budget.finetune_steps
     rec = ("record", "--robot", "ur5e", "--task", task, "--teleop", "scripted")
     base = once(out / "demos", *rec, "--episodes", demos, "--seed", 0)
     extra = once(out / "more-demos", *rec, "--episodes", more, "--seed", demos)
     round0 = finetune(out / "round0", [base], steps, budget.freeze_stem, 0)
-    fixes = once(out / "corrections", *rec, "--policy", round0, "--episodes", more, "--seed", CORRECTION_SEED)
+    when = ["--takeover-after", takeover] if takeover else []  # None: the task's default window
+    fixes = once(out / "corrections", *rec, "--policy", round0, "--episodes", more, "--seed", CORRECTION_SEED, *when)
     report: dict = {"task": task, "demos": demos, "more": more, "steps": steps, "seeds": seeds, "episodes": episodes,
                     "round0": deploy(round0, task, episodes), "arms": {}}  # fmt: skip
     for arm, second in zip(ARMS, (extra, fixes), strict=True):
@@ -145,7 +149,8 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     if a.smoke:
         with tempfile.TemporaryDirectory() as tmp:
-            report = run(Path(tmp), "press_button", 1, 1, [0], 1, steps=3)
+            # an early takeover: a 3-step policy's states are not what the smoke run is about
+            report = run(Path(tmp), "press_button", 1, 1, [0], 1, steps=3, takeover="0.2")
     else:
         if a.out is None:
             ap.error("--out is required (or --smoke)")

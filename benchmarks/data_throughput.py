@@ -33,6 +33,7 @@ from tests.data.synth import robot_meta, write_episode  # noqa: E402
 from xr1cli.data.episode import decode_jpeg, read_episode  # noqa: E402
 from xr1cli.data.video import export_video  # noqa: E402
 from xr1cli.data.windows import WindowConfig, WindowDataset, collate_windows  # noqa: E402
+from xr1cli.train.worker_tempdir import use_short_worker_tempdir  # noqa: E402
 
 
 def main() -> None:
@@ -103,6 +104,7 @@ def measure(args: argparse.Namespace, root: Path) -> None:
 
     # 3. training windows
     cfg = WindowConfig(image_size=size, max_cameras=2)
+    use_short_worker_tempdir()  # as the training loop does: workers' sockets must fit under TMPDIR
     for workers in args.workers:
         ds = WindowDataset(root, cfg, embodiment_check=False)
         n = len(ds)

@@ -32,6 +32,7 @@ from xr1cli.train import checkpoint as ckpt
 from xr1cli.train.config import TrainConfig
 from xr1cli.train.distributed import DistInfo, all_reduce_sum, barrier, init_distributed, pick_device
 from xr1cli.train.sampler import StepSampler
+from xr1cli.train.worker_tempdir import use_short_worker_tempdir
 
 Batch = dict[str, Any]
 T = TypeVar("T")
@@ -257,6 +258,8 @@ def train(
         sampler = StepSampler(
             len(stage.dataset), cfg.batch_size, cfg.seed, start, stop, stage.sample_weights, info.rank, info.world
         )
+        if cfg.num_workers > 0:
+            use_short_worker_tempdir()
         loader = torch.utils.data.DataLoader(
             stage.dataset,
             batch_sampler=sampler,
