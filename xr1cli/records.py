@@ -1240,6 +1240,35 @@ TABLES: dict[str, Table | Line] = {
         " rollouts but succeed in {scratch-pick-place-replan50:seeds} ({scratch-pick-place-replan50:measured}). The"
         " re-planning that continues the last chunk (`guided:10`, docs/deploy.md) came out of this.",
     ),
+    # docs/base-model.md
+    "base-model-nouvmc": Line(
+        ("curve-nouvmc-1000", "curve-gap-1000", "curve-gap-train-stem"),
+        "**From the no-UVMC base** (the demo's learning curve, `docs/learning_curve.png`): `xr1 demo --uvmc none`'s"
+        " recipe (`--freeze-stem`, 1,000 steps) gives {curve-nouvmc-1000:seeds} for training seeds 0-2"
+        " ({curve-nouvmc-1000:pooled}; {curve-nouvmc-1000:measured}) where the XR-1 base gives the `make demo` row"
+        " above on the same seeds: {curve-gap-1000:result} paired; with the stem trained (seed 0)"
+        " {curve-gap-train-stem:cell.nouvmc} vs {curve-gap-train-stem:cell.xr1} ({curve-gap-train-stem:measured}). One"
+        " pretraining run per base, and the two differ by the UVMC targets and by the stage-1-initialised expert the"
+        " XR-1 base was pretrained with.",
+    ),
+    "base-model-every-weight": Line(
+        ("scratch-press-button",),
+        "Fine-tuning every weight of the base, the paper's stage 3 (`xr1 demo` without `--fresh-expert`, seed 0: the"
+        " first row below), did worse on press_button than the three-stage recipe, which gives"
+        " {scratch-press-button:pooled} ({scratch-press-button:measured}): the base start was worse than a fresh one,"
+        " on a task that is in its data. Which part of the base does it: copies of `xr1-sim-base` with one part"
+        " re-initialized (seeded fresh weights), each fine-tuned exactly as `xr1 demo` does (the same 100"
+        " demonstrations, 1,000 steps, seed 0), 50 unseen seeds (one training seed per row, two to four runs side by"
+        " side):",
+    ),
+    "base-model-training": Line(
+        ("base-train-codes", "base-train-xr1", "base-train-nouvmc"),
+        "Mixture weights are 1 per folder (each folder an equal share of the batches, whatever its size). Stage 1 600"
+        " steps, {base-train-codes:result}; XR-1 stage 2 {base-train-xr1:result}; no-UVMC stage 2"
+        " {base-train-nouvmc:result}; wall {base-train-codes:cell.wall} / {base-train-xr1:cell.wall} /"
+        " {base-train-nouvmc:cell.wall} with up to six training jobs side by side ({base-train-xr1:measured}). Figures"
+        " of each run are in its model card.",
+    ),
 }
 
 
