@@ -1269,6 +1269,53 @@ TABLES: dict[str, Table | Line] = {
         " {base-train-nouvmc:cell.wall} with up to six training jobs side by side ({base-train-xr1:measured}). Figures"
         " of each run are in its model card.",
     ),
+    # docs/bench.md
+    "bench-quick-time": Line(
+        ("bench-quick-time",),
+        "The `--quick` row's time, measured once: **{bench-quick-time:result}** of wall time"
+        " ({bench-quick-time:cell.cpu}, XR-1 + baseline; {bench-quick-time:measured}).",
+    ),
+    "bench-why-open-drawer": Line(
+        ("scratch-press-button", "scratch-baseline-press-button"),
+        "`--jobs N` runs up to N training seeds side by side, each in a process of its own with one torch thread (on 2"
+        " cores, `--jobs 2`) and its own log (`OUT/logs/seed-S.log`; the parent prints each seed's current step): the"
+        " recordings come first and are shared, everything after them belongs to one training seed and its own"
+        " folders. Why the standard suite is open_drawer and not press_button: the demo's three-stage recipe (`xr1"
+        " demo --from-scratch`) already gives press_button {scratch-press-button:pooled} for XR-1 and"
+        " {scratch-baseline-press-button:pooled} for the baseline ({scratch-baseline-press-button:measured}), so no gap"
+        " could show there; why 300 stage-1 steps: with 60 the codes hardly train (docs/stage1.md).",
+    ),
+    "bench-standard-run": Line(
+        ("bench-standard-time",),
+        "`{bench-standard-time:command}` at commit `{bench-standard-time:commit}` (the detached-alignment stage 1), the"
+        " 2-core, 24 GiB, no-GPU development VM, one torch thread per training seed, the two seeds side by side; for"
+        " most of the run a `codes analyse`, a helper's tests and the test suite ran beside it. Wall time"
+        " **{bench-standard-time:cell.wall}** (`time`: {bench-standard-time:cell.time}, peak RSS"
+        " {bench-standard-time:cell.rss}) for the six rows (recording {bench-standard-time:cell.recording}, stage 1"
+        " {bench-standard-time:cell.stage1} per seed, then {bench-standard-time:cell.per_method} per method and seed;"
+        ' {bench-standard-time:record}). The row "baseline + stage-1 expert" was added after this run showed the'
+        " question it answers; it was trained with the same commands by hand (`pretrain --uvmc none --codes"
+        " codes-seed-S`, then the same stage 3 and deploy) into the bench folder, and is a bench row from now on. ur5e"
+        " x open_drawer, 150 scripted demonstrations, stage 1 / 2 / 3 = 300 / 100 / 1000 steps, training seeds 0 and"
+        " 1, the same unseen evaluation seeds 100000-100049 for every run:",
+    ),
+    "bench-findings": Line(
+        ("bench-xr1", "bench-baseline", "bench-baseline-stage1-expert", "bench-dt"),
+        "- **XR-1 is ahead of the no-UVMC baseline** ({bench-xr1:result} vs {bench-baseline:result}, a difference of"
+        " {bench-xr1:cell.vs_baseline} points) — but the interval, bootstrapped over only two training seeds, includes"
+        " zero: XR-1's two seeds gave {bench-xr1:seeds}.\n\n"
+        "- **The gain is not UVMC's.** The baseline given XR-1's one other advantage — its action expert initialised"
+        " from the stage-1 motion decoder, which has trained 300 steps on the same demonstrations — and no L_uvmc"
+        " reaches **{bench-baseline-stage1-expert:result}** ({bench-baseline-stage1-expert:seeds}), ahead of every"
+        " UVMC row. Against that control, XR-1 is **{bench-xr1:cell.vs_control} points**. That does not show that"
+        " L_uvmc costs success: **DT** (below) has L_uvmc in every step *and* the stage-1 expert and is within noise"
+        " of the control. What it shows is that the expert's initialisation is a large effect on its own, and that"
+        " XR-1's lead over the plain baseline cannot be credited to UVMC (the 2 x 2 below separates them). Every UVMC"
+        " row (motion-only, vision-only, w/o alignment, XR-1) is between the plain baseline and the control. **DT**"
+        " (Table 5: the stage-1 checkpoint straight to the task data with L_uvmc + L_act, 1,100 steps, no stage 2)"
+        " reaches {bench-dt:result}, within noise of the control ({bench-dt:cell.vs_control}): it too has the stage-1"
+        " expert.",
+    ),
 }
 
 
