@@ -1316,6 +1316,50 @@ TABLES: dict[str, Table | Line] = {
         " reaches {bench-dt:result}, within noise of the control ({bench-dt:cell.vs_control}): it too has the stage-1"
         " expert.",
     ),
+    # the model cards
+    "base-card-training": Line(
+        ("base-train-xr1",),
+        "- Stage 2: `xr1 pretrain --codes ../xr1-sim-codes --preset cpu --steps 2000 --seed 0` (batch 16, lr 3e-4,"
+        " cosine; the action expert initialised from stage 1's motion decoder): {base-train-xr1:result}"
+        " ({base-train-xr1:cell.wall} wall with other training jobs beside it), peak RSS {base-train-xr1:cell.rss};"
+        " 32,000 samples = 0.15 passes over the mix. Final (step 2000): {base-train-xr1:cell.final}.\n\n"
+        "- Machine: the 2-core, 24 GiB, no-GPU development VM, {base-train-xr1:measured}, one torch thread per run.",
+    ),
+    "base-card-limits": Line(
+        (
+            "fresh-every-weight",
+            "fresh-expert",
+            "freeze-pick-place-stem-frozen",
+            "freeze-pick-place-stem-trained",
+            "task-stack",
+            "task-handover",
+        ),
+        "- **Fine-tuning every weight** (the paper's stage 3) reached {fresh-every-weight:seeds} on press_button where a"
+        " fresh expert reached {fresh-expert:seeds} (docs/base-model.md; {fresh-every-weight:measured} and"
+        " {fresh-expert:measured}); hence `--fresh-expert`. `--freeze-stem` is right for press_button (the `make demo`"
+        " row above) and wrong for pick_place ({freeze-pick-place-stem-frozen:seeds} against"
+        " {freeze-pick-place-stem-trained:seeds} with the stem trained; {freeze-pick-place-stem-frozen:measured} and"
+        " {freeze-pick-place-stem-trained:measured}).\n\n"
+        "- pick_place, stack and handover stay below 80 % at their budgets (pick_place: the table above; stack"
+        " {task-stack:pooled}, handover {task-handover:pooled}); 96-px cameras limit precise grasps.",
+    ),
+    "nouvmc-card-training": Line(
+        ("base-train-nouvmc",),
+        "`xr1 pretrain --uvmc none --preset cpu --steps 2000 --seed 0` (batch 16, lr 3e-4, cosine; a randomly"
+        " initialised action expert): {base-train-nouvmc:result} ({base-train-nouvmc:cell.wall} wall with other"
+        " training jobs beside it), peak RSS {base-train-nouvmc:cell.rss}. Final (step 2000):"
+        " {base-train-nouvmc:cell.final}. Machine: the 2-core no-GPU development VM, {base-train-nouvmc:measured}, one"
+        " torch thread.",
+    ),
+    "codes-card-training": Line(
+        ("base-train-codes", "stage1-perplexity"),
+        "`xr1 learn-codes --preset cpu --steps 600 --seed 0` on the 12 folders (the alignment gradient detached from"
+        " the motion branch, the `cpu` preset's default): {base-train-codes:result} ({base-train-codes:cell.wall} wall"
+        " with other training jobs beside it), peak RSS {base-train-codes:cell.rss}, the 2-core no-GPU development VM,"
+        " {base-train-codes:measured}. The codebook quantized from step 60. Final: {base-train-codes:cell.final}; last"
+        " logged batch motion usage {stage1-perplexity:cell.motion_usage} / perplexity {stage1-perplexity:result},"
+        " vision {stage1-perplexity:cell.vision_usage} / {stage1-perplexity:cell.vision_perplexity}.",
+    ),
 }
 
 
