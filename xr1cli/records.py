@@ -1430,7 +1430,12 @@ FIGURE_DOCS = (
     "docs/hardware.md",
     "docs/piper.md",
     "docs/results.md",
+    "docs/base-model.md",
+    "docs/bench.md",
     "README.md",
+    "checkpoints/xr1-sim-base/README.md",
+    "checkpoints/xr1-sim-base-nouvmc/README.md",
+    "checkpoints/xr1-sim-codes/README.md",
 )
 # What a measured figure looks like: a time, a rate, a size, a count of successes, a ratio, a force, a percentage
 # (not the level of a confidence interval: "95 % CI", "95 % interval"; not a torque gain: "80 N·m/rad").
