@@ -1240,6 +1240,126 @@ TABLES: dict[str, Table | Line] = {
         " rollouts but succeed in {scratch-pick-place-replan50:seeds} ({scratch-pick-place-replan50:measured}). The"
         " re-planning that continues the last chunk (`guided:10`, docs/deploy.md) came out of this.",
     ),
+    # docs/base-model.md
+    "base-model-nouvmc": Line(
+        ("curve-nouvmc-1000", "curve-gap-1000", "curve-gap-train-stem"),
+        "**From the no-UVMC base** (the demo's learning curve, `docs/learning_curve.png`): `xr1 demo --uvmc none`'s"
+        " recipe (`--freeze-stem`, 1,000 steps) gives {curve-nouvmc-1000:seeds} for training seeds 0-2"
+        " ({curve-nouvmc-1000:pooled}; {curve-nouvmc-1000:measured}) where the XR-1 base gives the `make demo` row"
+        " above on the same seeds: {curve-gap-1000:result} paired; with the stem trained (seed 0)"
+        " {curve-gap-train-stem:cell.nouvmc} vs {curve-gap-train-stem:cell.xr1} ({curve-gap-train-stem:measured}). One"
+        " pretraining run per base, and the two differ by the UVMC targets and by the stage-1-initialised expert the"
+        " XR-1 base was pretrained with.",
+    ),
+    "base-model-every-weight": Line(
+        ("scratch-press-button",),
+        "Fine-tuning every weight of the base, the paper's stage 3 (`xr1 demo` without `--fresh-expert`, seed 0: the"
+        " first row below), did worse on press_button than the three-stage recipe, which gives"
+        " {scratch-press-button:pooled} ({scratch-press-button:measured}): the base start was worse than a fresh one,"
+        " on a task that is in its data. Which part of the base does it: copies of `xr1-sim-base` with one part"
+        " re-initialized (seeded fresh weights), each fine-tuned exactly as `xr1 demo` does (the same 100"
+        " demonstrations, 1,000 steps, seed 0), 50 unseen seeds (one training seed per row, two to four runs side by"
+        " side):",
+    ),
+    "base-model-training": Line(
+        ("base-train-codes", "base-train-xr1", "base-train-nouvmc"),
+        "Mixture weights are 1 per folder (each folder an equal share of the batches, whatever its size). Stage 1 600"
+        " steps, {base-train-codes:result}; XR-1 stage 2 {base-train-xr1:result}; no-UVMC stage 2"
+        " {base-train-nouvmc:result}; wall {base-train-codes:cell.wall} / {base-train-xr1:cell.wall} /"
+        " {base-train-nouvmc:cell.wall} with up to six training jobs side by side ({base-train-xr1:measured}). Figures"
+        " of each run are in its model card.",
+    ),
+    # docs/bench.md
+    "bench-quick-time": Line(
+        ("bench-quick-time",),
+        "The `--quick` row's time, measured once: **{bench-quick-time:result}** of wall time"
+        " ({bench-quick-time:cell.cpu}, XR-1 + baseline; {bench-quick-time:measured}).",
+    ),
+    "bench-why-open-drawer": Line(
+        ("scratch-press-button", "scratch-baseline-press-button"),
+        "`--jobs N` runs up to N training seeds side by side, each in a process of its own with one torch thread (on 2"
+        " cores, `--jobs 2`) and its own log (`OUT/logs/seed-S.log`; the parent prints each seed's current step): the"
+        " recordings come first and are shared, everything after them belongs to one training seed and its own"
+        " folders. Why the standard suite is open_drawer and not press_button: the demo's three-stage recipe (`xr1"
+        " demo --from-scratch`) already gives press_button {scratch-press-button:pooled} for XR-1 and"
+        " {scratch-baseline-press-button:pooled} for the baseline ({scratch-baseline-press-button:measured}), so no gap"
+        " could show there; why 300 stage-1 steps: with 60 the codes hardly train (docs/stage1.md).",
+    ),
+    "bench-standard-run": Line(
+        ("bench-standard-time",),
+        "`{bench-standard-time:command}` at commit `{bench-standard-time:commit}` (the detached-alignment stage 1), the"
+        " 2-core, 24 GiB, no-GPU development VM, one torch thread per training seed, the two seeds side by side; for"
+        " most of the run a `codes analyse`, a helper's tests and the test suite ran beside it. Wall time"
+        " **{bench-standard-time:cell.wall}** (`time`: {bench-standard-time:cell.time}, peak RSS"
+        " {bench-standard-time:cell.rss}) for the six rows (recording {bench-standard-time:cell.recording}, stage 1"
+        " {bench-standard-time:cell.stage1} per seed, then {bench-standard-time:cell.per_method} per method and seed;"
+        ' {bench-standard-time:record}). The row "baseline + stage-1 expert" was added after this run showed the'
+        " question it answers; it was trained with the same commands by hand (`pretrain --uvmc none --codes"
+        " codes-seed-S`, then the same stage 3 and deploy) into the bench folder, and is a bench row from now on. ur5e"
+        " x open_drawer, 150 scripted demonstrations, stage 1 / 2 / 3 = 300 / 100 / 1000 steps, training seeds 0 and"
+        " 1, the same unseen evaluation seeds 100000-100049 for every run:",
+    ),
+    "bench-findings": Line(
+        ("bench-xr1", "bench-baseline", "bench-baseline-stage1-expert", "bench-dt"),
+        "- **XR-1 is ahead of the no-UVMC baseline** ({bench-xr1:result} vs {bench-baseline:result}, a difference of"
+        " {bench-xr1:cell.vs_baseline} points) — but the interval, bootstrapped over only two training seeds, includes"
+        " zero: XR-1's two seeds gave {bench-xr1:seeds}.\n\n"
+        "- **The gain is not UVMC's.** The baseline given XR-1's one other advantage — its action expert initialised"
+        " from the stage-1 motion decoder, which has trained 300 steps on the same demonstrations — and no L_uvmc"
+        " reaches **{bench-baseline-stage1-expert:result}** ({bench-baseline-stage1-expert:seeds}), ahead of every"
+        " UVMC row. Against that control, XR-1 is **{bench-xr1:cell.vs_control} points**. That does not show that"
+        " L_uvmc costs success: **DT** (below) has L_uvmc in every step *and* the stage-1 expert and is within noise"
+        " of the control. What it shows is that the expert's initialisation is a large effect on its own, and that"
+        " XR-1's lead over the plain baseline cannot be credited to UVMC (the 2 x 2 below separates them). Every UVMC"
+        " row (motion-only, vision-only, w/o alignment, XR-1) is between the plain baseline and the control. **DT**"
+        " (Table 5: the stage-1 checkpoint straight to the task data with L_uvmc + L_act, 1,100 steps, no stage 2)"
+        " reaches {bench-dt:result}, within noise of the control ({bench-dt:cell.vs_control}): it too has the stage-1"
+        " expert.",
+    ),
+    # the model cards
+    "base-card-training": Line(
+        ("base-train-xr1",),
+        "- Stage 2: `xr1 pretrain --codes ../xr1-sim-codes --preset cpu --steps 2000 --seed 0` (batch 16, lr 3e-4,"
+        " cosine; the action expert initialised from stage 1's motion decoder): {base-train-xr1:result}"
+        " ({base-train-xr1:cell.wall} wall with other training jobs beside it), peak RSS {base-train-xr1:cell.rss};"
+        " 32,000 samples = 0.15 passes over the mix. Final (step 2000): {base-train-xr1:cell.final}.\n\n"
+        "- Machine: the 2-core, 24 GiB, no-GPU development VM, {base-train-xr1:measured}, one torch thread per run.",
+    ),
+    "base-card-limits": Line(
+        (
+            "fresh-every-weight",
+            "fresh-expert",
+            "freeze-pick-place-stem-frozen",
+            "freeze-pick-place-stem-trained",
+            "task-stack",
+            "task-handover",
+        ),
+        "- **Fine-tuning every weight** (the paper's stage 3) reached {fresh-every-weight:seeds} on press_button where a"
+        " fresh expert reached {fresh-expert:seeds} (docs/base-model.md; {fresh-every-weight:measured} and"
+        " {fresh-expert:measured}); hence `--fresh-expert`. `--freeze-stem` is right for press_button (the `make demo`"
+        " row above) and wrong for pick_place ({freeze-pick-place-stem-frozen:seeds} against"
+        " {freeze-pick-place-stem-trained:seeds} with the stem trained; {freeze-pick-place-stem-frozen:measured} and"
+        " {freeze-pick-place-stem-trained:measured}).\n\n"
+        "- pick_place, stack and handover stay below 80 % at their budgets (pick_place: the table above; stack"
+        " {task-stack:pooled}, handover {task-handover:pooled}); 96-px cameras limit precise grasps.",
+    ),
+    "nouvmc-card-training": Line(
+        ("base-train-nouvmc",),
+        "`xr1 pretrain --uvmc none --preset cpu --steps 2000 --seed 0` (batch 16, lr 3e-4, cosine; a randomly"
+        " initialised action expert): {base-train-nouvmc:result} ({base-train-nouvmc:cell.wall} wall with other"
+        " training jobs beside it), peak RSS {base-train-nouvmc:cell.rss}. Final (step 2000):"
+        " {base-train-nouvmc:cell.final}. Machine: the 2-core no-GPU development VM, {base-train-nouvmc:measured}, one"
+        " torch thread.",
+    ),
+    "codes-card-training": Line(
+        ("base-train-codes", "stage1-perplexity"),
+        "`xr1 learn-codes --preset cpu --steps 600 --seed 0` on the 12 folders (the alignment gradient detached from"
+        " the motion branch, the `cpu` preset's default): {base-train-codes:result} ({base-train-codes:cell.wall} wall"
+        " with other training jobs beside it), peak RSS {base-train-codes:cell.rss}, the 2-core no-GPU development VM,"
+        " {base-train-codes:measured}. The codebook quantized from step 60. Final: {base-train-codes:cell.final}; last"
+        " logged batch motion usage {stage1-perplexity:cell.motion_usage} / perplexity {stage1-perplexity:result},"
+        " vision {stage1-perplexity:cell.vision_usage} / {stage1-perplexity:cell.vision_perplexity}.",
+    ),
 }
 
 
@@ -1310,7 +1430,12 @@ FIGURE_DOCS = (
     "docs/hardware.md",
     "docs/piper.md",
     "docs/results.md",
+    "docs/base-model.md",
+    "docs/bench.md",
     "README.md",
+    "checkpoints/xr1-sim-base/README.md",
+    "checkpoints/xr1-sim-base-nouvmc/README.md",
+    "checkpoints/xr1-sim-codes/README.md",
 )
 # What a measured figure looks like: a time, a rate, a size, a count of successes, a ratio, a force, a percentage
 # (not the level of a confidence interval: "95 % CI", "95 % interval"; not a torque gain: "80 N·m/rad").
