@@ -33,7 +33,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
 import tempfile
 import time
@@ -185,16 +184,14 @@ def table(results: dict[str, dict]) -> str:
 
 def tiny_checkpoint(root: Path) -> Path:
     """Two recorded press_button episodes and two pretraining steps of the tiny preset (no stage 1)."""
-    env = {**os.environ, "MUJOCO_GL": "egl"}
-
-    def xr1(*argv: object) -> None:
-        cmd = [sys.executable, "-m", "xr1cli.cli.main", *map(str, argv)]
-        subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL, check=True)
+    from benchmarks._xr1 import in_process, xr1
 
     data, out = root / "data", root / "tiny"
-    xr1("record", "--robot", "ur5e", "--task", "press_button", "--teleop", "scripted", "--episodes", 2,
-        "--camera-size", 32, "--out", data)  # fmt: skip
-    xr1("pretrain", "--data", data, "--uvmc", "none", "--preset", "tiny", "--steps", 2, "--out", out, "--no-progress")
+    with in_process():
+        xr1("record", "--robot", "ur5e", "--task", "press_button", "--teleop", "scripted", "--episodes", 2,
+            "--camera-size", 32, "--out", data)  # fmt: skip
+        xr1("pretrain", "--data", data, "--uvmc", "none", "--preset", "tiny", "--steps", 2, "--out", out,
+            "--no-progress")  # fmt: skip
     return out
 
 

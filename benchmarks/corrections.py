@@ -20,9 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import shutil
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -31,6 +29,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from benchmarks._xr1 import in_process, xr1  # noqa: E402
 from xr1cli.benchsuite import paired_difference  # noqa: E402
 from xr1cli.cli.demo import BASE_BUDGETS  # noqa: E402
 from xr1cli.deploy.evaluate import CHOOSING_EVAL_SEED  # noqa: E402
@@ -40,13 +39,6 @@ ROOT = Path(__file__).resolve().parents[1]
 BASE = ROOT / "checkpoints" / "xr1-sim-base"
 CORRECTION_SEED = 1000  # below both evaluation blocks, apart from the demonstrations' seeds
 ARMS = ("demos", "corrections")
-
-
-def xr1(*argv: object) -> None:
-    """One xr1 command in its own process, its output hidden."""
-    env = {**os.environ, "MUJOCO_GL": "egl"}
-    cmd = [sys.executable, "-m", "xr1cli.cli.main", *map(str, argv)]
-    subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL, check=True)
 
 
 def once(folder: Path, *argv: object) -> Path:
@@ -148,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--smoke", action="store_true")
     a = ap.parse_args(argv)
     if a.smoke:
-        with tempfile.TemporaryDirectory() as tmp:
+        with tempfile.TemporaryDirectory() as tmp, in_process():
             # an early takeover: a 3-step policy's states are not what the smoke run is about
             report = run(Path(tmp), "press_button", 1, 1, [0], 1, steps=3, takeover="0.2")
     else:

@@ -24,25 +24,27 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
 import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
 
-from xr1cli.cli.demo import BASE_MODELS, DemoPlan, demo_steps
-from xr1cli.deploy.results import wilson_interval
-from xr1cli.train.checkpoint import KEPT_DIR
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks._xr1 import in_process  # noqa: E402
+from benchmarks._xr1 import xr1 as run_xr1  # noqa: E402
+from xr1cli.cli.demo import BASE_MODELS, DemoPlan, demo_steps  # noqa: E402
+from xr1cli.deploy.results import wilson_interval  # noqa: E402
+from xr1cli.train.checkpoint import KEPT_DIR  # noqa: E402
 
 LABELS = {"both": "XR-1", "none": "baseline (--uvmc none)"}
 
 
 def xr1(argv: tuple[str, ...] | list[str]) -> float:
-    """Run one xr1 command in its own process, output hidden; its wall seconds."""
+    """Run one xr1 command (in its own process, unless --smoke), output hidden; its wall seconds."""
     start = time.perf_counter()
-    env = {**os.environ, "MUJOCO_GL": "egl"}
-    subprocess.run([sys.executable, "-m", "xr1cli.cli.main", *argv], env=env, stdout=subprocess.DEVNULL, check=True)
+    run_xr1(*argv)
     return time.perf_counter() - start
 
 
@@ -188,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
     if not a.smoke:
         return run(a, a.out)
     a.methods, a.seeds, a.keep_every = a.methods[-1:], a.seeds[:1], 10  # the baseline: no stage 1, the quickest
-    with tempfile.TemporaryDirectory(prefix="xr1-smoke-curve-") as tmp:
+    with tempfile.TemporaryDirectory(prefix="xr1-smoke-curve-") as tmp, in_process():
         return run(a, Path(tmp))
 
 

@@ -14,15 +14,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import re
 import shlex
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks._xr1 import in_process, xr1  # noqa: E402
 
 TASKS = ("press_button", "pick_place", "stack", "open_drawer")
 FRESH_SEED = 300_000
@@ -32,14 +32,22 @@ CHECK = re.compile(
 )
 
 
-def xr1(*argv: object) -> None:
-    env = {**os.environ, "MUJOCO_GL": "egl"}
-    subprocess.run([sys.executable, "-m", "xr1cli.cli.main", *map(str, argv)], env=env, check=True)
-
-
 def record_once(folder: Path, task: str, episodes: int, seed: int) -> Path:
     if not (folder / ".done").exists():
-        xr1("record", "--robot", "ur5e", "--task", task, "--episodes", episodes, "--seed", seed, "--out", folder)
+        xr1(
+            "record",
+            "--robot",
+            "ur5e",
+            "--task",
+            task,
+            "--episodes",
+            episodes,
+            "--seed",
+            seed,
+            "--out",
+            folder,
+            show=True,
+        )
         (folder / ".done").write_text("")
     return folder
 
@@ -69,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--smoke", action="store_true", help="tiny preset, one episode, a few steps")
     a = ap.parse_args(argv[: argv.index("--")] if "--" in argv else argv)
     if a.smoke:  # everything in a temporary folder, removed at the end
-        with tempfile.TemporaryDirectory() as tmp:
+        with tempfile.TemporaryDirectory() as tmp, in_process():
             a.out, a.data = Path(tmp) / "run", Path(tmp) / "data"
             return run(a, extra)
     return run(a, extra)
@@ -83,7 +91,7 @@ def run(a: argparse.Namespace, extra: list[str]) -> int:
     if not (a.out / "code_check.json").exists():
         mix = [x for d in data for x in ("--data", d)]
         xr1("learn-codes", *mix, "--preset", preset, "--steps", steps, "--seed", a.seed, "--out", a.out,
-            "--no-progress", *extra)  # fmt: skip
+            "--no-progress", *extra, show=True)  # fmt: skip
     from xr1cli.train.code_analysis import analyse_codes
 
     report = analyse_codes(a.out, [fresh_dir])

@@ -33,8 +33,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import subprocess
 import sys
 import tempfile
 from dataclasses import dataclass
@@ -45,6 +43,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from benchmarks._xr1 import in_process, xr1  # noqa: E402
 from xr1cli.deploy.evaluate import REPORTING_EVAL_SEED  # noqa: E402
 from xr1cli.pipeline import training_done  # noqa: E402
 
@@ -79,13 +78,6 @@ class Plan:
             mix=(("press_button", "ur5e", 2),), preset="tiny", codes_steps=20, pretrain_steps=10,
             readouts=(("press_button", 2, 5, False, ("guided:10",)),), eval_episodes=1, probe_seeds=4, probe_frames=2,
         )  # fmt: skip
-
-
-def xr1(*argv: object) -> None:
-    """One xr1 command in its own process, its output hidden (kept in the folder it writes)."""
-    env = {**os.environ, "MUJOCO_GL": "egl"}
-    cmd = [sys.executable, "-m", "xr1cli.cli.main", *map(str, argv)]
-    subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL, check=True)
 
 
 def record(out: Path, task: str, robot: str, episodes: int, lit: bool) -> Path:
@@ -271,7 +263,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--smoke", action="store_true")
     a = ap.parse_args(argv)
     if a.smoke:
-        with tempfile.TemporaryDirectory() as tmp:
+        with tempfile.TemporaryDirectory() as tmp, in_process():
             report = run(Plan.smoke(), Path(tmp), [0], [0], draws=50)
     else:
         if a.out is None:
