@@ -1,4 +1,5 @@
-"""Options that make the cpu policy learn: conv image stem, grid pooling of image tokens, proprio noise."""
+"""Options that make the cpu policy learn: conv image stem, grid pooling of image tokens, proprio noise, image
+shifts."""
 
 from __future__ import annotations
 
@@ -61,23 +62,11 @@ def test_grid_pool_needs_a_square_token_count() -> None:
         bad.validate()
 
 
-def test_state_noise_perturbs_the_training_state_reproducibly() -> None:
-    from xr1cli.models.policy.model import XR1Policy
-    from xr1cli.train.distributed import DistInfo
-    from xr1cli.train.loop import StepContext
-    from xr1cli.train.stage2 import PolicyLoss
-
-    cfg = get_policy_preset("tiny")
-    seen: list[torch.Tensor] = []
-
-    class Spy(XR1Policy):
-        def forward(self, batch, noise, time, targets=None):  # type: ignore[no-untyped-def]
-            seen.append(batch["state"].clone())
-            return super().forward(batch, noise, time, targets)
-
-    b, s = 2, cfg.image.image_size
-    batch = {
-        "image_t": torch.zeros(b, 2, 3, s, s),
+def _loss_batch(cfg: PolicyConfig, b: int) -> dict:
+    """A training batch of the tiny preset: random camera images, zero state and actions, 7 valid dims."""
+    s = cfg.image.image_size
+    return {
+        "image_t": torch.rand(b, 2, 3, s, s, generator=torch.Generator().manual_seed(1)) * 2 - 1,
         "camera_mask": torch.ones(b, 2, dtype=torch.bool),
         "instruction": ["press the red button"] * b,
         "state": torch.zeros(b, cfg.max_dim),
@@ -87,10 +76,44 @@ def test_state_noise_perturbs_the_training_state_reproducibly() -> None:
         "state_mask": torch.arange(cfg.max_dim)[None].expand(b, -1) < 7,
         "has_actions": torch.ones(b, dtype=torch.bool),
     }
-    ctx = StepContext(3, 0, b, DistInfo(), torch.device("cpu"))
-    for noise in (0.0, 0.3, 0.3):
-        PolicyLoss(None)(Spy(dataclasses.replace(cfg, state_noise=noise), ["press"]), batch, ctx)
-    clean, noisy, again = seen
+
+
+def _seen_in_training(configs: list[PolicyConfig], batch: dict, key: str) -> list[torch.Tensor]:
+    """``batch[key]`` as the model's forward pass received it from PolicyLoss, once per config (step 3, seed 0)."""
+    from xr1cli.models.policy.model import XR1Policy
+    from xr1cli.train.distributed import DistInfo
+    from xr1cli.train.loop import StepContext
+    from xr1cli.train.stage2 import PolicyLoss
+
+    seen: list[torch.Tensor] = []
+
+    class Spy(XR1Policy):
+        def forward(self, batch, noise, time, targets=None):  # type: ignore[no-untyped-def]
+            seen.append(batch[key].clone())
+            return super().forward(batch, noise, time, targets)
+
+    ctx = StepContext(3, 0, len(batch["state"]), DistInfo(), torch.device("cpu"))
+    for cfg in configs:
+        PolicyLoss(None)(Spy(cfg, ["press"]), batch, ctx)
+    return seen
+
+
+def test_state_noise_perturbs_the_training_state_reproducibly() -> None:
+    cfg = get_policy_preset("tiny")
+    batch = _loss_batch(cfg, 2)
+    configs = [dataclasses.replace(cfg, state_noise=noise) for noise in (0.0, 0.3, 0.3)]
+    clean, noisy, again = _seen_in_training(configs, batch, "state")
     assert torch.equal(clean, batch["state"])
     assert torch.equal(noisy, again)  # drawn from (seed, step): a resumed run sees the same noise
     assert 0.1 < noisy[:, :7].std() < 0.6 and torch.equal(noisy[:, 7:], clean[:, 7:])  # padded dims stay zero
+
+
+def test_image_shift_moves_the_training_images_reproducibly() -> None:
+    cfg = get_policy_preset("tiny")
+    batch = _loss_batch(cfg, 3)
+    configs = [dataclasses.replace(cfg, image_shift=shift) for shift in (0, 4, 4)]
+    clean, moved, again = _seen_in_training(configs, batch, "image_t")
+    assert torch.equal(clean, batch["image_t"])
+    assert torch.equal(moved, again)  # drawn from (seed, step): a resumed run sees the same shifts
+    changed = (moved != clean).flatten(2).any(-1)  # (B, K): which images moved
+    assert int(changed.sum()) >= 4  # a shift of (0, 0) leaves an image in place 1 time in 81

@@ -1,4 +1,5 @@
-"""`--image-shift PX`: training batches see each camera image moved by up to PX pixels, inference sees it as is."""
+"""`--image-shift PX`: training batches see each camera image moved by up to PX pixels, inference sees it as is
+(what PolicyLoss does with it: tests/policy/test_learning_options.py)."""
 
 from __future__ import annotations
 
@@ -33,42 +34,6 @@ def test_offsets_cover_every_shift_and_repeat_with_the_seed() -> None:
     a = shift_offsets(2000, 3, torch.Generator().manual_seed(5))
     assert torch.equal(a, shift_offsets(2000, 3, torch.Generator().manual_seed(5)))
     assert set(a.flatten().tolist()) == set(range(7))
-
-
-def test_the_policy_loss_shifts_training_images_reproducibly() -> None:
-    from xr1cli.models.policy.model import XR1Policy
-    from xr1cli.train.distributed import DistInfo
-    from xr1cli.train.loop import StepContext
-    from xr1cli.train.stage2 import PolicyLoss
-
-    cfg = get_policy_preset("tiny")
-    seen: list[torch.Tensor] = []
-
-    class Spy(XR1Policy):
-        def forward(self, batch, noise, time, targets=None):  # type: ignore[no-untyped-def]
-            seen.append(batch["image_t"].clone())
-            return super().forward(batch, noise, time, targets)
-
-    b, s = 3, cfg.image.image_size
-    batch = {
-        "image_t": torch.rand(b, 2, 3, s, s, generator=torch.Generator().manual_seed(1)) * 2 - 1,
-        "camera_mask": torch.ones(b, 2, dtype=torch.bool),
-        "instruction": ["press the red button"] * b,
-        "state": torch.zeros(b, cfg.max_dim),
-        "actions": torch.zeros(b, cfg.chunk, cfg.max_dim),
-        "action_time_mask": torch.ones(b, cfg.chunk, dtype=torch.bool),
-        "dim_mask": torch.arange(cfg.max_dim)[None].expand(b, -1) < 7,
-        "state_mask": torch.arange(cfg.max_dim)[None].expand(b, -1) < 7,
-        "has_actions": torch.ones(b, dtype=torch.bool),
-    }
-    ctx = StepContext(3, 0, b, DistInfo(), torch.device("cpu"))
-    for shift in (0, 4, 4):
-        PolicyLoss(None)(Spy(dataclasses.replace(cfg, image_shift=shift), ["press"]), batch, ctx)
-    clean, moved, again = seen
-    assert torch.equal(clean, batch["image_t"])
-    assert torch.equal(moved, again)  # drawn from (seed, step): a resumed run sees the same shifts
-    changed = (moved != clean).flatten(2).any(-1)  # (B, K): which images moved
-    assert int(changed.sum()) >= 4  # a shift of (0, 0) leaves an image in place 1 time in 81
 
 
 def test_the_shift_is_checked_and_old_configs_have_none() -> None:
