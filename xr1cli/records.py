@@ -595,6 +595,19 @@ TABLES: dict[str, Table | Line] = {
         ),
     ),
     # docs/stage1.md
+    "stage1-choosing": Table(
+        tuple(f"stage1-choosing-{r}" for r in ("b", "b1200", "f", "c", "h", "j")),
+        (
+            Column("run", lambda r, link: r.get("cells", {}).get("run") or r["label"]),
+            field("alignment"),
+            field("train_front", "front camera: constant positions, entries (median), sequences"),
+            field("train_wrist", "wrist camera"),
+            field("train_motion", "motion"),
+            field("fresh_constant", "fresh front: constant, sequences"),
+            field("grad", "grad into the vision encoder at step 200: align / recon"),
+            measured_column(),
+        ),
+    ),
     "stage1-levers": Table(
         STAGE1_CHOOSING_IDS,
         (
