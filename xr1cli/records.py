@@ -595,6 +595,10 @@ TABLES: dict[str, Table | Line] = {
         ),
     ),
     # docs/stage1.md
+    "stage1-bench": Table(
+        ("stage1-bench-cpu", "stage1-step-adhoc", "stage1-bench-learn-8", "stage1-bench-tiny-5"),
+        (field("what", "command"), field("summary", "result"), measured_column()),
+    ),
     "stage1-choosing": Table(
         tuple(f"stage1-choosing-{r}" for r in ("b", "b1200", "f", "c", "h", "j")),
         (
