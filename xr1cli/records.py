@@ -599,6 +599,18 @@ TABLES: dict[str, Table | Line] = {
         ("stage1-bench-cpu", "stage1-step-adhoc", "stage1-bench-learn-8", "stage1-bench-tiny-5"),
         (field("what", "command"), field("summary", "result"), measured_column()),
     ),
+    "stage1-collapse": Line(
+        ("stage1-collapse-400",),
+        "**Collapse, measured {stage1-collapse-400:date}.** The base model's stage 1 (`cpu` preset, 400 steps on the"
+        ' 12-pairing mix of docs/base-model.md) was "{stage1-collapse-400:cell.summary}", yet from step 200 on every'
+        " logged batch used exactly {stage1-collapse-400:cell.entries} entries on both branches, perplexity"
+        " {stage1-collapse-400:value} ({stage1-collapse-400:record}): one entry per code position for all 16 samples"
+        " of a batch, so the codes did not depend on the input. Stage 2 then regressed them almost perfectly from the"
+        " first hundreds of steps ({stage1-collapse-400:cell.stage2}): targets a constant could fit. The demo's"
+        ' 60-step stage 1 of the same day was near the same point (perplexity 14.9 / 13.6). An "active" codebook'
+        " is therefore not a learned one. Since then the stage-1 summary and the demo's summary say `COLLAPSED (...)`"
+        " when a logged batch used no more entries than one sample has code positions (`quantizer.collapse_note`).",
+    ),
     "stage1-choosing": Table(
         tuple(f"stage1-choosing-{r}" for r in ("b", "b1200", "f", "c", "h", "j")),
         (
