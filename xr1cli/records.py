@@ -611,6 +611,15 @@ TABLES: dict[str, Table | Line] = {
         " is therefore not a learned one. Since then the stage-1 summary and the demo's summary say `COLLAPSED (...)`"
         " when a logged batch used no more entries than one sample has code positions (`quantizer.collapse_note`).",
     ),
+    "stage1-choosing-setup": Line(
+        ("stage1-choosing-f",),
+        "**What moves the vision codes, measured {stage1-choosing-f:date}** (choosing runs; the 4 ur5e tasks"
+        " press_button, pick_place, stack, open_drawer, 40 scripted episodes each, seeds 0-39; `cpu` preset, 300 steps"
+        " of batch 16, training seed 0; the code check on its 512 training windows, and the front camera's codes on"
+        " the 30 fresh press_button episodes above; the 2-core VM with three to four other jobs beside each run,"
+        " {stage1-choosing-f:cell.wall} a run). One training seed each: these chose what to try next, they are not a"
+        " comparison with intervals.",
+    ),
     "stage1-choosing": Table(
         tuple(f"stage1-choosing-{r}" for r in ("b", "b1200", "f", "c", "h", "j")),
         (
