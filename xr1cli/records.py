@@ -650,6 +650,48 @@ TABLES: dict[str, Table | Line] = {
             measured_column(),
         ),
     ),
+    "stage1-levers-findings": Line(
+        ("stage1-base-recipe-1500", "stage1-choosing-c1"),
+        "What they say: (1) **the commitment pull was what held the vision codes still**: with the VQ beta at 0.05"
+        " instead of 0.25 the front camera's codes have one constant position where the default has four (K3 against"
+        " B), and the motion codes twice the entries per position; the reconstruction's gradient into the vision"
+        " encoder was 0.015-0.07 against the commitment's 0.4-0.8 at beta 0.25. (2) Hiding three quarters of o_t"
+        " from the decoder (K1) halves the constant positions; hiding all of it (K4) does no better, and a ten times"
+        " higher learning rate collapses the vision codes completely even so (K2). (3) The usage term helps only in"
+        " its final form: as a batch entropy (K5, K6) it rewarded undecided codes, and pooled over both cameras (K7,"
+        " K8) the wrist camera's varied codes satisfied it while the front camera's stayed constant (K7: 8 of 13"
+        " positions constant on the fresh windows). Per camera slot, as a mutual information (K12, K15), **no"
+        " position is constant** on the fresh windows: 2-6 entries per position, median 4, with the beta at 0.05 on"
+        " both branches (K15). (4) The `distance` posterior still pulls the vision codes to the most common motion"
+        " entry (K14: 7 of 13 constant), with the usage term too (K16: 10 of 13). With training seed 1 the same"
+        " recipe again has no constant position (3-8 entries per position, K15s1) where the former defaults have 5"
+        " of 13 (Bs1). **Since 2026-12-25 K15's options are the `cpu` preset's defaults** (`--context-drop 0.75"
+        " --vq-beta 0.05 --vision-usage-weight 1.0`; `tiny` and the paper-size presets keep the paper's VQ terms and"
+        " decoder); `--context-drop 0 --vq-beta 0.25 --vision-usage-weight 0` restores the former ones. (5) At four"
+        " times the steps (1,200) the same recipe gives the front camera's codes **23-29 entries at every position**"
+        " (median 26) and 587 sequences on the fresh windows, the motion codes 13-21 (K15L), where the former"
+        " defaults had 6 of 13 positions constant and 12 sequences (B1200). At the base model's recipe (the 12"
+        " pairings of docs/base-model.md, 1,080 demonstrations, 600 steps: the last row) the new defaults leave 2 of"
+        " 13 front-camera positions constant on the fresh windows (1-6 entries per position, median 4; motion 4-23):"
+        " on that larger mix 600 steps are not enough. At 1,500 steps ({stage1-base-recipe-1500:cell.wall} of wall"
+        " time on the 2-core VM) no position of either branch is constant on the fresh windows: the front camera's"
+        " codes use 10-25 entries per position (median 16, 859 sequences), the motion codes 16-23; on the run's"
+        " training windows 30-44 for the front camera, 32-42 for the wrist. That is the stage 1 the 2 x 2 experiment"
+        " uses (docs/bench.md) and the one the next shipped codes get. (6) None of the 300-step runs makes a"
+        " window's motion code retrieve its own vision code more than a few times as often as chance (the table's"
+        " MC->VC own-window column: over 512 windows, so 1-4 hits: noise; the 1,500-step base run"
+        " {stage1-base-recipe-1500:cell.retrieval} on the fresh windows and"
+        " {stage1-base-recipe-1500:cell.retrieval_train} on its training windows), and a vision code's nearest"
+        " neighbour in another episode agrees on the phase little more often than chance (0.31 against 0.26 for"
+        " K15L, 0.31 for B): the channel posterior aligns the distributions over channels, not the codes'"
+        " directions, which retrieval measures, and the `distance` posterior that would align directions collapses"
+        " the vision codes. (7) `--align-posterior contrastive` (each motion code against the vision codes of the"
+        " batch's other windows, InfoNCE with tau 0.1; C1) spreads the vision codes further than any other 300-step"
+        " run, 13-29 entries per position on the fresh windows (median 24) and 1,039 sequences, but retrieval stays"
+        " at {stage1-choosing-c1:cell.retrieval} chance (2 hits) and the phase agreement at 0.28 against 0.26; its"
+        " loss fell only from 2.77 (chance over a batch of 16) to about 2.4, and its gradient into the vision"
+        " encoder (8-24) was again two orders above the reconstruction's. It stays an option, not the default.",
+    ),
     # docs/policy.md
     "policy-stem": Line(
         ("stem-conv-press-button", "stem-resnet-press-button"),
