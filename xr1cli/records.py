@@ -611,6 +611,22 @@ TABLES: dict[str, Table | Line] = {
         " is therefore not a learned one. Since then the stage-1 summary and the demo's summary say `COLLAPSED (...)`"
         " when a logged batch used no more entries than one sample has code positions (`quantizer.collapse_note`).",
     ),
+    "stage1-detached-codes": Line(
+        ("stage1-detached-codes",),
+        "What the detached codes carry (`xr1 codes analyse` on the seed-0 detached run above, all 600 episodes,"
+        " 91,520 windows, vision codes of `front`; {stage1-detached-codes:cell.wall} on the VM with other jobs"
+        " beside it; {stage1-detached-codes:record}): motion codes {stage1-detached-codes:cell.motion_usage} of the"
+        " entries (perplexity 41.6, 4,902 distinct 13-code sequences), vision codes"
+        " {stage1-detached-codes:cell.vision_usage} (perplexity 22.9, 835 sequences). Nearest neighbour in another"
+        " episode of the same task and phase: MC->MC **{stage1-detached-codes:value}**, VC->VC 0.140, MC->VC"
+        " **0.029** against chance 0.045; same phase in any task: 0.511 / 0.178 / 0.073 against 0.091. Table 12:"
+        " SE.ST. 0.97 and SE.DT. 0.97–0.98 for every task, **no gap**. So after 300 steps the motion codes separate"
+        " the phases (a third of the earlier 1,100-step figure of 0.573, at about a quarter of its steps), the"
+        " vision codes a little, and a motion code's nearest vision code is no better than chance: the alignment"
+        " keeps a positive KL (≈1.1) over channel distributions but does not make the two branches' codes close in"
+        " cosine, which is what Table 12 and MC->VC measure. The `distance` posterior and lower alignment weights"
+        ' were tried on 2026-12-25 (above, "The code check"); a longer stage 1 not yet.',
+    ),
     "stage1-choosing-setup": Line(
         ("stage1-choosing-f",),
         "**What moves the vision codes, measured {stage1-choosing-f:date}** (choosing runs; the 4 ur5e tasks"
