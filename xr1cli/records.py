@@ -611,22 +611,6 @@ TABLES: dict[str, Table | Line] = {
         " is therefore not a learned one. Since then the stage-1 summary and the demo's summary say `COLLAPSED (...)`"
         " when a logged batch used no more entries than one sample has code positions (`quantizer.collapse_note`).",
     ),
-    "stage1-detached-codes": Line(
-        ("stage1-detached-codes",),
-        "What the detached codes carry (`xr1 codes analyse` on the seed-0 detached run above, all 600 episodes,"
-        " 91,520 windows, vision codes of `front`; {stage1-detached-codes:cell.wall} on the VM with other jobs"
-        " beside it; {stage1-detached-codes:record}): motion codes {stage1-detached-codes:cell.motion_usage} of the"
-        " entries (perplexity 41.6, 4,902 distinct 13-code sequences), vision codes"
-        " {stage1-detached-codes:cell.vision_usage} (perplexity 22.9, 835 sequences). Nearest neighbour in another"
-        " episode of the same task and phase: MC->MC **{stage1-detached-codes:value}**, VC->VC 0.140, MC->VC"
-        " **0.029** against chance 0.045; same phase in any task: 0.511 / 0.178 / 0.073 against 0.091. Table 12:"
-        " SE.ST. 0.97 and SE.DT. 0.97–0.98 for every task, **no gap**. So after 300 steps the motion codes separate"
-        " the phases (a third of the earlier 1,100-step figure of 0.573, at about a quarter of its steps), the"
-        " vision codes a little, and a motion code's nearest vision code is no better than chance: the alignment"
-        " keeps a positive KL (≈1.1) over channel distributions but does not make the two branches' codes close in"
-        " cosine, which is what Table 12 and MC->VC measure. The `distance` posterior and lower alignment weights"
-        ' were tried on 2026-12-25 (above, "The code check"); a longer stage 1 not yet.',
-    ),
     "stage1-choosing-setup": Line(
         ("stage1-choosing-f",),
         "**What moves the vision codes, measured {stage1-choosing-f:date}** (choosing runs; the 4 ur5e tasks"
@@ -707,6 +691,59 @@ TABLES: dict[str, Table | Line] = {
         " at {stage1-choosing-c1:cell.retrieval} chance (2 hits) and the phase agreement at 0.28 against 0.26; its"
         " loss fell only from 2.77 (chance over a batch of 16) to about 2.4, and its gradient into the vision"
         " encoder (8-24) was again two orders above the reconstruction's. It stays an option, not the default.",
+    ),
+    "stage1-detached-codes": Line(
+        ("stage1-detached-codes",),
+        "What the detached codes carry (`xr1 codes analyse` on the seed-0 detached run above, all 600 episodes,"
+        " 91,520 windows, vision codes of `front`; {stage1-detached-codes:cell.wall} on the VM with other jobs"
+        " beside it; {stage1-detached-codes:record}): motion codes {stage1-detached-codes:cell.motion_usage} of the"
+        " entries (perplexity 41.6, 4,902 distinct 13-code sequences), vision codes"
+        " {stage1-detached-codes:cell.vision_usage} (perplexity 22.9, 835 sequences). Nearest neighbour in another"
+        " episode of the same task and phase: MC->MC **{stage1-detached-codes:value}**, VC->VC 0.140, MC->VC"
+        " **0.029** against chance 0.045; same phase in any task: 0.511 / 0.178 / 0.073 against 0.091. Table 12:"
+        " SE.ST. 0.97 and SE.DT. 0.97–0.98 for every task, **no gap**. So after 300 steps the motion codes separate"
+        " the phases (a third of the earlier 1,100-step figure of 0.573, at about a quarter of its steps), the"
+        " vision codes a little, and a motion code's nearest vision code is no better than chance: the alignment"
+        " keeps a positive KL (≈1.1) over channel distributions but does not make the two branches' codes close in"
+        " cosine, which is what Table 12 and MC->VC measure. The `distance` posterior and lower alignment weights"
+        ' were tried on 2026-12-25 (above, "The code check"); a longer stage 1 not yet.',
+    ),
+    "stage1-run-a": Line(
+        ("stage1-phase-retrieval",),
+        "Run A (default options; 1100 steps of batch 16 in {stage1-phase-retrieval:cell.wall}, 2-core VM shared"
+        " with other jobs; {stage1-phase-retrieval:measured}): 160 episodes (all successful), 24,348 windows; vision"
+        " codes of the `front` camera. Final losses: vision_recon 0.126 (0.199 at step 20), motion_flow 0.209"
+        " (1.77), align 8.9 (14.8; 5.0 before the codebook is seeded at step 300). Codes did not collapse: over the"
+        " analysed windows motion codes use {stage1-phase-retrieval:cell.motion_usage} of the 128 entries"
+        " (perplexity 43, 8,623 distinct 13-code sequences), vision codes {stage1-phase-retrieval:cell.vision_usage}"
+        " (perplexity 23, 2,633 sequences).",
+    ),
+    "stage1-run-a-shows": Line(
+        ("stage1-phase-retrieval",),
+        "- **Motion codes carry the phase**: the nearest other-episode motion code is of the same phase for"
+        " {stage1-phase-retrieval:cell.phase_any} of windows (chance {stage1-phase-retrieval:cell.phase_chance}), of"
+        " the same task and phase for {stage1-phase-retrieval:result} (chance {stage1-phase-retrieval:cell.chance};"
+        " {stage1-phase-retrieval:cell.own_skill} on the two tasks with their own skill). The raw action chunks do"
+        " better still ({stage1-phase-retrieval:cell.raw_phase}): after 15 CPU minutes the 13 quantized codes keep"
+        " most, not all, of what distinguishes the phases.\n\n"
+        "- **Vision codes and the cross-modal match are weak**: VC->VC 0.20 against 0.09 chance (same phase) and"
+        " MC->VC 0.12 against 0.09 — barely above chance; the alignment loss stayed near 9–11 after the codebook was"
+        " seeded. The paper's claim that a motion code's nearest vision codes are of the same phase is **not**"
+        " reproduced by this short run.\n\n"
+        "- **Table 12 does not separate tasks here**: SE.ST. equals SE.DT. (mode 0.875 for every pair; means"
+        " 0.865–0.876 vs 0.868–0.873). A random motion/vision code pair already has cosine 0.53 (s = 0.77: the codes"
+        " share one data-seeded codebook), and the max over a source episode's ~150 frames lifts every target frame"
+        " to s ≈ 0.87 whatever the task; with vision codes this weakly aligned, nothing is left to separate the"
+        " tasks. The paper's gap (0.97 vs 0.60) is not reached.",
+    ),
+    "stage1-run-b": Line(
+        ("stage1-phase-retrieval-reseed",),
+        "Run B, the same with `--reseed-dead-codes` (`benchmarks/stage1_phases.py --reseed`; 1100 steps in"
+        " {stage1-phase-retrieval-reseed:cell.wall}, with more load from other jobs than run A;"
+        " {stage1-phase-retrieval-reseed:measured}; 128 entries re-seeded at step 200 during the quantizer warm-up,"
+        " then 7–13 every 200 steps): motion codes use {stage1-phase-retrieval-reseed:cell.motion_usage} of the"
+        " entries (perplexity 58, 10,121 sequences), vision codes {stage1-phase-retrieval-reseed:cell.vision_usage}"
+        " (perplexity 21, 1,285).",
     ),
     # docs/policy.md
     "policy-stem": Line(
