@@ -1565,6 +1565,7 @@ FIGURE_DOCS = (
     "docs/results.md",
     "docs/base-model.md",
     "docs/bench.md",
+    "docs/stage1.md",
     "README.md",
     "checkpoints/xr1-sim-base/README.md",
     "checkpoints/xr1-sim-base-nouvmc/README.md",
