@@ -595,6 +595,44 @@ TABLES: dict[str, Table | Line] = {
         ),
     ),
     # docs/stage1.md
+    "stage1-bench": Table(
+        ("stage1-bench-cpu", "stage1-step-adhoc", "stage1-bench-learn-8", "stage1-bench-tiny-5"),
+        (field("what", "command"), field("summary", "result"), measured_column()),
+    ),
+    "stage1-collapse": Line(
+        ("stage1-collapse-400",),
+        "**Collapse, measured {stage1-collapse-400:date}.** The base model's stage 1 (`cpu` preset, 400 steps on the"
+        ' 12-pairing mix of docs/base-model.md) was "{stage1-collapse-400:cell.summary}", yet from step 200 on every'
+        " logged batch used exactly {stage1-collapse-400:cell.entries} entries on both branches, perplexity"
+        " {stage1-collapse-400:value} ({stage1-collapse-400:record}): one entry per code position for all 16 samples"
+        " of a batch, so the codes did not depend on the input. Stage 2 then regressed them almost perfectly from the"
+        " first hundreds of steps ({stage1-collapse-400:cell.stage2}): targets a constant could fit. The demo's"
+        ' 60-step stage 1 of the same day was near the same point (perplexity 14.9 / 13.6). An "active" codebook'
+        " is therefore not a learned one. Since then the stage-1 summary and the demo's summary say `COLLAPSED (...)`"
+        " when a logged batch used no more entries than one sample has code positions (`quantizer.collapse_note`).",
+    ),
+    "stage1-choosing-setup": Line(
+        ("stage1-choosing-f",),
+        "**What moves the vision codes, measured {stage1-choosing-f:date}** (choosing runs; the 4 ur5e tasks"
+        " press_button, pick_place, stack, open_drawer, 40 scripted episodes each, seeds 0-39; `cpu` preset, 300 steps"
+        " of batch 16, training seed 0; the code check on its 512 training windows, and the front camera's codes on"
+        " the 30 fresh press_button episodes above; the 2-core VM with three to four other jobs beside each run,"
+        " {stage1-choosing-f:cell.wall} a run). One training seed each: these chose what to try next, they are not a"
+        " comparison with intervals.",
+    ),
+    "stage1-choosing": Table(
+        tuple(f"stage1-choosing-{r}" for r in ("b", "b1200", "f", "c", "h", "j")),
+        (
+            Column("run", lambda r, link: r.get("cells", {}).get("run") or r["label"]),
+            field("alignment"),
+            field("train_front", "front camera: constant positions, entries (median), sequences"),
+            field("train_wrist", "wrist camera"),
+            field("train_motion", "motion"),
+            field("fresh_constant", "fresh front: constant, sequences"),
+            field("grad", "grad into the vision encoder at step 200: align / recon"),
+            measured_column(),
+        ),
+    ),
     "stage1-levers": Table(
         STAGE1_CHOOSING_IDS,
         (
@@ -611,6 +649,101 @@ TABLES: dict[str, Table | Line] = {
             field("phase", "MC->VC same task and phase (chance)"),
             measured_column(),
         ),
+    ),
+    "stage1-levers-findings": Line(
+        ("stage1-base-recipe-1500", "stage1-choosing-c1"),
+        "What they say: (1) **the commitment pull was what held the vision codes still**: with the VQ beta at 0.05"
+        " instead of 0.25 the front camera's codes have one constant position where the default has four (K3 against"
+        " B), and the motion codes twice the entries per position; the reconstruction's gradient into the vision"
+        " encoder was 0.015-0.07 against the commitment's 0.4-0.8 at beta 0.25. (2) Hiding three quarters of o_t"
+        " from the decoder (K1) halves the constant positions; hiding all of it (K4) does no better, and a ten times"
+        " higher learning rate collapses the vision codes completely even so (K2). (3) The usage term helps only in"
+        " its final form: as a batch entropy (K5, K6) it rewarded undecided codes, and pooled over both cameras (K7,"
+        " K8) the wrist camera's varied codes satisfied it while the front camera's stayed constant (K7: 8 of 13"
+        " positions constant on the fresh windows). Per camera slot, as a mutual information (K12, K15), **no"
+        " position is constant** on the fresh windows: 2-6 entries per position, median 4, with the beta at 0.05 on"
+        " both branches (K15). (4) The `distance` posterior still pulls the vision codes to the most common motion"
+        " entry (K14: 7 of 13 constant), with the usage term too (K16: 10 of 13). With training seed 1 the same"
+        " recipe again has no constant position (3-8 entries per position, K15s1) where the former defaults have 5"
+        " of 13 (Bs1). **Since 2026-12-25 K15's options are the `cpu` preset's defaults** (`--context-drop 0.75"
+        " --vq-beta 0.05 --vision-usage-weight 1.0`; `tiny` and the paper-size presets keep the paper's VQ terms and"
+        " decoder); `--context-drop 0 --vq-beta 0.25 --vision-usage-weight 0` restores the former ones. (5) At four"
+        " times the steps (1,200) the same recipe gives the front camera's codes **23-29 entries at every position**"
+        " (median 26) and 587 sequences on the fresh windows, the motion codes 13-21 (K15L), where the former"
+        " defaults had 6 of 13 positions constant and 12 sequences (B1200). At the base model's recipe (the 12"
+        " pairings of docs/base-model.md, 1,080 demonstrations, 600 steps: the last row) the new defaults leave 2 of"
+        " 13 front-camera positions constant on the fresh windows (1-6 entries per position, median 4; motion 4-23):"
+        " on that larger mix 600 steps are not enough. At 1,500 steps ({stage1-base-recipe-1500:cell.wall} of wall"
+        " time on the 2-core VM) no position of either branch is constant on the fresh windows: the front camera's"
+        " codes use 10-25 entries per position (median 16, 859 sequences), the motion codes 16-23; on the run's"
+        " training windows 30-44 for the front camera, 32-42 for the wrist. That is the stage 1 the 2 x 2 experiment"
+        " uses (docs/bench.md) and the one the next shipped codes get. (6) None of the 300-step runs makes a"
+        " window's motion code retrieve its own vision code more than a few times as often as chance (the table's"
+        " MC->VC own-window column: over 512 windows, so 1-4 hits: noise; the 1,500-step base run"
+        " {stage1-base-recipe-1500:cell.retrieval} on the fresh windows and"
+        " {stage1-base-recipe-1500:cell.retrieval_train} on its training windows), and a vision code's nearest"
+        " neighbour in another episode agrees on the phase little more often than chance (0.31 against 0.26 for"
+        " K15L, 0.31 for B): the channel posterior aligns the distributions over channels, not the codes'"
+        " directions, which retrieval measures, and the `distance` posterior that would align directions collapses"
+        " the vision codes. (7) `--align-posterior contrastive` (each motion code against the vision codes of the"
+        " batch's other windows, InfoNCE with tau 0.1; C1) spreads the vision codes further than any other 300-step"
+        " run, 13-29 entries per position on the fresh windows (median 24) and 1,039 sequences, but retrieval stays"
+        " at {stage1-choosing-c1:cell.retrieval} chance (2 hits) and the phase agreement at 0.28 against 0.26; its"
+        " loss fell only from 2.77 (chance over a batch of 16) to about 2.4, and its gradient into the vision"
+        " encoder (8-24) was again two orders above the reconstruction's. It stays an option, not the default.",
+    ),
+    "stage1-detached-codes": Line(
+        ("stage1-detached-codes",),
+        "What the detached codes carry (`xr1 codes analyse` on the seed-0 detached run above, all 600 episodes,"
+        " 91,520 windows, vision codes of `front`; {stage1-detached-codes:cell.wall} on the VM with other jobs"
+        " beside it; {stage1-detached-codes:record}): motion codes {stage1-detached-codes:cell.motion_usage} of the"
+        " entries (perplexity 41.6, 4,902 distinct 13-code sequences), vision codes"
+        " {stage1-detached-codes:cell.vision_usage} (perplexity 22.9, 835 sequences). Nearest neighbour in another"
+        " episode of the same task and phase: MC->MC **{stage1-detached-codes:value}**, VC->VC 0.140, MC->VC"
+        " **0.029** against chance 0.045; same phase in any task: 0.511 / 0.178 / 0.073 against 0.091. Table 12:"
+        " SE.ST. 0.97 and SE.DT. 0.97–0.98 for every task, **no gap**. So after 300 steps the motion codes separate"
+        " the phases (a third of the earlier 1,100-step figure of 0.573, at about a quarter of its steps), the"
+        " vision codes a little, and a motion code's nearest vision code is no better than chance: the alignment"
+        " keeps a positive KL (≈1.1) over channel distributions but does not make the two branches' codes close in"
+        " cosine, which is what Table 12 and MC->VC measure. The `distance` posterior and lower alignment weights"
+        ' were tried on 2026-12-25 (above, "The code check"); a longer stage 1 not yet.',
+    ),
+    "stage1-run-a": Line(
+        ("stage1-phase-retrieval",),
+        "Run A (default options; 1100 steps of batch 16 in {stage1-phase-retrieval:cell.wall}, 2-core VM shared"
+        " with other jobs; {stage1-phase-retrieval:measured}): 160 episodes (all successful), 24,348 windows; vision"
+        " codes of the `front` camera. Final losses: vision_recon 0.126 (0.199 at step 20), motion_flow 0.209"
+        " (1.77), align 8.9 (14.8; 5.0 before the codebook is seeded at step 300). Codes did not collapse: over the"
+        " analysed windows motion codes use {stage1-phase-retrieval:cell.motion_usage} of the 128 entries"
+        " (perplexity 43, 8,623 distinct 13-code sequences), vision codes {stage1-phase-retrieval:cell.vision_usage}"
+        " (perplexity 23, 2,633 sequences).",
+    ),
+    "stage1-run-a-shows": Line(
+        ("stage1-phase-retrieval",),
+        "- **Motion codes carry the phase**: the nearest other-episode motion code is of the same phase for"
+        " {stage1-phase-retrieval:cell.phase_any} of windows (chance {stage1-phase-retrieval:cell.phase_chance}), of"
+        " the same task and phase for {stage1-phase-retrieval:result} (chance {stage1-phase-retrieval:cell.chance};"
+        " {stage1-phase-retrieval:cell.own_skill} on the two tasks with their own skill). The raw action chunks do"
+        " better still ({stage1-phase-retrieval:cell.raw_phase}): after 15 CPU minutes the 13 quantized codes keep"
+        " most, not all, of what distinguishes the phases.\n\n"
+        "- **Vision codes and the cross-modal match are weak**: VC->VC 0.20 against 0.09 chance (same phase) and"
+        " MC->VC 0.12 against 0.09 — barely above chance; the alignment loss stayed near 9–11 after the codebook was"
+        " seeded. The paper's claim that a motion code's nearest vision codes are of the same phase is **not**"
+        " reproduced by this short run.\n\n"
+        "- **Table 12 does not separate tasks here**: SE.ST. equals SE.DT. (mode 0.875 for every pair; means"
+        " 0.865–0.876 vs 0.868–0.873). A random motion/vision code pair already has cosine 0.53 (s = 0.77: the codes"
+        " share one data-seeded codebook), and the max over a source episode's ~150 frames lifts every target frame"
+        " to s ≈ 0.87 whatever the task; with vision codes this weakly aligned, nothing is left to separate the"
+        " tasks. The paper's gap (0.97 vs 0.60) is not reached.",
+    ),
+    "stage1-run-b": Line(
+        ("stage1-phase-retrieval-reseed",),
+        "Run B, the same with `--reseed-dead-codes` (`benchmarks/stage1_phases.py --reseed`; 1100 steps in"
+        " {stage1-phase-retrieval-reseed:cell.wall}, with more load from other jobs than run A;"
+        " {stage1-phase-retrieval-reseed:measured}; 128 entries re-seeded at step 200 during the quantizer warm-up,"
+        " then 7–13 every 200 steps): motion codes use {stage1-phase-retrieval-reseed:cell.motion_usage} of the"
+        " entries (perplexity 58, 10,121 sequences), vision codes {stage1-phase-retrieval-reseed:cell.vision_usage}"
+        " (perplexity 21, 1,285).",
     ),
     # docs/policy.md
     "policy-stem": Line(
@@ -1432,6 +1565,7 @@ FIGURE_DOCS = (
     "docs/results.md",
     "docs/base-model.md",
     "docs/bench.md",
+    "docs/stage1.md",
     "README.md",
     "checkpoints/xr1-sim-base/README.md",
     "checkpoints/xr1-sim-base-nouvmc/README.md",
