@@ -978,8 +978,8 @@ TABLES: dict[str, Table | Line] = {
     # docs/tasks.md
     "press-button-force": Line(
         ("press-button-contact-force",),
-        "- `press_button`: a 8 × 8 × 3 cm base with a 4 cm cap on a slide joint `button_slide` (spring 300 N/m, a"
-        " stiff limit at 12 mm as the hard stop). Cap and base do not collide with each other (an explicit contact"
+        "- `press_button`: a `8 × 8 × 3 cm` base (`BASE_HALF`) with a `4 cm` cap on a slide joint `button_slide`"
+        " (`SPRING`, 300 N/m; a stiff limit at `TRAVEL`, `12 mm`, as the hard stop). Cap and base do not collide with each other (an explicit contact"
         " exclusion: the base is welded to the world, so MuJoCo's parent-child filter does not cover it); with that"
         " contact on, pressing pushes the cap into its base, about {press-button-contact-force:result} at the"
         " fingers ({press-button-contact-force:measured}).",
