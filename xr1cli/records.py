@@ -1116,6 +1116,25 @@ TABLES: dict[str, Table | Line] = {
         " stop (`xr1cli/sim/tasks/press_button.py`); the expert presses on all three paths — and only with the"
         " feed-forward. (The sim's stiffer servo still sinks the cap ~4 mm past the stop; the motors stop at it.)",
     ),
+    "feedforward-sag": Line(
+        ("feedforward-sag-kp80",),
+        "A motor in MIT mode applies `tau = kp (q_des − q) + kd (dq_des − dq) + tau_ff`. With `tau_ff = 0` the arm's"
+        " weight is carried by the position error alone: it sags until `kp · error` equals the gravity torque (on the"
+        " emulated ur5e at the old kp 80: ~{feedforward-sag-kp80:result} at the shoulder and elbow,"
+        " {feedforward-sag-kp80:cell.torque} / 80 N·m/rad; {feedforward-sag-kp80:measured}). Arms built on these"
+        " motors (OpenArm, LeRobot's Damiao arms) send a gravity-compensation torque, and so does `CanRobot`:",
+    ),
+    "feedforward-cost": Line(
+        ("feedforward-cost",),
+        "The feed-forward costs about {feedforward-cost:result} a cycle for 16 motors (the median; p99"
+        " {feedforward-cost:cell.p99}; `benchmarks/can_cycle.py`, {feedforward-cost:measured}).",
+    ),
+    "can-vs-sim-expert-intro": Line(
+        ("can-vs-sim-expert-tracking",),
+        "Measured on the emulated ur5e, scripted expert, seeds 100000–100003 (`benchmarks/can_vs_sim.py --task T"
+        " --episodes 4`; joint tracking within ~{can-vs-sim-expert-tracking:result} while it runs,"
+        " {can-vs-sim-expert-tracking:measured}):",
+    ),
     "can-vs-sim-policy-intro": Line(
         ("can-vs-sim-policy-sim",),
         "The same trained policy on the three paths (the `make demo` checkpoint of 2026-12-12,"
