@@ -1364,6 +1364,26 @@ TABLES: dict[str, Table | Line] = {
         " includes one control period of leader motion, up to ~2 rad/s × `50 ms`). The leader reading lags the replay"
         " by ~{leader-tracking-sim:cell.lag} (frame age + scheduling).",
     ),
+    "leader-tracking-can": Line(
+        ("leader-tracking-can-inprocess", "leader-tracking-can-slcan", "can-reset-pre-reset-feedback"),
+        "**On CAN followers** (`--backend can --emulate`, emulated Piper arms, two trainings beside them; joints only,"
+        " after the first `0.5 s`): in process, press_button seeds 0-4: {leader-tracking-can-inprocess:cell.episodes}"
+        " successful, every recorded action within {leader-tracking-can-inprocess:cell.action} of the replayed"
+        " expert, the follower's joints two frames after a leader reading within"
+        " {leader-tracking-can-inprocess:result} of it (pinned: `0.1 rad`, `CAN_LAG2_BOUND`), at the same frame"
+        " within {leader-tracking-can-inprocess:cell.same_frame} (pinned: `0.25 rad`, `CAN_SAME_FRAME_BOUND`); one"
+        " frame later {leader-tracking-can-inprocess:cell.one_frame}, four times the simulated follower's, because a"
+        " CAN arm's setpoint is ramped over the period after `act()` and the joints follow on the arm's own servo"
+        " ({leader-tracking-can-inprocess:measured}). Across processes (followers in `xr1 hw emulate` over SLCAN,"
+        " `--emulator-control`, `1 s` timeouts): {leader-tracking-can-slcan:cell.episodes} successful, on the"
+        " expert's trajectory within {leader-tracking-can-slcan:cell.action}, two frames later within"
+        " {leader-tracking-can-slcan:result}, same frame {leader-tracking-can-slcan:cell.same_frame}"
+        " ({leader-tracking-can-slcan:measured}). (Building this found a bug in the emulated scene's reset: the first"
+        " observation after it could still carry the arms' pre-reset feedback, {can-reset-pre-reset-feedback:result}"
+        " off for {can-reset-pre-reset-feedback:cell.duration}, so the expert, and a deployed policy's first chunk,"
+        " planned from the old pose ({can-reset-pre-reset-feedback:record}); `CanRobot.reposition` now waits for"
+        " feedback at the reset pose, `test_the_first_observation_after_a_reset_is_at_the_reset_pose`.)",
+    ),
     # docs/results.md
     "results-limits": Line(
         ("freeze-pick-place-stem-frozen", "task-pick-place-6000", "task-stack"),
