@@ -975,6 +975,27 @@ TABLES: dict[str, Table | Line] = {
         " ({policy-chunk-regression:result} per chunk, one expert pass; {policy-chunk-regression:measured}), or a"
         " smaller expert.",
     ),
+    "policy-onnx-engine": Line(
+        ("policy-onnx-export",),
+        '- `Policy.from_checkpoint(path, engine="onnx")` (`xr1 deploy --engine onnx`; optional extra `[onnx]`) runs'
+        " the same weights with ONNX Runtime instead of eager PyTorch: the same chunks within 1e-4 normalised units,"
+        ' in about half the time on one thread ("Speed" below; `xr1cli/models/policy/engine.py`). The default stays'
+        " `eager`: it needs no extra, and it is the reference the other engine is tested against. Its graphs are"
+        " exported on first use (~{policy-onnx-export:result}, {policy-onnx-export:measured});"
+        " `policy.prepare(embodiment)` does that ahead, and deploy's policy source calls it before the robot"
+        " connects.",
+    ),
+    "policy-onnx-graphs": Line(
+        ("policy-onnx-export",),
+        "- `onnx` (extra `[onnx]`): ONNX Runtime's CPU execution provider, all graph optimisations on (GEMM + bias"
+        " fusion, opset 20's GELU and layer-norm kernels, constant folding, NCHWc convolutions), spinning of its"
+        " worker threads off. Two graphs exported from the module on first use (~{policy-onnx-export:result},"
+        " {policy-onnx-export:record}): the **prefix** (images of the filled camera slots, state, the instruction's"
+        " tokens -> the expert's per-layer keys/values: the KV cache) once per chunk, and the **velocity** (x_t, t,"
+        " state, attention mask, the KV cache as inputs -> v) once per Euler step. The language encoder runs in"
+        " PyTorch, once per instruction (its output depends on the text alone); the Euler loop, the guide and the"
+        " padded dims are `XR1Policy.integrate`, the code eager runs, so only the order of float32 sums differs.",
+    ),
     # docs/tasks.md
     "press-button-force": Line(
         ("press-button-contact-force",),
@@ -1060,6 +1081,11 @@ TABLES: dict[str, Table | Line] = {
         " {chunking-pick-place-replan50:measured}.) The open_drawer row was measured on the seeds the held-out"
         " comparison of docs/base-model.md reports, so that comparison is not independent of this choice of default.",
     ),
+    "deploy-expert-reach": Line(
+        ("expert-reach-press-button",),
+        "The scripted expert's `reach_mm` on press_button is about {expert-reach-press-button:result} (the"
+        " end-effector point sits above the fingertips; {expert-reach-press-button:measured}).",
+    ),
     "can-vs-sim": Table(
         (
             "can-vs-sim-expert-sim",
@@ -1094,6 +1120,18 @@ TABLES: dict[str, Table | Line] = {
         " {sim-step-physics:cell.render} with one 96×96 camera rendered ({sim-step-physics:measured}; another run:"
         " {sim-step:result} with the camera, {sim-step:measured}); `MUJOCO_GL=egl .venv/bin/python"
         " benchmarks/sim_step.py`.",
+    ),
+    "observe-at-the-tick": Line(
+        ("leader-observe-after-act",),
+        "- Joint targets are held for one control period, `1 / control_hz` [s]. The sim clips them to the joint"
+        " limits, writes them to the arm's position actuators, maps the gripper command with `Gripper.to_joint` (0 →"
+        " `open`, 1 → `closed` [m]) and advances `round(control_period / timestep)` physics substeps. A hardware"
+        " backend sends the command and returns; the control loop paces it. So a real-time loop observes at the end of"
+        " the period (after its sleep), not right after `act()`: there a CAN robot has not moved yet, and the next"
+        " prediction would see the state from before the command (deploy's loop and leader-arm recording both do"
+        " this; on emulated Piper followers observing right after `act()` recorded a follower"
+        " {leader-observe-after-act:result} behind the leader one frame later, observing at the tick"
+        " {leader-observe-after-act:cell.at_tick}; {leader-observe-after-act:measured}).",
     ),
     # docs/recording.md
     "experts-success": Line(
