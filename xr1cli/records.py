@@ -570,6 +570,26 @@ TABLES: dict[str, Table | Line] = {
         ),
     ),
     # docs/recording.md
+    "corrections-why": Line(
+        ("task-pick-place",),
+        "A fine-tuned policy fails where it drifts to states no demonstration visited: on pick_place its first grasp"
+        " lands {task-pick-place:cell.first_grasp} beside the cube ({task-pick-place:measured}), and nothing in the"
+        " demonstrations shows what to do from there. `--policy` records what the scripted expert does from exactly"
+        " those states: each trial resets to its seed, the policy drives the robot, and at the takeover the expert"
+        " takes over from the state the policy left; only the expert's steps are written. Fine-tuning on the"
+        " demonstrations and these corrections together teaches the policy the way back.",
+    ),
+    "expert-phases": Table(
+        (
+            "expert-phases-press-button",
+            "expert-phases-pick-place",
+            "base-first-grasp-pick-place",
+            "expert-phases-stack",
+            "expert-phases-open-drawer",
+            "expert-phases-handover",
+        ),
+        (field("label", "task"), field("phases", "when, from reset"), measured_column()),
+    ),
     "expert-takeover": Table(
         tuple(
             f"expert-takeover-{r}"
