@@ -722,7 +722,7 @@ TABLES: dict[str, Table | Line] = {
         " episode of the same task and phase: MC->MC **{stage1-detached-codes:value}**, VC->VC 0.140, MC->VC"
         " **0.029** against chance 0.045; same phase in any task: 0.511 / 0.178 / 0.073 against 0.091. Table 12:"
         " SE.ST. 0.97 and SE.DT. 0.97–0.98 for every task, **no gap**. So after 300 steps the motion codes separate"
-        " the phases (a third of the earlier 1,100-step figure of 0.573, at about a quarter of its steps), the"
+        " the phases (about 0.6 of the earlier 1,100-step figure of 0.573, at about a quarter of its steps), the"
         " vision codes a little, and a motion code's nearest vision code is no better than chance: the alignment"
         " keeps a positive KL (≈1.1) over channel distributions but does not make the two branches' codes close in"
         " cosine, which is what Table 12 and MC->VC measure. The `distance` posterior and lower alignment weights"
