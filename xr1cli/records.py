@@ -12,8 +12,10 @@ records between marker comments::
 ``python -m xr1cli.records render`` rewrites every such block; ``python -m xr1cli.records check`` exits 1 and names
 each block that differs from what its records generate (``tests/docs/test_records.py`` runs it). ``NAME`` is a key
 of :data:`TABLES`: a :class:`Table`, or a :class:`Line`, a sentence or bullet whose figures are filled in from
-records. In the documents of :data:`FIGURE_DOCS` a measured figure (``12.3 ms``, ``48/50``, ``1.5x``, ``60 %``,
-``985 frames/s``, ...) outside every block is also reported by ``check``: a figure written by hand has no record.
+records. In every one of these documents (:data:`DOC_GLOBS`) a measured figure (``12.3 ms``, ``48/50``, ``1.5x``,
+``60 %``, ``985 frames/s``, ``12 mm``, ``0.3 rad``, ``1.3-1.6 s``, ...) outside every block is also reported by
+``check`` (:data:`FIGURE`): a figure written by hand has no record. A setting, a limit the code enforces or a size
+defined in code is a code span (`` `4.5 cm` ``, ideally naming its constant), not a figure.
 
 A record's fields (``id`` … ``notes`` are required; ``null`` where a field does not apply)::
 
@@ -93,7 +95,8 @@ RESULT_KEYS = ("metric", "value", "unit", "low", "high", "interval")
 NOT_RECORDED = "not recorded"
 BEGIN = re.compile(r"<!-- records:begin (?P<name>[A-Za-z0-9_.-]+) -->\n")
 END = "<!-- records:end -->"
-# The files whose tables are generated; render/check read only these.
+# The files whose tables are generated and whose figures must come from records; render/check read only these,
+# and a document added under them is checked as it comes.
 DOC_GLOBS = ("README.md", "docs/*.md", "checkpoints/*/README.md")
 
 
@@ -1647,32 +1650,14 @@ def doc_files(root: Path = ROOT) -> list[Path]:
     return sorted({p.relative_to(root) for g in DOC_GLOBS for p in root.glob(g)})
 
 
-# The documents whose every measured figure comes from a record: one outside a records block is reported.
-FIGURE_DOCS = (
-    "docs/tasks.md",
-    "docs/datasets.md",
-    "docs/policy.md",
-    "docs/demo.md",
-    "docs/deploy.md",
-    "docs/robot-interface.md",
-    "docs/episodes.md",
-    "docs/recording.md",
-    "docs/hardware.md",
-    "docs/piper.md",
-    "docs/results.md",
-    "docs/base-model.md",
-    "docs/bench.md",
-    "docs/stage1.md",
-    "README.md",
-    "checkpoints/xr1-sim-base/README.md",
-    "checkpoints/xr1-sim-base-nouvmc/README.md",
-    "checkpoints/xr1-sim-codes/README.md",
-)
-# What a measured figure looks like: a time, a rate, a size, a count of successes, a ratio, a force, a percentage
-# (not the level of a confidence interval: "95 % CI", "95 % interval"; not a torque gain: "80 N·m/rad").
+# What a measured figure looks like: a time (``12 ms``, ``30 µs``, ``1.3-1.6 s``), a rate, a size, a length
+# (``12 mm``, ``2-3 cm``), an angle (``0.3 rad``), a count of successes, a ratio, a force, a percentage. Not the
+# level of a confidence interval ("95 % CI", "95 % interval"), not a torque gain ("80 N·m/rad"), not a speed
+# ("5 cm/s", "0.3 rad/s"), not "2 x 2". A setting, a limit or a size defined in code is written as a code span
+# (`` `4.5 cm` ``), which is not prose.
 FIGURE = re.compile(
     r"(?<![\w.-])\d(?:[\d,.]*\d)?(?:-\d[\d,.]*)?\s?"
-    r"(?:ms|min|frames/s|samples/s|episodes/min|GFLOP/s|GFLOP|MFLOP|MiB|GiB|N(?![/·]))(?![\w/])"
+    r"(?:ms|min|frames/s|samples/s|episodes/min|GFLOP/s|GFLOP|MFLOP|MiB|GiB|N(?![/·])|mm|cm|[µμu]s|rad|s)(?![\w/])"
     r"|\b\d+/\d{2,}\b"
     r"|\b\d+(?:\.\d+)?x(?![\w×])"
     r"|(?<![\w.-])\d+(?:\.\d+)?\s?%(?!\s?(?:CI|interval|confidence)\b)"
@@ -1700,8 +1685,8 @@ def stray_figures(text: str) -> list[tuple[int, str]]:
 
 
 def check(root: Path = ROOT, records_dir: Path | None = None) -> list[str]:
-    """One line per file whose generated tables differ from its records, and per figure written by hand in a
-    document of :data:`FIGURE_DOCS` (empty when all agree)."""
+    """One line per file whose generated tables differ from its records, and per figure written by hand outside
+    its records blocks (empty when all agree). Every file of :func:`doc_files` is read for both."""
     records = load_records(records_dir or root / "records")
     problems = []
     for rel in doc_files(root):
@@ -1709,11 +1694,10 @@ def check(root: Path = ROOT, records_dir: Path | None = None) -> list[str]:
         if render_text(text, rel, records, root) != text:
             names = [m["name"] for m in BEGIN.finditer(text)]
             problems.append(f"{rel}: tables {', '.join(names)} differ from records/ (python -m xr1cli.records render)")
-        if rel.as_posix() in FIGURE_DOCS:
-            problems += [
-                f"{rel}:{n}: the figure {fig!r} is written by hand: give it a record and a records block"
-                for n, fig in stray_figures(text)
-            ]
+        problems += [
+            f"{rel}:{n}: the figure {fig!r} is written by hand: give it a record and a records block"
+            for n, fig in stray_figures(text)
+        ]
     return problems
 
 

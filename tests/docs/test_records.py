@@ -158,8 +158,8 @@ def test_a_figure_written_by_hand_outside_a_block_is_reported(tmp_path: Path) ->
     problems = rec.check(root)
     assert [p.split("'")[1] for p in problems] == ["12.5 ms", "1.8x", "49/50"], problems
     assert all(p.startswith("docs/policy.md:") for p in problems)
-    # Specifications are not measurements: sizes, limits, the spring's rate, an image's pixels.
-    assert rec.stray_figures("a 10 s limit, 4.5 cm cubes, spring 300 N/m, 96x96 images, the 1e-4 tolerance") == []
+    # Specifications are not measurements: sizes and limits are code spans; a spring's rate, an image's pixels.
+    assert rec.stray_figures("a `10 s` limit, `4.5 cm` cubes, spring 300 N/m, 96x96 images, the 1e-4 tolerance") == []
     assert rec.stray_figures("```\nstage 3: 35 ms\n```\n") == []
 
 
@@ -207,9 +207,31 @@ def test_a_percentage_written_by_hand_is_reported_but_not_an_interval_level(tmp_
     assert rec.stray_figures("the 95 % CI, a 95 % interval, (Wilson 95 % confidence)") == []
 
 
-def test_every_figure_doc_is_clean_and_rates_and_gains_are_told_apart() -> None:
-    for name in rec.FIGURE_DOCS:
-        assert (ROOT / name).is_file(), name
+def test_every_doc_is_clean_and_rates_and_gains_are_told_apart() -> None:
+    docs = {p.as_posix() for p in rec.doc_files(ROOT)}
+    assert {
+        "README.md",
+        "docs/architecture.md",
+        "docs/troubleshooting.md",
+        "checkpoints/xr1-sim-base/README.md",
+    } <= docs
+    for name in sorted(docs):
         assert rec.stray_figures((ROOT / name).read_text()) == [], name
     assert rec.stray_figures("65–650 episodes/min per pairing") == [(1, "650 episodes/min")]
     assert rec.stray_figures("the MIT servo (kp 30–80 N·m/rad)") == []
+
+
+def test_lengths_angles_and_durations_are_figures_in_prose_and_settings_in_code_spans() -> None:
+    prose = "the cap sank 12 mm, 2-3 cm beside it, 0.3 rad off, 30 µs a cycle (30 us), touched at 1.3-1.6 s"
+    assert [f for _, f in rec.stray_figures(prose)] == ["12 mm", "2-3 cm", "0.3 rad", "30 µs", "30 us", "1.3-1.6 s"]
+    spans = "the cap sank `12 mm`, `2-3 cm` beside it, `0.3 rad` off, `30 µs` a cycle (`30 us`), touched at `1.3-1.6 s`"
+    assert rec.stray_figures(spans) == []
+    # Not figures: speeds, a torque gain, a 2 x 2 design, words after a number, an interval's level.
+    assert rec.stray_figures("5 cm/s, 0.3 rad/s, kp 80 N·m/rad, the 2 x 2 below, 3 seeds, 2 steps, the 95 % CI") == []
+
+
+def test_a_new_document_is_checked_for_figures_as_it_comes(tmp_path: Path) -> None:
+    root = _copy_docs(tmp_path, "docs/tasks.md")
+    (root / "docs" / "new.md").write_text("# New\n\nThe expert touches the button at 1.3 s, `1 cm` a key press.\n")
+    assert [p.split("'")[1] for p in rec.check(root)] == ["1.3 s"]
+    assert all(p.startswith("docs/new.md:3:") for p in rec.check(root))
