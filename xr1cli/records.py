@@ -522,11 +522,6 @@ TABLES: dict[str, Table | Line] = {
     "tasks": _standard(*TASK_IDS, extra=(field("budget", "demos, stage-3 steps"), field("wall", "stage-3 wall"))),
     "curve": _standard(*CURVE_IDS, extra=(field("wall", "stage-3 wall"),)),
     "heldout": _standard(*HELDOUT_IDS),
-    "corrections": _standard(
-        "corrections-pick-place-demos",
-        "corrections-pick-place-corrections",
-        extra=(field("vs_demos", "corrections - demos (paired)"),),
-    ),
     "fresh": _standard(*FRESH_IDS),
     "scratch": _standard(*SCRATCH_IDS, extra=(field("budget", "cost"),)),
     "bench": _standard(
