@@ -106,6 +106,22 @@ def lines(r: dict) -> list[str]:
 def write(record_id: str, r: dict, argv: list[str]) -> None:
     from xr1cli.records import success_result, write_record
 
+    seeds = f"{CHOOSING_EVAL_SEED}-{CHOOSING_EVAL_SEED + r['episodes'] - 1}"
+    first = [int(sum(r["round0"]))]
+    write_record(
+        f"{record_id}-round0",
+        title=f"{r['task']} fine-tuned from xr1-sim-base on {r['demos']} demonstrations alone (the corrections' policy)",
+        command="benchmarks/corrections.py " + " ".join(argv),
+        training_seeds=[0],
+        eval_seeds=seeds,
+        counts=[len(r["round0"])],
+        successes=first,
+        result=success_result(first, [len(r["round0"])]),
+        notes=f"{r['steps']} steps, guided:10. The policy that drove the trials the corrections were recorded from.",
+        label=f"{r['demos']} demonstrations alone (round0)",
+        doc="docs/recording.md",
+        cells={"vs_demos": "-"},
+    )
     for arm, rows in r["arms"].items():
         succ = [int(sum(x)) for x in rows]
         d, lo, hi = r["difference"]
@@ -114,7 +130,7 @@ def write(record_id: str, r: dict, argv: list[str]) -> None:
             title=f"{r['task']} fine-tuned from xr1-sim-base on {r['demos']} demonstrations + {r['more']} {arm}",
             command="benchmarks/corrections.py " + " ".join(argv),
             training_seeds=r["seeds"],
-            eval_seeds=f"{CHOOSING_EVAL_SEED}-{CHOOSING_EVAL_SEED + r['episodes'] - 1}",
+            eval_seeds=seeds,
             counts=[len(x) for x in rows],
             successes=succ,
             result=success_result(succ, [len(x) for x in rows]),
@@ -136,7 +152,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--more", type=int, default=50)
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     ap.add_argument("--episodes", type=int, default=50)
-    ap.add_argument("--record", help="write records/ID-demos.json and records/ID-corrections.json")
+    ap.add_argument("--record", help="write records/ID-round0.json, ID-demos.json and ID-corrections.json")
     ap.add_argument("--smoke", action="store_true")
     a = ap.parse_args(argv)
     if a.smoke:

@@ -522,6 +522,23 @@ TABLES: dict[str, Table | Line] = {
     "tasks": _standard(*TASK_IDS, extra=(field("budget", "demos, stage-3 steps"), field("wall", "stage-3 wall"))),
     "curve": _standard(*CURVE_IDS, extra=(field("wall", "stage-3 wall"),)),
     "heldout": _standard(*HELDOUT_IDS),
+    "corrections": _standard(
+        "corrections-pick-place-round0",
+        "corrections-pick-place-demos",
+        "corrections-pick-place-corrections",
+        extra=(field("vs_demos", "corrections - demos (paired)"),),
+    ),
+    "corrections-notes": Line(
+        ("corrections-pick-place-demos", "corrections-pick-place-corrections"),
+        "At this size one round of corrections did not help: {corrections-pick-place-corrections:pooled} against"
+        " {corrections-pick-place-demos:pooled} with as many more demonstrations, a difference of"
+        " {corrections-pick-place-corrections:cell.vs_demos} whose interval spans both signs at two training seeds."
+        " Every trial reached the takeover unsolved and the expert completed each of them (the records' notes), so"
+        " the corrections are as many episodes as the demonstrations, but shorter: they start at the takeover"
+        " (`--takeover-after 1.5:6`) and hold none of the reach from reset, which the two folders' equal weights"
+        " then halve (a likely reason, not measured). Not measured yet: more rounds, a later takeover window, the"
+        " folders weighted by frames.",
+    ),
     "fresh": _standard(*FRESH_IDS),
     "scratch": _standard(*SCRATCH_IDS, extra=(field("budget", "cost"),)),
     "bench": _standard(
