@@ -86,7 +86,7 @@ def write(record_id: str, r: dict, argv: list[str]) -> None:
             notes=f"Checkpoints: {', '.join(r['checkpoints'])}; engine {r['engine']}; the same episodes in every "
             "condition; the difference to clean is a paired bootstrap over checkpoints and episodes.",
             label=f"`{cond}`" if cond != "clean" else "clean",
-            doc="docs/deploy.md",
+            doc="docs/demo.md",
             cells={"vs_clean": vs},
         )
 
