@@ -528,6 +528,10 @@ TABLES: dict[str, Table | Line] = {
         "corrections-pick-place-corrections",
         extra=(field("vs_demos", "corrections - demos (paired)"),),
     ),
+    "robustness-pick-place": _standard(
+        *(f"robustness-pick-place-{c}" for c in ("clean", "lighting", "table", "background", "distractors", "objects")),
+        extra=(field("vs_clean", "vs clean (paired)"),),
+    ),
     "corrections-notes": Line(
         ("corrections-pick-place-demos", "corrections-pick-place-corrections"),
         "At this size one round of corrections did not help: {corrections-pick-place-corrections:pooled} against"
