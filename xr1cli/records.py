@@ -532,6 +532,17 @@ TABLES: dict[str, Table | Line] = {
         *(f"robustness-pick-place-{c}" for c in ("clean", "lighting", "table", "background", "distractors", "objects")),
         extra=(field("vs_clean", "vs clean (paired)"),),
     ),
+    "image-shift": Table(
+        ("corrections-pick-place-demos", "image-shift-pick-place-4"),
+        (
+            # the no-shift arm is the corrections benchmark's demonstrations arm: the same runs, one record
+            Column("pick_place, 150 demonstrations", lambda r, link: r["label"] if "shift" in r["id"] else "no shift"),
+            SEEDS,
+            POOLED,
+            Column("shift - no shift (paired)", lambda r, link: r["cells"].get("vs_none", "-")),
+            measured_column(),
+        ),
+    ),
     "corrections-notes": Line(
         ("corrections-pick-place-demos", "corrections-pick-place-corrections"),
         "At this size one round of corrections did not help: {corrections-pick-place-corrections:pooled} against"
