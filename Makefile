@@ -19,7 +19,8 @@ demo: install
 
 # The whole suite (what CI runs): the tests without wall-clock deadlines on two workers (pytest-xdist), then the
 # `realtime` ones (control loops, motor watchdogs, Ctrl-C mid-recording) in one process: beside a busy worker the
-# keyboard-teleop and Ctrl-C recording tests missed their timing.
+# keyboard-teleop and Ctrl-C recording tests missed their timing. From a clean clone on a 2-core VM: about 12
+# minutes (5.5 + 6.3), plus 1.5 minutes of install.
 test: install
 	$(BIN)/pytest -q -n 2 --dist worksteal -m 'not realtime' --durations=15
 	$(BIN)/pytest -q -m realtime --durations=5
