@@ -977,7 +977,13 @@ TABLES: dict[str, Table | Line] = {
         " step.",
     ),
     "policy-deploy": Table(
-        ("deploy-quick-eager", "deploy-quick-onnx-c0ab734", "deploy-quick-onnx"),
+        (
+            "deploy-demo-eager",
+            "deploy-demo-onnx",
+            "deploy-quick-eager",
+            "deploy-quick-onnx-c0ab734",
+            "deploy-quick-onnx",
+        ),
         (
             field("label", "engine"),
             POOLED,
@@ -989,7 +995,9 @@ TABLES: dict[str, Table | Line] = {
     ),
     "policy-deploy-notes": Line(
         ("deploy-quick-onnx", "deploy-can-emulate-engines"),
-        "Every onnx run had the same success and the same number of steps as eager on every one of the 50 seeds. The"
+        "Every onnx run had the same success and the same number of steps as eager on every one of the 50 seeds,"
+        " on the demo's checkpoint and on the quick demo's (its 20-step stage 3 fails often, so it tests the"
+        " failures' trajectories too). The"
         " cycle is predict when due, filter, act, observe; its p99 is the steps that predict. With `--backend can"
         " --emulate --chunking async:10` ({deploy-can-emulate-engines:measured}) both engines ran"
         " {deploy-can-emulate-engines:pooled} without a trip once the graphs were built before the motors connect"
