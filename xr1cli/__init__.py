@@ -17,7 +17,7 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 # public name -> "module:attribute"; imported on first use (python-can's lazy interface registry)
 PUBLIC: dict[str, str] = {
