@@ -9,10 +9,12 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
 import os
 import subprocess
 import sys
 from collections.abc import Iterator
+from pathlib import Path
 
 _IN_PROCESS = False
 
@@ -42,3 +44,10 @@ def xr1(*argv: object, show: bool = False) -> None:
     env = {**os.environ, "MUJOCO_GL": "egl"}
     cmd = [sys.executable, "-m", "xr1cli.cli.main", *args]
     subprocess.run(cmd, env=env, stdout=None if show else subprocess.DEVNULL, check=True)
+
+
+def deploy_outcomes(out: Path) -> list[float]:
+    """Each episode's success (1.0 or 0.0) in the ``results.json`` of deploy folder ``out``, ordered by seed, so
+    that two deploys on the same seeds pair episode by episode."""
+    runs = json.loads((out / "results.json").read_text())["episodes"]
+    return [float(e["success"]) for e in sorted(runs, key=lambda e: e["seed"])]

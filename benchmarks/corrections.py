@@ -29,7 +29,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks._xr1 import in_process, xr1  # noqa: E402
+from benchmarks._xr1 import deploy_outcomes, in_process, xr1  # noqa: E402
 from xr1cli.benchsuite import paired_difference  # noqa: E402
 from xr1cli.cli.demo import BASE_BUDGETS  # noqa: E402
 from xr1cli.deploy.evaluate import CHOOSING_EVAL_SEED  # noqa: E402
@@ -64,8 +64,7 @@ def deploy(ckpt: Path, task: str, episodes: int) -> list[float]:
     if not (out / "results.json").exists():
         xr1("deploy", "--checkpoint", ckpt, "--task", task, "--robot", "ur5e", "--episodes", episodes,
             "--seed", CHOOSING_EVAL_SEED, "--videos", 0, "--out", out, "--overwrite")  # fmt: skip
-    runs = json.loads((out / "results.json").read_text())["episodes"]
-    return [float(e["success"]) for e in sorted(runs, key=lambda e: e["seed"])]
+    return deploy_outcomes(out)
 
 
 def run(

@@ -24,7 +24,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks._xr1 import in_process, xr1  # noqa: E402
+from benchmarks._xr1 import deploy_outcomes, in_process, xr1  # noqa: E402
 from xr1cli.benchsuite import paired_difference  # noqa: E402
 from xr1cli.deploy.evaluate import REPORTING_EVAL_SEED  # noqa: E402
 
@@ -41,8 +41,7 @@ def deploy(
         extra += ["--perturb", perturb] if perturb != "clean" else []
         xr1("deploy", "--checkpoint", ckpt, "--task", task, "--episodes", episodes, "--seed", seed, "--videos", 0,
             "--engine", engine, "--out", out, "--overwrite", *extra)  # fmt: skip
-    runs = json.loads((out / "results.json").read_text())["episodes"]
-    return [float(e["success"]) for e in sorted(runs, key=lambda e: e["seed"])]
+    return deploy_outcomes(out)
 
 
 def run(out: Path, task: str, ckpts: list[Path], robot: str | None, episodes: int, seed: int,
