@@ -2,8 +2,9 @@
 
 Each camera image of a training batch moves by a whole number of pixels, up to ``pad`` in x and in y, drawn
 independently per sample and camera: the image is padded by repeating its border and cropped back to its size,
-as DrQ and Diffusion Policy train their image encoders. A policy that must grasp a 2 cm cube from a 96-px front
-camera learns the cube's position relative to the gripper rather than a fixed pixel. Only training batches move;
+as DrQ and Diffusion Policy train their image encoders, so that a grasp is learned from where the cube lies
+relative to the gripper rather than from a fixed pixel (on pick_place it made no measurable difference:
+docs/policy.md). Only training batches move;
 inference sees the camera images as they are (one preprocessing, xr1cli/data/preprocess.py).
 """
 
