@@ -67,8 +67,8 @@ def test_onnx_equals_eager_with_a_guide_fewer_steps_a_missing_camera_and_other_i
     for kw in cases:
         eager, onnx = _chunks(policy, "ur5e", seed=3, **dict(kw))
         assert _max_abs(eager, onnx) < TOLERANCE, kw
-    prefixes = [k for k in policy.engine._graphs if k[0] == "prefix"]
-    assert len(prefixes) == 2  # both cameras / the wrist missing; the instructions did not export again
+    signatures = {(filled, steps) for filled, _, steps in policy.engine._graphs}
+    assert signatures == {((True, True), 10), ((True, True), 3), ((True, False), 10)}  # no other instruction exported
 
 
 def test_predict_chunk_with_onnx_matches_eager_in_robot_units():
@@ -143,14 +143,14 @@ def test_deploy_s_source_builds_the_graphs_before_a_robot_runs_and_threads_reuse
     real = engine._export
     monkeypatch.setattr(engine, "_export", lambda *a: exports.append(a[2]) or real(*a))
     PolicySource(policy, "ur5e")  # built before the target connects
-    assert len(exports) == 2  # the prefix and the velocity graph
+    assert len(exports) == 1  # one graph per chunk: the prefix and every Euler step
     threads = torch.get_num_threads()
     try:
         torch.set_num_threads(threads + 1)  # deploy's reserve_core changes the count after the source exists
         eager, onnx = _chunks(policy, "ur5e", seed=4)
     finally:
         torch.set_num_threads(threads)
-    assert len(exports) == 2 and len(policy.engine._sessions) == 4  # new sessions, the same graphs
+    assert len(exports) == 1 and len(policy.engine._sessions) == 2  # a new session, the same graph
     assert _max_abs(eager, onnx) < TOLERANCE
 
 

@@ -1,24 +1,23 @@
 """Inference engines for :meth:`XR1Policy.sample`: eager PyTorch (the reference) and ONNX Runtime.
 
-``eager`` is the module itself. ``onnx`` (optional extra ``[onnx]``) runs the same weights as two graphs exported
-from the module on first use, with ONNX Runtime's CPU execution provider and its graph optimisations (operator
-fusion, constant folding, no per-operator Python dispatch):
+``eager`` is the module itself. ``onnx`` (optional extra ``[onnx]``) runs the same weights as one graph per
+chunk, exported from the module on first use, with ONNX Runtime's CPU execution provider and its graph
+optimisations (operator fusion, constant folding, no per-operator Python dispatch): (images of the filled camera
+slots (1, k, 3, S, S), camera mask (1, k), state (1, D), language tokens (1, L, W) and their mask (1, L), dim mask
+(1, D), noise (1, T, D), guide actions (1, T, D) and weights (1, T, 1)) -> actions (1, T, D).
 
-- **prefix**, once per chunk: (images of the filled camera slots (1, k, 3, S, S), camera mask (1, k), state
-  (1, D), language tokens (1, L, W) and their mask (1, L)) -> the backbone-token validity (1, Np) and the expert's
-  per-layer prefix keys/values (1, Np, W) — the KV cache;
-- **velocity**, once per Euler step: (x_t (1, T, D), t (1,), state (1, D), attention bias (1, n, Np + n): 0 or
-  -inf, the keys/values) -> v (1, T, D).
+The graph is :meth:`XR1Policy.prefix` followed by :meth:`XR1Policy.integrate` with the expert's velocity on the
+cached prefix (the KV cache), traced: the Euler loop, the guide and the padded dims are the code eager runs,
+unrolled, so the engines differ only in the order of floating-point sums (``tests/policy/test_engine.py``: the
+same chunk within 1e-4 normalised units on every shipped base). One call per chunk instead of one per Euler step:
+no Python, no copies and no per-call set-up between the steps. A chunk without a guide runs the same graph with
+guide weights 0 (a lerp by 0 leaves every action as it is).
 
 The language encoder runs in PyTorch and its output is kept per instruction (it depends on the text alone; an
-episode re-plans with one instruction). The Euler loop, the guide and the padded dims are
-:meth:`XR1Policy.integrate`, shared with eager, so the engines differ only in the order of floating-point sums
-(``tests/policy/test_engine.py``: the same chunk within 1e-4 normalised units on every shipped base).
-
-A graph is exported per input signature (which camera slots are filled: the image encoder encodes present cameras
-only); the instruction length and the prefix length are dynamic axes. Export takes ~2-3 s on the 2-core machine,
-once per policy and signature, holding Python's lock: :meth:`xr1cli.policy.Policy.prepare` does it before a robot
-runs. A session is made per graph and thread count.
+episode re-plans with one instruction). A graph is exported per signature (which camera slots are filled: the
+image encoder encodes present cameras only; the image size; the number of Euler steps); the instruction length is
+a dynamic axis. Export takes ~3 s on the 2-core machine, once per policy and signature, holding Python's lock:
+:meth:`xr1cli.policy.Policy.prepare` does it before a robot runs. A session is made per graph and thread count.
 """
 
 from __future__ import annotations
@@ -44,7 +43,7 @@ from xr1cli.models.policy.model import Batch, XR1Policy
 os.environ.setdefault("ORT_DISABLE_TELEMETRY", "1")
 
 ENGINES = ("eager", "onnx")
-_PREFIX_INPUTS = ["images", "camera_mask", "state", "lang", "lang_mask"]
+_INPUTS = ["images", "camera_mask", "state", "lang", "lang_mask", "dim_mask", "noise", "guide_actions", "guide_weights"]
 OPSET = 20  # the first with a Gelu operator (tanh approximation included): one kernel instead of eight, 12 % per step
 
 
@@ -68,7 +67,7 @@ class EagerEngine:
 
 
 class _GivenLanguage(nn.Module):
-    """Stands in for the language encoder while the prefix graph is traced: it returns the graph's inputs."""
+    """Stands in for the language encoder while the chunk graph is traced: it returns the graph's inputs."""
 
     def __init__(self) -> None:
         super().__init__()
@@ -79,26 +78,33 @@ class _GivenLanguage(nn.Module):
         return self.value
 
 
-class _PrefixGraph(nn.Module):
-    def __init__(self, model: XR1Policy, language: _GivenLanguage) -> None:
-        super().__init__()
-        self.model, self.language = model, language
+class _ChunkGraph(nn.Module):
+    """The prefix, then ``steps`` Euler steps of the expert on its KV cache: one chunk (:meth:`XR1Policy.sample`)."""
 
-    def forward(self, images, camera_mask, state, lang, lang_mask):  # noqa: ANN001, ANN201 (traced)
+    def __init__(self, model: XR1Policy, language: _GivenLanguage, steps: int) -> None:
+        super().__init__()
+        self.model, self.language, self.steps = model, language, steps
+
+    def forward(self, images, camera_mask, state, lang, lang_mask, dim_mask, noise, guide_a, guide_w):  # noqa: ANN001, ANN201 (traced)
         self.language.value = (lang, lang_mask)
-        batch = {"image_t": images, "camera_mask": camera_mask, "state": state, "instruction": None}
+        batch = {
+            "image_t": images,
+            "camera_mask": camera_mask,
+            "state": state,
+            "dim_mask": dim_mask,
+            "instruction": None,
+        }
         out, kv = self.model.prefix(batch)
-        return (out.valid, *[t for pair in kv for t in pair])
+        # The attention mask as an additive bias (0 where seen, -inf where not), made once for every layer and step:
+        # the softmax of a boolean mask without converting it in each (12 % of a step)
+        allowed = self.model.expert.attention_mask(out.valid)
+        bias = torch.zeros(allowed.shape).masked_fill(~allowed, float("-inf"))
+        expert = self.model.expert
 
+        def velocity(x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+            return expert.velocity(x, t, state, kv, bias, bias)
 
-class _VelocityGraph(nn.Module):
-    def __init__(self, model: XR1Policy) -> None:
-        super().__init__()
-        self.expert = model.expert
-
-    def forward(self, x, t, state, mask, *kv):  # noqa: ANN001, ANN201 (traced)
-        pairs = [(kv[2 * i], kv[2 * i + 1]) for i in range(len(kv) // 2)]
-        return self.expert.velocity(x, t, state, pairs, mask, mask)
+        return self.model.integrate(velocity, batch, noise, self.steps, (guide_a, guide_w))
 
 
 class _StaticGridPool(nn.Module):
@@ -143,7 +149,7 @@ def _export(module: nn.Module, args: tuple, names: list[str], outputs: list[str]
 
 
 class OnnxEngine:
-    """ONNX Runtime on the CPU: a prefix graph once per chunk and a velocity graph per Euler step."""
+    """ONNX Runtime on the CPU: one graph call per chunk (the prefix and every Euler step)."""
 
     name = "onnx"
 
@@ -157,7 +163,7 @@ class OnnxEngine:
             raise NotAvailableError("--engine onnx needs the optional extra: pip install 'xr1cli[onnx]'") from None
         self.model, self._ort = model, ort
         self.threads, self.spin = threads, spin
-        self._graphs: dict[tuple, bytes] = {}  # ("prefix", camera-slot signature) | ("velocity",) -> ONNX graph
+        self._graphs: dict[tuple, bytes] = {}  # (camera slots filled, image shape, Euler steps) -> ONNX graph
         self._sessions: dict[tuple, Any] = {}  # (graph key, threads) -> session
         self._language: dict[str, tuple[torch.Tensor, torch.Tensor]] = {}
 
@@ -192,24 +198,14 @@ class OnnxEngine:
             self._language[instruction] = (tokens.float().contiguous(), mask)
         return self._language[instruction]
 
-    def _prefix_session(self, key: tuple, args: tuple) -> Any:
+    def _chunk_session(self, key: tuple, args: tuple, steps: int) -> Any:
         def export() -> bytes:
-            outputs = ["valid", *_kv_names(len(self.model.layer_map))]
-            dynamic = {"lang": {1: "L"}, "lang_mask": {1: "L"}, **{o: {1: "Np"} for o in outputs}}
+            dynamic = {"lang": {1: "L"}, "lang_mask": {1: "L"}}
             stand_in = _GivenLanguage()
             with _traceable(self.model, stand_in), torch.no_grad():
-                return _export(_PrefixGraph(self.model, stand_in), args, _PREFIX_INPUTS, outputs, dynamic)
+                return _export(_ChunkGraph(self.model, stand_in, steps), args, _INPUTS, ["actions"], dynamic)
 
-        return self._session(("prefix", key), export)
-
-    def _velocity_session(self, args: tuple) -> Any:
-        def export() -> bytes:
-            kv = _kv_names(len(self.model.layer_map))
-            dynamic = {"mask": {2: "Nk"}, **{n: {1: "Np"} for n in kv}}
-            with torch.no_grad():
-                return _export(_VelocityGraph(self.model), args, ["x", "t", "state", "mask", *kv], ["v"], dynamic)
-
-        return self._session(("velocity",), export)
+        return self._session(key, export)
 
     def sample(
         self, batch: Batch, noise: torch.Tensor, steps: int | None = None, guide: Guide | None = None
@@ -217,38 +213,29 @@ class OnnxEngine:
         """:meth:`XR1Policy.sample` for one sample (B = 1) given as images (``image_t``), not patch embeddings."""
         if noise.shape[0] != 1 or "image_features" in batch or noise.device.type != "cpu":
             return self.model.sample(batch, noise, steps, guide)  # the graphs are built for predict_chunk's input
+        steps = steps or self.model.cfg.expert.flow_steps
         camera_mask: torch.Tensor = batch["camera_mask"]  # type: ignore[assignment]
         filled = camera_mask[0]
         images: torch.Tensor = batch["image_t"]  # type: ignore[assignment]
         state: torch.Tensor = batch["state"]  # type: ignore[assignment]
         if not bool(filled.all()):  # the backbone leaves unfilled slots out; the graph sees the filled ones only
             images, camera_mask = images[:, filled], camera_mask[:, filled]
-        key = (tuple(filled.tolist()), tuple(images.shape))
+        dim_mask = batch.get("dim_mask")
+        if dim_mask is None:  # no padded dims: every dim is kept, as integrate keeps them without a mask
+            dim_mask = torch.ones(state.shape, dtype=torch.bool)
+        if guide is None:  # weights 0: the graph's guide moves no action
+            guide = (torch.zeros_like(noise), torch.zeros(*noise.shape[:2], 1))
         lang, lang_mask = self.language(batch["instruction"][0])  # type: ignore[index]
-        args = (images.float().contiguous(), camera_mask, state.float().contiguous(), lang, lang_mask)
-        session = self._prefix_session(key, args)
-        outs = session.run(None, {n: a.numpy() for n, a in zip(_PREFIX_INPUTS, args, strict=True)})
-        valid = torch.from_numpy(outs[0])
-        # The attention mask as an additive bias (0 where seen, -inf where not): the softmax of a boolean mask, without
-        # converting it in every layer of every step (12 % of a step)
-        allowed = self.model.expert.attention_mask(valid)
-        mask = torch.zeros(allowed.shape).masked_fill_(~allowed, float("-inf"))
-        kv = outs[1:]  # the KV cache: computed once, an input of every Euler step
-        feeds = {"state": args[2].numpy(), "mask": mask.numpy(), **dict(zip(_kv_names(len(kv) // 2), kv, strict=True))}
-        velocity = None
-
-        def run(x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
-            nonlocal velocity
-            if velocity is None:
-                velocity = self._velocity_session((x, t, state, mask, *[torch.from_numpy(a) for a in kv]))
-            xs = x.float().contiguous().numpy()
-            return torch.from_numpy(velocity.run(None, {**feeds, "x": xs, "t": t.float().numpy()})[0])
-
-        return self.model.integrate(run, batch, noise, steps, guide)
-
-
-def _kv_names(depth: int) -> list[str]:
-    return [f"{kind}{i}" for i in range(depth) for kind in ("k", "v")]
+        args = (
+            images.float().contiguous(), camera_mask, state.float().contiguous(), lang, lang_mask, dim_mask,
+            noise.float().contiguous(), guide[0].float().contiguous(), guide[1].float().contiguous(),
+        )  # fmt: skip
+        session = self._chunk_session((tuple(filled.tolist()), tuple(images.shape), steps), args, steps)
+        used = {
+            i.name for i in session.get_inputs()
+        }  # the exporter drops inputs a graph ignores (the regression head's noise)
+        out = session.run(None, {n: a.numpy() for n, a in zip(_INPUTS, args, strict=True) if n in used})[0]
+        return torch.from_numpy(out)
 
 
 def make_engine(name: str, model: XR1Policy) -> EagerEngine | OnnxEngine:
