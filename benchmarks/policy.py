@@ -31,13 +31,11 @@ script still runs (numbers meaningless).
 from __future__ import annotations
 
 import argparse
-import contextlib
 import dataclasses
 import os
 import resource
 import statistics
 import time
-from pathlib import Path
 
 os.environ.setdefault("GOMP_SPINCOUNT", "1000")  # xr1cli.cli.OMP_SPIN, before torch loads OpenMP
 
@@ -96,26 +94,6 @@ def _time(func, args, kwargs, n: int) -> float:
     return (time.perf_counter() - t) / n
 
 
-def cpu_summary() -> str:
-    """The CPU in one line: model, widest vector unit and cache sizes. A 2-core VM of one name runs on more than
-    one host generation (AVX2 with 512 KiB L2 per core, or AVX-512 with 1 MiB), and the chunk's time differs
-    between them: every figure of this benchmark is a figure of the line printed beside it."""
-    info = {}
-    with contextlib.suppress(OSError):
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            key, _, value = line.partition(":")
-            info.setdefault(key.strip(), value.strip())
-    flags = info.get("flags", "").split()
-    vector = "AVX-512" if "avx512f" in flags else "AVX2" if "avx2" in flags else "no AVX2"
-    caches = []
-    for level in ("index2", "index3"):
-        with contextlib.suppress(OSError):
-            caches.append(Path(f"/sys/devices/system/cpu/cpu0/cache/{level}/size").read_text().strip())
-    return (
-        f"{info.get('model name', 'unknown CPU')}, {os.cpu_count()} cores, {vector}, L2/L3 {' / '.join(caches) or '?'}"
-    )
-
-
 def big_matmul(threads: int, n: int = 1024) -> float:
     """GFLOP/s of an n^3 float32 matmul: the CPU's large-GEMM rate, for reference."""
     torch.set_num_threads(threads)
@@ -151,6 +129,7 @@ def main() -> None:
     from xr1cli.models.presets import get_preset
     from xr1cli.models.uvmc import UVMCModel
     from xr1cli.policy import Policy
+    from xr1cli.records import describe_machine
     from xr1cli.robots.description import load_robot
     from xr1cli.robots.interface import Observation
     from xr1cli.train.synthetic import synthetic_batch
@@ -228,7 +207,7 @@ def main() -> None:
                 times[e, t].append(time.perf_counter() - start)
                 cpu[e, t].append(time.process_time() - start_cpu)
     load = os.getloadavg()[0]
-    print(f"CPU: {cpu_summary()}")
+    print(f"machine: {describe_machine()}")  # the host generation changes the figures
     print(f"preset {cfg.name}: {n_params / 1e6:.2f}M parameters; load average {load:.1f} after the latency runs")
     passes = f"{cfg.expert.flow_steps} flow steps" if cfg.action_head == "flow" else "one regression pass"
     print(f"one chunk (H={cfg.chunk}, 2 cameras 96x96 -> {cfg.image.image_size}, {passes}): {gflop:.3f} GFLOP")

@@ -24,7 +24,7 @@ A record's fields (``id`` … ``notes`` are required; ``null`` where a field doe
     command         the command that measured it, as run
     commit          short hash of the code measured (``git rev-parse --short HEAD``)
     date            YYYY-MM-DD
-    machine         e.g. "2-core no-GPU VM"
+    machine         e.g. "2-core no-GPU VM (AMD EPYC, AVX-512, L2 1024K)"
     training_seeds  [0, 1, 2] or null
     eval_seeds      "100000-100049" or null
     counts          episodes per training seed, [50, 50, 50], or null
@@ -62,6 +62,7 @@ goes to ``records/`` (or ``out_dir``). Then ``python -m xr1cli.records render`` 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime as dt
 import json
 import math
@@ -187,7 +188,10 @@ def _git_commit(root: Path) -> str:
 
 
 def describe_machine() -> str:
-    """E.g. "2-core no-GPU VM": the cores, and the GPU when torch sees one."""
+    """E.g. "2-core no-GPU VM (AMD EPYC, AVX-512, L2 1024K)": the cores, the GPU when torch sees one, and the CPU.
+
+    The CPU's vector unit and cache are named because a VM of one size runs on more than one host generation
+    (AVX2 with 512 KiB of L2 per core, or AVX-512 with 1 MiB), and a timing is a figure of the host it ran on."""
     cores = os.cpu_count() or 1
     gpu = "no-GPU"
     try:
@@ -198,7 +202,25 @@ def describe_machine() -> str:
     except ImportError:
         pass
     kind = "VM" if platform.system() == "Linux" else platform.system()
-    return f"{cores}-core {gpu} {kind}"
+    return f"{cores}-core {gpu} {kind} ({describe_cpu()})"
+
+
+def describe_cpu() -> str:
+    """The CPU's model, its widest vector unit and its L2 per core, from Linux's /proc and /sys (else the platform's
+    processor name)."""
+    info: dict[str, str] = {}
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            key, _, value = line.partition(":")
+            info.setdefault(key.strip(), value.strip())
+    if not info:
+        return platform.processor() or "CPU unknown"
+    flags = info.get("flags", "").split()
+    vector = "AVX-512" if "avx512f" in flags else "AVX2" if "avx2" in flags else "no AVX2"
+    l2 = ""
+    with contextlib.suppress(OSError):
+        l2 = ", L2 " + Path("/sys/devices/system/cpu/cpu0/cache/index2/size").read_text().strip()
+    return f"{info.get('model name', 'CPU unknown')}, {vector}{l2}"
 
 
 def write_record(
