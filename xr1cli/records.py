@@ -509,6 +509,8 @@ BENCH_IDS = (
 )
 CURVE_IDS = ("curve-xr1-400", "curve-xr1-1000", "curve-nouvmc-1000", "curve-gap-1000", "curve-gap-train-stem")
 SYSTEM_IDS = (
+    "policy-avx512-onnx-2",
+    "deploy-demo-onnx-avx512",
     "policy-chunk-onnx-idle",
     "policy-chunk-onnx",
     "policy-onnx-parity-demo",
@@ -537,7 +539,7 @@ TABLES: dict[str, Table | Line] = {
             "task-handover",
             "bench-xr1",
             "bench-baseline-stage1-expert",
-            "policy-chunk-onnx-idle",
+            "policy-avx512-onnx-2",
         ),
         (field("label", "what"), POOLED, measured_column(), doc_column()),
     ),
@@ -554,6 +556,24 @@ TABLES: dict[str, Table | Line] = {
         *(f"robustness-pick-place-{c}" for c in ("clean", "lighting", "table", "background", "distractors", "objects")),
         extra=(field("vs_clean", "vs clean (paired)"),),
     ),
+    "robustness-press-button": _standard(
+        *(
+            f"robustness-press-button-{c}"
+            for c in ("clean", "lighting", "table", "background", "distractors", "objects")
+        ),
+        extra=(field("vs_clean", "vs clean (paired)"),),
+    ),
+    "robustness-press-button-notes": Line(
+        tuple(f"robustness-press-button-{c}" for c in ("lighting", "table", "background", "distractors", "objects")),
+        "Trained on clean scenes, the button policy keeps its success when the light changes"
+        " ({robustness-press-button-lighting:cell.vs_clean}) and loses a quarter to a half of its episodes when the"
+        " table's look ({robustness-press-button-table:cell.vs_clean}), the background"
+        " ({robustness-press-button-background:cell.vs_clean}), added objects"
+        " ({robustness-press-button-distractors:cell.vs_clean}) or the objects' look"
+        " ({robustness-press-button-objects:cell.vs_clean}) change: the same order as pick_place's. Three training"
+        " seeds, so this is the recipe's property rather than one checkpoint's; training on perturbed scenes (the"
+        " recorder does not perturb yet) is what would move it.",
+    ),
     "image-shift": Table(
         ("corrections-pick-place-demos", "image-shift-pick-place-4"),
         (
@@ -562,6 +582,25 @@ TABLES: dict[str, Table | Line] = {
             SEEDS,
             POOLED,
             Column("shift - no shift (paired)", lambda r, link: r["cells"].get("vs_none", "-")),
+            measured_column(),
+        ),
+    ),
+    "pick-place-deploy-levers": Table(
+        (
+            "corrections-pick-place-demos",
+            "pick-place-deploy-noise0",
+            "pick-place-deploy-guided5",
+            "pick-place-deploy-ensemble",
+        ),
+        (
+            # the default's row is the corrections benchmark's demonstrations arm: the same checkpoints, one record
+            Column(
+                "pick_place, 150 demonstrations, deployed with",
+                lambda r, link: r["label"] if "deploy" in r["id"] else "the defaults (`guided:10`, noise 1)",
+            ),
+            SEEDS,
+            POOLED,
+            Column("minus the defaults (paired)", lambda r, link: r["cells"].get("vs_default", "-")),
             measured_column(),
         ),
     ),
@@ -920,14 +959,65 @@ TABLES: dict[str, Table | Line] = {
         " {policy-chunk-flops:measured}): the prefix {policy-chunk-flops:cell.prefix} (the two cameras' ResNet stems"
         " {policy-chunk-flops:cell.stems} of it) and the 10 Euler steps {policy-chunk-flops:cell.euler}"
         " ({policy-chunk-flops:cell.step} each: 3 expert blocks, 128 wide, over 51 tokens that attend to 67 + 51"
-        " keys). The CPU is an AMD EPYC (Zen 3, AVX2 + FMA, KVM, 2 cores): two 8-wide FMA units at ~2.45 GHz make"
-        " ~{cpu-peak-rate:result} float32 per core (computed: {cpu-peak-rate:record}). The benchmark measures the"
+        " keys). The CPU is a 2-core AMD EPYC VM that has run on two host generations (each record's machine names"
+        " it): Zen 3 with AVX2 + FMA and 512 KiB of L2 per core, where two 8-wide FMA units at ~2.45 GHz make"
+        " ~{cpu-peak-rate:result} float32 per core (computed: {cpu-peak-rate:record}), and a host with AVX-512 and 1"
+        " MiB of L2 per core, where torch's 1024³ matmul reaches about the same rate on one thread. The benchmark"
+        " measures the"
         " sustained rate of a 1024³ matmul in a hot loop on one and on two threads: **floor = FLOPs / that rate** —"
         " what a chunk costs if nothing but its arithmetic runs, at this CPU's best GEMM speed"
         " ({cpu-peak-rate:cell.floor1} on one idle core, {cpu-peak-rate:cell.floor2} on two at the peak rate). A"
         " second, looser floor uses the rate at the shapes the policy uses: the 261 dense kernels of one chunk"
         " (linears, convolutions, attentions; 51-67 rows) replayed back to back with torch's own kernels, their"
         " per-call cost included.",
+    ),
+    "policy-engines-avx512": Table(
+        (
+            "policy-avx512-eager-1",
+            "policy-avx512-eager-2",
+            "policy-avx512-onnx2g-1",
+            "policy-avx512-onnx2g-2",
+            "policy-avx512-onnx2g-spin-2",
+            "policy-avx512-onnx-1",
+            "policy-avx512-onnx-2",
+            "policy-avx512-onnx-spin-2",
+        ),
+        (
+            field("engine"),
+            field("threads"),
+            field("median", "median (run 1 / run 2)"),
+            field("p99"),
+            field("floor", "× floor"),
+            field("floor_shapes", "× floor at shapes"),
+            field("cpu", "CPU time / chunk"),
+            measured_column(),
+        ),
+    ),
+    "policy-engines-avx512-notes": Line(
+        (
+            "policy-avx512-onnx-1",
+            "policy-avx512-onnx-2",
+            "policy-avx512-onnx2g-2",
+            "policy-avx512-onnx-spin-2",
+            "policy-avx512-onnx2g-spin-2",
+            "policy-avx512-ab",
+        ),
+        "On this host the onnx engine's chunk on two threads is **under 15 ms**: {policy-avx512-onnx-2:cell.median}"
+        " median with one graph per chunk ({policy-avx512-onnx-2:cell.floor} the matmul floor of the same runs,"
+        " {policy-avx512-onnx-2:cell.floor_shapes} the floor at the policy's shapes), and"
+        " {policy-avx512-onnx2g-2:cell.median} with the graph call per Euler step it replaced; on one thread"
+        " {policy-avx512-onnx-1:cell.median} ({policy-avx512-onnx-1:cell.floor} the floor). The host, not the engine"
+        " change, brought it under 15 ms: the call per Euler step ran 16.7-20.9 ms on the AVX2 host (below). Timed"
+        " interleaved chunk by chunk in one process ({policy-avx512-ab:measured}), one graph and a call per Euler"
+        " step take the same time without spinning ({policy-avx512-ab:cell.one_1} vs {policy-avx512-ab:cell.two_1}"
+        " on one thread, {policy-avx512-ab:cell.one_2} vs {policy-avx512-ab:cell.two_2} on two: slower than above"
+        " because each chunk starts with the other engine's weights in the cache) and give identical chunks. Where"
+        " one graph does differ is with its worker thread spinning (`OnnxEngine(spin=True)`), on an idle machine:"
+        " {policy-avx512-onnx-spin-2:cell.median} against {policy-avx512-onnx2g-spin-2:cell.median} (that worker"
+        " spun on the core the Python between the calls needed). Beside a busy process spinning costs several times"
+        " that (the AVX2 table below), so it stays off. Without spinning, two threads gain little over one at these"
+        " 51-67-row kernels: the sleeping worker is woken for each. Runs of one engine moved by up to 40 % a minute"
+        " apart on this host: the two runs per row are its spread.",
     ),
     "policy-engines-idle": Table(
         ("policy-idle-eager-1", "policy-idle-eager-2", "policy-idle-onnx-1", "policy-chunk-onnx-idle"),
@@ -944,11 +1034,10 @@ TABLES: dict[str, Table | Line] = {
     "policy-engines-idle-notes": Line(
         ("policy-chunk-onnx-idle",),
         "The matmul floor on two idle cores: {policy-chunk-onnx-idle:cell.matmul}; at the policy's own kernel shapes"
-        " (its 261 dense kernels replayed) {policy-chunk-onnx-idle:cell.shapes}, which onnx reaches. So the 15 ms"
-        " goal on two threads is not reached, and the remaining gap is the shapes themselves: GEMMs of 51-67 rows"
-        " reach a third of the large-matmul rate on two threads. What would move it: larger effective batches (both"
-        " cameras' and the flow steps' rows fused), fewer, wider kernels, or fewer flow steps (which change the"
-        " actions).",
+        " (its 261 dense kernels replayed) {policy-chunk-onnx-idle:cell.shapes}, which onnx reaches. On that host the"
+        " 15 ms goal on two threads was not reached with a graph call per Euler step: GEMMs of 51-67 rows reach a"
+        " third of the large-matmul rate on two threads. The one-graph engine was not measured there (the machine"
+        " has run on the AVX-512 host since).",
     ),
     "policy-engines-busy": Table(
         (
@@ -1000,6 +1089,8 @@ TABLES: dict[str, Table | Line] = {
     ),
     "policy-deploy": Table(
         (
+            "deploy-demo-eager-avx512",
+            "deploy-demo-onnx-avx512",
             "deploy-demo-eager",
             "deploy-demo-onnx",
             "deploy-quick-eager",
@@ -1061,25 +1152,29 @@ TABLES: dict[str, Table | Line] = {
         " smaller expert.",
     ),
     "policy-onnx-engine": Line(
-        ("policy-onnx-export",),
+        ("policy-onnx-export-chunk",),
         '- `Policy.from_checkpoint(path, engine="onnx")` (`xr1 deploy --engine onnx`; optional extra `[onnx]`) runs'
         " the same weights with ONNX Runtime instead of eager PyTorch: the same chunks within 1e-4 normalised units,"
         ' in about half the time on one thread ("Speed" below; `xr1cli/models/policy/engine.py`). The default stays'
-        " `eager`: it needs no extra, and it is the reference the other engine is tested against. Its graphs are"
-        " exported on first use (~{policy-onnx-export:result}, {policy-onnx-export:measured});"
+        " `eager`: it needs no extra, and it is the reference the other engine is tested against. Its graph is"
+        " exported on first use (~{policy-onnx-export-chunk:result}, {policy-onnx-export-chunk:measured});"
         " `policy.prepare(embodiment)` does that ahead, and deploy's policy source calls it before the robot"
         " connects.",
     ),
     "policy-onnx-graphs": Line(
-        ("policy-onnx-export",),
+        ("policy-onnx-export-chunk", "policy-avx512-onnx-2", "policy-avx512-onnx2g-2"),
         "- `onnx` (extra `[onnx]`): ONNX Runtime's CPU execution provider, all graph optimisations on (GEMM + bias"
         " fusion, opset 20's GELU and layer-norm kernels, constant folding, NCHWc convolutions), spinning of its"
-        " worker threads off. Two graphs exported from the module on first use (~{policy-onnx-export:result},"
-        " {policy-onnx-export:record}): the **prefix** (images of the filled camera slots, state, the instruction's"
-        " tokens -> the expert's per-layer keys/values: the KV cache) once per chunk, and the **velocity** (x_t, t,"
-        " state, attention mask, the KV cache as inputs -> v) once per Euler step. The language encoder runs in"
-        " PyTorch, once per instruction (its output depends on the text alone); the Euler loop, the guide and the"
-        " padded dims are `XR1Policy.integrate`, the code eager runs, so only the order of float32 sums differs.",
+        " worker threads off. **One graph per chunk**, exported from the module on first use"
+        " (`Policy.prepare`: ~{policy-onnx-export-chunk:result} with its session and a first chunk,"
+        " {policy-onnx-export-chunk:record}): images of the filled camera slots, state, the instruction's tokens,"
+        " the noise and the guide -> the chunk. It is `XR1Policy.prefix` (the backbone and the expert's per-layer"
+        " keys/values: the KV cache) followed by `XR1Policy.integrate` (the Euler loop, the guide and the padded"
+        " dims: the code eager runs) traced, with the Euler steps unrolled, so only the order of float32 sums"
+        " differs. A chunk without a guide runs the same graph with guide weights 0. It replaced a graph for the"
+        " prefix and a graph call per Euler step (11 calls, with Python and copies between them): the same chunks"
+        " bit for bit, and faster at two threads (the table below). The language encoder runs in PyTorch, once per"
+        " instruction (its output depends on the text alone).",
     ),
     # docs/tasks.md
     "press-button-force": Line(
