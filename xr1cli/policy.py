@@ -119,7 +119,7 @@ class Policy:
     def prepare(self, embodiment: str) -> None:
         """Do an engine's one-off work for ``embodiment`` now: predict one chunk of a blank observation.
 
-        ``onnx`` exports and optimises its graphs here (~2-3 s of CPU and of the interpreter lock): done while a
+        ``onnx`` exports and optimises its graph here (~2-3 s of CPU and of the interpreter lock): done while a
         robot runs, it starved an emulated CAN bus's threads until the motors reported a lost link. Deploy calls
         it before the robot connects; eager has nothing to prepare."""
         if self.engine.name == "eager":
