@@ -527,6 +527,16 @@ SYSTEM_IDS = (
     "stage1-phase-retrieval",
 )
 
+# a latency row of benchmarks/policy.py measured in two runs
+ENGINE_RUN_COLUMNS = (
+    field("engine"),
+    field("threads"),
+    field("median", "median (run 1 / run 2)"),
+    field("p99"),
+    field("floor", "× floor"),
+    field("floor_shapes", "× floor at shapes"),
+)
+
 TABLES: dict[str, Table | Line] = {
     "readme": Table(
         (
@@ -982,16 +992,7 @@ TABLES: dict[str, Table | Line] = {
             "policy-avx512-onnx-2",
             "policy-avx512-onnx-spin-2",
         ),
-        (
-            field("engine"),
-            field("threads"),
-            field("median", "median (run 1 / run 2)"),
-            field("p99"),
-            field("floor", "× floor"),
-            field("floor_shapes", "× floor at shapes"),
-            field("cpu", "CPU time / chunk"),
-            measured_column(),
-        ),
+        (*ENGINE_RUN_COLUMNS, field("cpu", "CPU time / chunk"), measured_column()),
     ),
     "policy-engines-avx512-notes": Line(
         (
@@ -1021,15 +1022,7 @@ TABLES: dict[str, Table | Line] = {
     ),
     "policy-engines-idle": Table(
         ("policy-idle-eager-1", "policy-idle-eager-2", "policy-idle-onnx-1", "policy-chunk-onnx-idle"),
-        (
-            field("engine"),
-            field("threads"),
-            field("median", "median (run 1 / run 2)"),
-            field("p99"),
-            field("floor", "× floor"),
-            field("floor_shapes", "× floor at shapes"),
-            measured_column(),
-        ),
+        (*ENGINE_RUN_COLUMNS, measured_column()),
     ),
     "policy-engines-idle-notes": Line(
         ("policy-chunk-onnx-idle",),
