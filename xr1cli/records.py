@@ -584,6 +584,27 @@ TABLES: dict[str, Table | Line] = {
         " seeds, so this is the recipe's property rather than one checkpoint's; training on perturbed scenes (the"
         " recorder does not perturb yet) is what would move it.",
     ),
+    "pick-place-demos": Table(
+        (
+            "corrections-pick-place-demos",
+            "pick-place-300-demos",
+            "pick-place-150-demos-reporting",
+            "pick-place-300-demos-reporting",
+        ),
+        (
+            # the 150-demonstration choosing row is the corrections benchmark's demonstrations arm: one record
+            Column(
+                "pick_place, 3,000 steps",
+                lambda r, link: (
+                    "150 demonstrations (the recipe), choosing block" if r["id"].startswith("corr") else r["label"]
+                ),
+            ),
+            SEEDS,
+            POOLED,
+            Column("300 - 150 (paired)", lambda r, link: r["cells"].get("vs_150", "-")),
+            measured_column(),
+        ),
+    ),
     "image-shift": Table(
         ("corrections-pick-place-demos", "image-shift-pick-place-4"),
         (
