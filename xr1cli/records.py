@@ -1187,7 +1187,8 @@ TABLES: dict[str, Table | Line] = {
         " dims: the code eager runs) traced, with the Euler steps unrolled, so only the order of float32 sums"
         " differs. A chunk without a guide runs the same graph with guide weights 0. It replaced a graph for the"
         " prefix and a graph call per Euler step (11 calls, with Python and copies between them): the same chunks"
-        " bit for bit, and faster at two threads (the table below). The language encoder runs in PyTorch, once per"
+        " bit for bit, as fast without spinning and faster with its worker thread spinning (the table below). The"
+        " language encoder runs in PyTorch, once per"
         " instruction (its output depends on the text alone).",
     ),
     # docs/tasks.md
