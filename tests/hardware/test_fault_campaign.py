@@ -52,13 +52,30 @@ DAMIAO_KINDS = 7  # motor fault, undefined state, silent motor, replies lost and
 @pytest.mark.parametrize(("robot", "kinds"), [("agilex_dual", PIPER_KINDS), ("ur5e", DAMIAO_KINDS)])
 def test_every_fault_kind_trips_once_and_rearms(robot: str, kinds: int) -> None:
     description = load_robot(robot)
-    campaign = Campaign(description, campaign_hardware(description), seed=7, rearm_before_clear=0.5,
-                        estop_during_rearm=0.0)  # fmt: skip
-    result = campaign.run(kinds, each_kind=True)
+
+    def run():  # noqa: ANN202
+        campaign = Campaign(description, campaign_hardware(description), seed=7, rearm_before_clear=0.5,
+                            estop_during_rearm=0.0)  # fmt: skip
+        return campaign.run(kinds, each_kind=True)
+
+    result = run()
+    if result.violations and all(_host_starved(v) for v in result.violations):
+        # A 2-core machine can stall this process for longer than the host watchdog inside a re-arm (seen once:
+        # 278 ms); the watchdog tripping then is right. A defect that makes a re-arm trip does so again: run once more.
+        result = run()
     assert result.violations == [], result.violations
     assert len({c.kind for c in result.cycles}) == len(result.cycles) >= kinds - 1  # a starved host may skip one
     for c in result.cycles:
         assert c.trip_lines == 1 and c.rearms[-1] == "ran", (c.kind, c.trip_lines, c.rearms)
+
+
+def _host_starved(violation: str) -> bool:
+    """A re-arm's only trip line is the host watchdog's: the process did not run a servo cycle in time."""
+    return (
+        violation.startswith("a re-arm printed trip lines:")
+        and violation.count("tripped:") == 1
+        and ("(host watchdog)" in violation)
+    )
 
 
 def _f(t: float, arb: int, *data: int) -> Sniffed:
@@ -100,3 +117,16 @@ def test_the_strict_controller_refuses_and_counts_what_follows_a_stop() -> None:
     assert not any(c.enabled)
     c._command(*pp.encode_emergency(pp.Emergency.RESUME))
     assert not c.stopped and c.mode.ctrl_mode is pp.CtrlMode.STANDBY
+
+
+def test_only_a_lone_host_watchdog_trip_inside_a_re_arm_counts_as_a_starved_host() -> None:
+    line = (
+        "robot 'agilex_dual' tripped: command stream stopped: no servo cycle for 278 ms (host watchdog) — the robot;"
+        " safe state: disabled (every motor disabled); re-arm with rearm() or reconnect"
+    )
+    seen = f"a re-arm printed trip lines: {[line]}"
+    assert _host_starved(seen)
+    assert not _host_starved(seen.replace("(host watchdog)", "(motor timeout)"))
+    hot = "robot 'agilex_dual' tripped: joint 4 is hot"
+    assert not _host_starved(f"a re-arm printed trip lines: {[line, hot]}")
+    assert not _host_starved("a refused re-arm left a motor enabled (host watchdog)")
