@@ -10,8 +10,9 @@ The graph is :meth:`XR1Policy.prefix` followed by :meth:`XR1Policy.integrate` wi
 cached prefix (the KV cache), traced: the Euler loop, the guide and the padded dims are the code eager runs,
 unrolled, so the engines differ only in the order of floating-point sums (``tests/policy/test_engine.py``: the
 same chunk within 1e-4 normalised units on every shipped base). One call per chunk instead of one per Euler step:
-no Python, no copies and no per-call set-up between the steps. A chunk without a guide runs the same graph with
-guide weights 0 (a lerp by 0 leaves every action as it is).
+no Python between the steps, so it is as fast without spinning worker threads and faster with them
+(docs/policy.md, "Speed"). A chunk without a guide runs the same graph with guide weights 0 (a lerp by 0 leaves
+every action as it is).
 
 The language encoder runs in PyTorch and its output is kept per instruction (it depends on the text alone; an
 episode re-plans with one instruction). A graph is exported per signature (which camera slots are filled: the
@@ -97,9 +98,9 @@ class _ChunkGraph(nn.Module):
         out, kv = self.model.prefix(batch)
         # The attention mask as an additive bias (0 where seen, -inf where not), made once for every layer and step:
         # the softmax of a boolean mask without converting it in each (12 % of a step)
-        allowed = self.model.expert.attention_mask(out.valid)
-        bias = torch.zeros(allowed.shape).masked_fill(~allowed, float("-inf"))
         expert = self.model.expert
+        allowed = expert.attention_mask(out.valid)
+        bias = torch.zeros(allowed.shape).masked_fill(~allowed, float("-inf"))
 
         def velocity(x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
             return expert.velocity(x, t, state, kv, bias, bias)
@@ -164,10 +165,12 @@ class OnnxEngine:
         self.model, self._ort = model, ort
         self.threads, self.spin = threads, spin
         self._graphs: dict[tuple, bytes] = {}  # (camera slots filled, image shape, Euler steps) -> ONNX graph
-        self._sessions: dict[tuple, Any] = {}  # (graph key, threads) -> session
+        # (graph key, threads) -> (session, the names of its inputs: the exporter drops inputs a graph ignores, as
+        # the regression head's noise)
+        self._sessions: dict[tuple, tuple[Any, frozenset[str]]] = {}
         self._language: dict[str, tuple[torch.Tensor, torch.Tensor]] = {}
 
-    def _session(self, key: tuple, export: Callable[[], bytes]) -> Any:
+    def _session(self, key: tuple, export: Callable[[], bytes]) -> tuple[Any, frozenset[str]]:
         """The session of graph ``key`` at the current thread count (the graph is exported once: a thread count
         set after it, as deploy's ``reserve_core``, builds only a new session, which ONNX Runtime does without
         Python's lock)."""
@@ -175,7 +178,8 @@ class OnnxEngine:
             self._graphs[key] = export()
         threads = self.threads or torch.get_num_threads()
         if (key, threads) not in self._sessions:
-            self._sessions[key, threads] = self._new_session(self._graphs[key], threads)
+            session = self._new_session(self._graphs[key], threads)
+            self._sessions[key, threads] = session, frozenset(i.name for i in session.get_inputs())
         return self._sessions[key, threads]
 
     def _new_session(self, graph: bytes, threads: int) -> Any:
@@ -198,7 +202,10 @@ class OnnxEngine:
             self._language[instruction] = (tokens.float().contiguous(), mask)
         return self._language[instruction]
 
-    def _chunk_session(self, key: tuple, args: tuple, steps: int) -> Any:
+    def _chunk_session(self, key: tuple, args: tuple) -> tuple[Any, frozenset[str]]:
+        """``key``: (camera slots filled, image shape, Euler steps)."""
+        steps = key[2]
+
         def export() -> bytes:
             dynamic = {"lang": {1: "L"}, "lang_mask": {1: "L"}}
             stand_in = _GivenLanguage()
@@ -230,10 +237,7 @@ class OnnxEngine:
             images.float().contiguous(), camera_mask, state.float().contiguous(), lang, lang_mask, dim_mask,
             noise.float().contiguous(), guide[0].float().contiguous(), guide[1].float().contiguous(),
         )  # fmt: skip
-        session = self._chunk_session((tuple(filled.tolist()), tuple(images.shape), steps), args, steps)
-        used = {
-            i.name for i in session.get_inputs()
-        }  # the exporter drops inputs a graph ignores (the regression head's noise)
+        session, used = self._chunk_session((tuple(filled.tolist()), tuple(images.shape), steps), args)
         out = session.run(None, {n: a.numpy() for n, a in zip(_INPUTS, args, strict=True) if n in used})[0]
         return torch.from_numpy(out)
 
