@@ -436,6 +436,27 @@ def _standard(*ids: str, extra: tuple[Column, ...] = ()) -> Table:
     return Table(ids, (field("label", "what"), SEEDS, POOLED, *extra, measured_column()))
 
 
+PICK_PLACE_RECIPE = (
+    "corrections-pick-place-demos"  # the 150-demonstration recipe: the corrections benchmark's demos arm
+)
+
+
+def _against_recipe(ids: tuple[str, ...], head: str, recipe: str, difference: tuple[str, str]) -> Table:
+    """pick_place arms beside the runs of its 150-demonstration recipe (one record, named ``recipe`` here), each
+    arm's paired difference to it from its cell ``difference[1]`` under the heading ``difference[0]``."""
+    title, cell = difference
+    return Table(
+        (PICK_PLACE_RECIPE, *ids),
+        (
+            Column(head, lambda r, link: recipe if r["id"] == PICK_PLACE_RECIPE else r["label"]),
+            SEEDS,
+            POOLED,
+            Column(title, lambda r, link: r["cells"].get(cell, "-")),
+            measured_column(),
+        ),
+    )
+
+
 TASK_IDS = (
     "demo-press-button-reporting",
     "demo-press-button",
@@ -584,56 +605,23 @@ TABLES: dict[str, Table | Line] = {
         " seeds, so this is the recipe's property rather than one checkpoint's; training on perturbed scenes (the"
         " recorder does not perturb yet) is what would move it.",
     ),
-    "pick-place-demos": Table(
-        (
-            "corrections-pick-place-demos",
-            "pick-place-300-demos",
-            "pick-place-150-demos-reporting",
-            "pick-place-300-demos-reporting",
-        ),
-        (
-            # the 150-demonstration choosing row is the corrections benchmark's demonstrations arm: one record
-            Column(
-                "pick_place, 3,000 steps",
-                lambda r, link: (
-                    "150 demonstrations (the recipe), choosing block" if r["id"].startswith("corr") else r["label"]
-                ),
-            ),
-            SEEDS,
-            POOLED,
-            Column("300 - 150 (paired)", lambda r, link: r["cells"].get("vs_150", "-")),
-            measured_column(),
-        ),
+    "pick-place-demos": _against_recipe(
+        ("pick-place-300-demos", "pick-place-150-demos-reporting", "pick-place-300-demos-reporting"),
+        "pick_place, 3,000 steps",
+        "150 demonstrations (the recipe), choosing block",
+        ("300 - 150 (paired)", "vs_150"),
     ),
-    "image-shift": Table(
-        ("corrections-pick-place-demos", "image-shift-pick-place-4"),
-        (
-            # the no-shift arm is the corrections benchmark's demonstrations arm: the same runs, one record
-            Column("pick_place, 150 demonstrations", lambda r, link: r["label"] if "shift" in r["id"] else "no shift"),
-            SEEDS,
-            POOLED,
-            Column("shift - no shift (paired)", lambda r, link: r["cells"].get("vs_none", "-")),
-            measured_column(),
-        ),
+    "image-shift": _against_recipe(
+        ("image-shift-pick-place-4",),
+        "pick_place, 150 demonstrations",
+        "no shift",
+        ("shift - no shift (paired)", "vs_none"),
     ),
-    "pick-place-deploy-levers": Table(
-        (
-            "corrections-pick-place-demos",
-            "pick-place-deploy-noise0",
-            "pick-place-deploy-guided5",
-            "pick-place-deploy-ensemble",
-        ),
-        (
-            # the default's row is the corrections benchmark's demonstrations arm: the same checkpoints, one record
-            Column(
-                "pick_place, 150 demonstrations, deployed with",
-                lambda r, link: r["label"] if "deploy" in r["id"] else "the defaults (`guided:10`, noise 1)",
-            ),
-            SEEDS,
-            POOLED,
-            Column("minus the defaults (paired)", lambda r, link: r["cells"].get("vs_default", "-")),
-            measured_column(),
-        ),
+    "pick-place-deploy-levers": _against_recipe(
+        ("pick-place-deploy-noise0", "pick-place-deploy-guided5", "pick-place-deploy-ensemble"),
+        "pick_place, 150 demonstrations, deployed with",
+        "the defaults (`guided:10`, noise 1)",
+        ("minus the defaults (paired)", "vs_default"),
     ),
     "corrections-notes": Line(
         ("corrections-pick-place-demos", "corrections-pick-place-corrections"),
